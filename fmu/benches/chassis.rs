@@ -8,16 +8,16 @@
 //!   nothing happens) and `outputs` (every output, from the evaluation the step cached).
 //!
 //! `cargo bench -p fmu --bench chassis` prints the median, minimum and maximum of at least ten
-//! runs of each, writes them to `<target>/bench/chassis.json`, then runs the same workloads
-//! under criterion. `-- --quick-summary` stops after the summary.
+//! runs of each and writes them to `<target>/bench/chassis.json` (an own harness, like the C-API
+//! bench: criterion's statistics added nothing the medians of repeated runs do not show, and its
+//! dependencies were a third of the test build).
 
 // A benchmark is no importer-reachable path: failing loudly on a broken scenario is right.
 #![allow(clippy::panic, clippy::indexing_slicing)]
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use criterion::Criterion;
 use fmu::model::chassis::{
     Chassis, ChassisInputs, ChassisParameters, ChassisState, LegClock, LegMode,
 };
@@ -226,46 +226,7 @@ fn summary() {
     }
 }
 
-fn criterion_benches(criterion: &mut Criterion) {
-    let (chassis, inputs) = p3();
-    let flat = state_at(&chassis, &inputs, 2.0);
-    let climbing = state_at(&chassis, &inputs, 4.0);
-    criterion.bench_function("chassis/p3_run", |b| b.iter(|| run_p3(&chassis, &inputs)));
-    criterion.bench_function("chassis/evaluation_flat", |b| {
-        b.iter(|| {
-            chassis
-                .evaluate_accelerations(black_box(&flat), &inputs)
-                .ok()
-        })
-    });
-    criterion.bench_function("chassis/evaluation_on_obstacle", |b| {
-        b.iter(|| {
-            chassis
-                .evaluate_accelerations(black_box(&climbing), &inputs)
-                .ok()
-        })
-    });
-    criterion.bench_function("chassis/step_7_5ms_flat", |b| {
-        b.iter(|| {
-            let mut state = flat;
-            chassis.step(&mut state, &inputs, OUTPUT_INTERVAL).ok()
-        })
-    });
-    criterion.bench_function("chassis/outputs", |b| {
-        b.iter(|| chassis.outputs(black_box(&flat), &inputs).ok())
-    });
-}
-
 fn main() {
+    // `cargo bench` passes `--bench`; filters are not needed for five workloads.
     summary();
-    if std::env::args().any(|a| a == "--quick-summary") {
-        return;
-    }
-    let mut criterion = Criterion::default()
-        .sample_size(10)
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(2))
-        .configure_from_args();
-    criterion_benches(&mut criterion);
-    criterion.final_summary();
 }

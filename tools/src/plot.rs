@@ -207,18 +207,36 @@ fn draw_panel(area: &DrawingArea<BitMapBackend<'_>, Shift>, panel: &Panel) -> Re
 pub fn draw(figure: &Figure, path: &Path) -> Result<(), String> {
     font()?;
     let error = |e: DrawingAreaErrorKind<_>| format!("{}: {e}", path.display());
-    let root = BitMapBackend::new(path, figure.size).into_drawing_area();
-    root.fill(&WHITE).map_err(error)?;
-    let body = root.titled(&figure.title, (FAMILY, 28)).map_err(error)?;
-    let columns = figure.columns.max(1);
-    let rows = figure.panels.len().div_ceil(columns).max(1);
-    for (area, panel) in body
-        .split_evenly((rows, columns))
-        .iter()
-        .zip(&figure.panels)
+    let (width, height) = figure.size;
+    // Drawn into an RGB buffer and encoded here: plotters' own file encoder pulls in the whole
+    // `image` crate (JPEG, BMP, ...) for one PNG.
+    let mut pixels = vec![0_u8; width as usize * height as usize * 3];
     {
-        draw_panel(area, panel)?;
+        let root = BitMapBackend::with_buffer(&mut pixels, figure.size).into_drawing_area();
+        root.fill(&WHITE).map_err(error)?;
+        let body = root.titled(&figure.title, (FAMILY, 28)).map_err(error)?;
+        let columns = figure.columns.max(1);
+        let rows = figure.panels.len().div_ceil(columns).max(1);
+        for (area, panel) in body
+            .split_evenly((rows, columns))
+            .iter()
+            .zip(&figure.panels)
+        {
+            draw_panel(area, panel)?;
+        }
+        root.present().map_err(error)?;
     }
-    root.present().map_err(error)?;
-    Ok(())
+    write_png(path, figure.size, &pixels)
+}
+
+/// Writes 8-bit RGB `pixels` of `size` as a PNG file.
+fn write_png(path: &Path, (width, height): (u32, u32), pixels: &[u8]) -> Result<(), String> {
+    let error = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let file = std::fs::File::create(path).map_err(|e| error(&e))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(|e| error(&e))?;
+    writer.write_image_data(pixels).map_err(|e| error(&e))?;
+    writer.finish().map_err(|e| error(&e))
 }

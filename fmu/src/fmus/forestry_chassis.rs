@@ -647,7 +647,12 @@ fn report_stops(
     time: f64,
 ) {
     for leg in 0..LEG_COUNT {
-        let cylinders = state.cylinders.get(leg).copied().unwrap_or_default();
+        let cylinders = state
+            .configuration
+            .cylinders
+            .get(leg)
+            .copied()
+            .unwrap_or_default();
         if stops.lift.get(leg).copied().unwrap_or(false) {
             diagnostics.warning(&format!(
                 "leg[{}].liftCylinder reached a stroke stop at L1 = {:.4} m at t = {time:.6} s; it is held there (MODEL.md §7.2)",
@@ -737,8 +742,8 @@ impl FmuModel for ForestryChassis {
             .map_err(|e| ModelError::Invalid(e.to_string()))?;
         diagnostics.event(&format!(
             "static equilibrium: J at z = {:.6} m, joint pitch {:.4} deg",
-            state.joint_position.z,
-            state.joint_pitch.to_degrees()
+            state.configuration.joint_position.z,
+            state.configuration.joint_pitch.to_degrees()
         ));
         self.chassis = Some(chassis);
         self.state = Some(state);
@@ -769,7 +774,7 @@ impl FmuModel for ForestryChassis {
                 "the chassis was not initialized".to_owned(),
             ));
         };
-        let time = state.time;
+        let time = state.configuration.time;
         let report = chassis
             .step(state, &self.inputs, dt)
             .map_err(|error| match error {

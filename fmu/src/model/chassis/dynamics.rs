@@ -242,7 +242,7 @@ impl Chassis {
         let mut work = state
             .cache
             .map_or_else(|| Evaluation::blank(self), |cache| cache.evaluation);
-        self.evaluate(&state.configuration(), 0.0, inputs, &mut work)?;
+        self.evaluate(&state.configuration, 0.0, inputs, &mut work)?;
         Ok(work.accelerations.into())
     }
 

@@ -6,7 +6,7 @@ use nalgebra::{SMatrix, SVector, UnitQuaternion, Vector3};
 
 use super::dynamics::Evaluation;
 use super::model::{Chassis, LEG_COUNT};
-use super::state::{ChassisInputs, ChassisState, Cylinders, StopFlags};
+use super::state::{ChassisInputs, ChassisState, Configuration, Cylinders};
 use super::ChassisError;
 
 type Unknowns = SVector<f64, 5>;
@@ -23,7 +23,7 @@ impl Chassis {
         let [z, roll, pitch, joint_pitch, joint_roll]: [f64; 5] = (*unknowns).into();
         let orientation = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
         let world_velocity = Vector3::new(inputs.drive_speed, 0.0, 0.0);
-        ChassisState {
+        ChassisState::at(Configuration {
             time: 0.0,
             joint_position: Vector3::new(self.initial_joint_x, 0.0, z),
             rear_orientation: orientation,
@@ -39,10 +39,7 @@ impl Chassis {
                 drop: p.neutral_drop_length,
             }; LEG_COUNT],
             distance: 0.0,
-            stops: StopFlags::default(),
-            suggested_step: 0.0,
-            cache: None,
-        }
+        })
     }
 
     /// Vertical force, roll and pitch moments about J (world axes) and the joint torques.
@@ -53,7 +50,7 @@ impl Chassis {
     ) -> Result<Unknowns, ChassisError> {
         let state = self.pose_state(inputs, unknowns);
         let mut evaluation = Evaluation::blank(self);
-        self.evaluate(&state.configuration(), 0.0, inputs, &mut evaluation)?;
+        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
         let q = &evaluation.generalized_forces;
         let rotation = &evaluation.frames.rear_rotation;
         let moment = rotation * q.fixed_rows::<3>(0);

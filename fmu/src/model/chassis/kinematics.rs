@@ -196,14 +196,12 @@ impl Chassis {
 mod tests {
     use super::*;
 
-    use crate::model::chassis::state::ChassisState;
-
     #[test]
     fn bias_acceleration_matches_finite_differences_of_the_velocity() {
         // For ν̇ = 0 and a prescribed constant yaw rate, the front frame's spatial velocity in its
         // own coordinates changes at the rate A_F⁰ (Featherstone: body-frame derivative).
         use nalgebra::UnitQuaternion;
-        let base = ChassisState {
+        let base = Configuration {
             time: 0.0,
             joint_position: Vector3::zeros(),
             rear_orientation: UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
@@ -216,9 +214,6 @@ mod tests {
             joint_roll_rate: -0.6,
             cylinders: Default::default(),
             distance: 0.0,
-            stops: Default::default(),
-            suggested_step: 0.0,
-            cache: None,
         };
         let yaw_rate = 0.35;
         let advance = |h: f64| {
@@ -229,11 +224,11 @@ mod tests {
             s.joint_yaw += yaw_rate * h;
             s.joint_pitch += s.joint_pitch_rate * h;
             s.joint_roll += s.joint_roll_rate * h;
-            frames(&s.configuration(), yaw_rate)
+            frames(&s, yaw_rate)
         };
         let h = 1e-6;
         let (plus, minus) = (advance(h), advance(-h));
-        let f0 = frames(&base.configuration(), yaw_rate);
+        let f0 = frames(&base, yaw_rate);
         // Differentiate the front velocity expressed in world coordinates at J-fixed point:
         // compare through the world-frame angular velocity (linear part involves the point).
         let world_omega = |f: &Frames| f.front_rotation * f.front_velocity.angular;

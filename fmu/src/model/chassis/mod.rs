@@ -34,7 +34,7 @@ pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
     ChassisParameters, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
 };
-pub use state::{ChassisInputs, ChassisState, Cylinders, StopFlags};
+pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
 pub use step::StepReport;
 
 /// Default `solver.maxStep` (s), from the convergence study in docs/chassis-model.md: one

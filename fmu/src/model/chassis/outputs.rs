@@ -123,7 +123,7 @@ impl Chassis {
             Some(cache) if cache.matches(state, 0.0, inputs) => Ok(use_it(&cache.evaluation)),
             cached => {
                 let mut work = cached.map_or_else(|| Evaluation::blank(self), |c| c.evaluation);
-                self.evaluate(&state.configuration(), 0.0, inputs, &mut work)?;
+                self.evaluate(&state.configuration, 0.0, inputs, &mut work)?;
                 Ok(use_it(&work))
             }
         }
@@ -131,6 +131,7 @@ impl Chassis {
 
     fn outputs_from(&self, state: &ChassisState, evaluation: &Evaluation) -> ChassisOutputs {
         let p = &self.parameters;
+        let configuration = &state.configuration;
         let frames = &evaluation.frames;
         let nu_dot = &evaluation.accelerations;
         let rear_acceleration = Motion::new(
@@ -146,14 +147,14 @@ impl Chassis {
             + joint_acceleration
             + frames.front_bias_acceleration;
         let rear_frame = frame_outputs(
-            &state.joint_position,
+            &configuration.joint_position,
             &frames.rear_rotation,
             &self.rear_inertia,
             &frames.rear_velocity,
             &rear_acceleration,
         );
         let front_frame = frame_outputs(
-            &state.joint_position,
+            &configuration.joint_position,
             &frames.front_rotation,
             &self.front_inertia,
             &frames.front_velocity,
@@ -204,17 +205,18 @@ impl Chassis {
                 drive_torque: evaluation.drive_torques.get(wheel).copied().unwrap_or(0.0),
             }
         });
-        let (schedule_time, _) = self.schedule_clock(state.time, state.distance, evaluation.speed);
+        let (schedule_time, _) =
+            self.schedule_clock(configuration.time, configuration.distance, evaluation.speed);
         ChassisOutputs {
             front_frame,
             rear_frame,
-            joint_yaw: state.joint_yaw,
-            joint_pitch: state.joint_pitch,
-            joint_roll: state.joint_roll,
+            joint_yaw: configuration.joint_yaw,
+            joint_pitch: configuration.joint_pitch,
+            joint_roll: configuration.joint_roll,
             speed: evaluation.speed,
             legs,
             wheels,
-            distance: state.distance,
+            distance: configuration.distance,
             schedule_time,
         }
     }
@@ -233,7 +235,7 @@ impl Chassis {
             let kinetic = self.rear_inertia.kinetic_energy(&frames.rear_velocity)
                 + self.front_inertia.kinetic_energy(&frames.front_velocity);
             let height = |rotation: &Matrix3<f64>, inertia: &RigidBodyInertia| {
-                (state.joint_position + rotation * inertia.com).z
+                (state.configuration.joint_position + rotation * inertia.com).z
             };
             let potential = p.gravity
                 * (self.rear_inertia.mass * height(&frames.rear_rotation, &self.rear_inertia)

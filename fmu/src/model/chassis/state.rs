@@ -1,10 +1,10 @@
 //! The chassis state (generalized coordinates and velocities, leg cylinders, clocks) and inputs.
 
-use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::dynamics::Evaluation;
-use super::model::LEG_COUNT;
+use super::model::{Chassis, LEG_COUNT};
 
 /// Lengths (m) or rates (m/s) of one leg's two cylinders.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -29,35 +29,12 @@ impl StopFlags {
     }
 }
 
-/// Generalized coordinates q (base pose, passive joint angles), velocities ν, the prescribed yaw
-/// joint, the leg cylinders and the clocks.
-///
-/// ν = (ω_R, v_J, θ̇_pitch, θ̇_roll): the rear frame's angular velocity and the velocity of J, both
-/// in rear-frame coordinates (Featherstone's body-fixed spatial velocity of the floating base).
+/// The chassis state: the configuration the model is evaluated at, and the integrator's
+/// bookkeeping (stops, proposed sub-step, the cached derivative).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ChassisState {
-    /// Time since the start (s): the paper clock.
-    pub time: f64,
-    /// World position of the articulation joint J (m).
-    pub joint_position: Vector3<f64>,
-    /// Orientation of the rear frame (rear-frame → world).
-    pub rear_orientation: UnitQuaternion<f64>,
-    /// Prescribed steering (yaw) joint angle (rad).
-    pub joint_yaw: f64,
-    /// Passive pitch joint angle (rad; positive = front frame nose down relative to the rear).
-    pub joint_pitch: f64,
-    /// Passive roll joint angle (rad; positive = front frame left side up).
-    pub joint_roll: f64,
-    /// ω_R, rear-frame coordinates (rad/s).
-    pub rear_angular_velocity: Vector3<f64>,
-    /// v_J, rear-frame coordinates (m/s).
-    pub joint_velocity: Vector3<f64>,
-    pub joint_pitch_rate: f64,
-    pub joint_roll_rate: f64,
-    /// Cylinder lengths per leg (m).
-    pub cylinders: [Cylinders; LEG_COUNT],
-    /// Distance s travelled by J along the rear frame's heading since t = 0 (m).
-    pub distance: f64,
+    /// Generalized coordinates and velocities, the prescribed yaw, the cylinders, the clocks.
+    pub configuration: Configuration,
     /// Cylinders on a stroke stop at the end of the last step.
     pub stops: StopFlags,
     /// The sub-step the step-size control proposes next (s; 0 before the first step).
@@ -83,35 +60,60 @@ pub(crate) struct DerivativeCache {
 }
 
 impl DerivativeCache {
+    /// A cache that matches nothing yet (its yaw rate is NaN), around a blank evaluation.
+    pub fn unset(chassis: &Chassis, configuration: &Configuration, inputs: &ChassisInputs) -> Self {
+        Self {
+            configuration: *configuration,
+            yaw_rate: f64::NAN,
+            inputs: *inputs,
+            derivative: [0.0; PACKED],
+            evaluation: Evaluation::blank(chassis),
+        }
+    }
+
     /// Whether this cache belongs to `state` evaluated with `yaw_rate` and `inputs`.
     pub fn matches(&self, state: &ChassisState, yaw_rate: f64, inputs: &ChassisInputs) -> bool {
         self.yaw_rate == yaw_rate
             && self.inputs == *inputs
-            && self.configuration == state.configuration()
+            && self.configuration == state.configuration
     }
 }
 
-/// The instant the model is evaluated at: the integrated quantities, time and the prescribed
-/// yaw (a [`ChassisState`] without its bookkeeping, cheap to build for every Runge–Kutta stage).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Configuration {
+/// Generalized coordinates q (base pose, passive joint angles), velocities ν, the prescribed yaw
+/// joint, the leg cylinders and the clocks: everything the model is evaluated at (each
+/// Runge–Kutta stage builds one).
+///
+/// ν = (ω_R, v_J, θ̇_pitch, θ̇_roll): the rear frame's angular velocity and the velocity of J, both
+/// in rear-frame coordinates (Featherstone's body-fixed spatial velocity of the floating base).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Configuration {
+    /// Time since the start (s): the paper clock.
     pub time: f64,
+    /// World position of the articulation joint J (m).
     pub joint_position: Vector3<f64>,
+    /// Orientation of the rear frame (rear-frame → world).
     pub rear_orientation: UnitQuaternion<f64>,
+    /// Prescribed steering (yaw) joint angle (rad).
     pub joint_yaw: f64,
+    /// Passive pitch joint angle (rad; positive = front frame nose down relative to the rear).
     pub joint_pitch: f64,
+    /// Passive roll joint angle (rad; positive = front frame left side up).
     pub joint_roll: f64,
+    /// ω_R, rear-frame coordinates (rad/s).
     pub rear_angular_velocity: Vector3<f64>,
+    /// v_J, rear-frame coordinates (m/s).
     pub joint_velocity: Vector3<f64>,
     pub joint_pitch_rate: f64,
     pub joint_roll_rate: f64,
+    /// Cylinder lengths per leg (m).
     pub cylinders: [Cylinders; LEG_COUNT],
+    /// Distance s travelled by J along the rear frame's heading since t = 0 (m).
     pub distance: f64,
 }
 
 impl Configuration {
     /// The integrated part as one vector (quaternion as w, i, j, k).
-    pub fn pack(&self) -> Packed {
+    pub(crate) fn pack(&self) -> Packed {
         let w = &self.rear_angular_velocity;
         let v = &self.joint_velocity;
         assemble(
@@ -134,10 +136,9 @@ impl Configuration {
     }
 
     /// The configuration with the integrated part `y` (the quaternion is normalized).
-    pub fn from_packed(y: &Packed, time: f64, joint_yaw: f64) -> Self {
-        let values: [f64; PACKED] = (*y).into();
+    pub(crate) fn from_packed(y: &Packed, time: f64, joint_yaw: f64) -> Self {
         let [px, py, pz, qw, qi, qj, qk, pitch, roll, wx, wy, wz, vx, vy, vz, pitch_rate, roll_rate, l1, d1, l2, d2, l3, d3, l4, d4, distance] =
-            values;
+            *y;
         let cylinder = |lift, drop| Cylinders { lift, drop };
         Self {
             time,
@@ -191,7 +192,7 @@ impl ChassisInputs {
 
 /// Length of the integrated vector: r_J 3, quaternion 4, pitch, roll, ν 8, cylinders 8, s.
 pub(crate) const PACKED: usize = 26;
-pub(crate) type Packed = SVector<f64, PACKED>;
+pub(crate) type Packed = [f64; PACKED];
 
 /// Lays out the integrated quantities (or their rates) in the packed order.
 pub(crate) fn assemble(
@@ -205,7 +206,7 @@ pub(crate) fn assemble(
     let [pitch, roll] = joint_angles;
     let [w0, w1, w2, v0, v1, v2, pitch_rate, roll_rate] = velocities;
     let [c1, c2, c3, c4] = cylinders;
-    Packed::from([
+    [
         position.x,
         position.y,
         position.z,
@@ -232,53 +233,23 @@ pub(crate) fn assemble(
         c4.lift,
         c4.drop,
         distance,
-    ])
+    ]
 }
 
 impl ChassisState {
-    /// The configuration part (everything the model is evaluated at).
-    pub(crate) fn configuration(&self) -> Configuration {
-        Configuration {
-            time: self.time,
-            joint_position: self.joint_position,
-            rear_orientation: self.rear_orientation,
-            joint_yaw: self.joint_yaw,
-            joint_pitch: self.joint_pitch,
-            joint_roll: self.joint_roll,
-            rear_angular_velocity: self.rear_angular_velocity,
-            joint_velocity: self.joint_velocity,
-            joint_pitch_rate: self.joint_pitch_rate,
-            joint_roll_rate: self.joint_roll_rate,
-            cylinders: self.cylinders,
-            distance: self.distance,
+    /// A state at `configuration`, off every stop, before the first step.
+    pub fn at(configuration: Configuration) -> Self {
+        Self {
+            configuration,
+            stops: StopFlags::default(),
+            suggested_step: 0.0,
+            cache: None,
         }
-    }
-
-    /// Replaces the configuration part (the cache is left to the caller).
-    pub(crate) fn set_configuration(&mut self, configuration: &Configuration) {
-        self.time = configuration.time;
-        self.joint_position = configuration.joint_position;
-        self.rear_orientation = configuration.rear_orientation;
-        self.joint_yaw = configuration.joint_yaw;
-        self.joint_pitch = configuration.joint_pitch;
-        self.joint_roll = configuration.joint_roll;
-        self.rear_angular_velocity = configuration.rear_angular_velocity;
-        self.joint_velocity = configuration.joint_velocity;
-        self.joint_pitch_rate = configuration.joint_pitch_rate;
-        self.joint_roll_rate = configuration.joint_roll_rate;
-        self.cylinders = configuration.cylinders;
-        self.distance = configuration.distance;
-    }
-
-    /// The integrated part as one vector (quaternion as w, i, j, k).
-    #[cfg(test)]
-    pub(crate) fn pack(&self) -> Packed {
-        self.configuration().pack()
     }
 
     /// Whether every number is finite.
     pub fn is_finite(&self) -> bool {
-        self.configuration().is_finite()
+        self.configuration.is_finite()
     }
 }
 
@@ -288,7 +259,7 @@ mod tests {
 
     #[test]
     fn pack_round_trips() {
-        let state = ChassisState {
+        let state = Configuration {
             time: 1.5,
             joint_position: Vector3::new(1.0, 2.0, 3.0),
             rear_orientation: UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
@@ -318,9 +289,6 @@ mod tests {
                 },
             ],
             distance: 4.2,
-            stops: StopFlags::default(),
-            suggested_step: 0.0,
-            cache: None,
         };
         let back = Configuration::from_packed(&state.pack(), state.time, state.joint_yaw);
         assert_eq!(back.cylinders, state.cylinders);

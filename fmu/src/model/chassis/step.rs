@@ -13,22 +13,12 @@ use super::state::{
 use super::ChassisError;
 use crate::model::terrain::SEGMENTS;
 
-/// Stages of the method, the last one first-same-as-last (evaluated at the new state, it is the
-/// next sub-step's first stage).
-const STAGES: usize = 5;
-/// Classical RK4 (stages 1–4) with the embedded third-order formula
-/// b̂ = (1/6, 1/3, 1/3, 0, 1/6) that uses the derivative at the new state as its fifth stage.
-const NODES: [f64; STAGES] = [0.0, 0.5, 0.5, 1.0, 1.0];
-const COUPLING: [[f64; STAGES]; STAGES] = [
-    [0.0; STAGES],
-    [0.5, 0.0, 0.0, 0.0, 0.0],
-    [0.0, 0.5, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 1.0, 0.0, 0.0],
-    [0.0; STAGES],
-];
-const WEIGHTS: [f64; STAGES] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0, 0.0];
-/// b − b̂: the error estimate is h·Σ eᵢ·kᵢ = h/6·(k₄ − k₅).
-const ERROR_WEIGHTS: [f64; STAGES] = [0.0, 0.0, 0.0, 1.0 / 6.0, -1.0 / 6.0];
+// The method: classical RK4, k₁…k₄ at the nodes (0, ½, ½, 1) with the couplings
+// (½·k₁, ½·k₂, k₃) and the weights (1/6, 1/3, 1/3, 1/6), and the embedded third-order formula
+// b̂ = (1/6, 1/3, 1/3, 0, 1/6) that uses k₅ = f(y₁), the derivative at the new state, as its
+// fifth stage (first same as last: k₅ is the next sub-step's k₁). The error estimate is
+// y₁ − ŷ₁ = h/6·(k₄ − k₅), written out in `attempt`.
+
 /// 1/(q + 1) for the order q = 3 of the embedded formula.
 const ERROR_EXPONENT: f64 = -0.25;
 
@@ -48,6 +38,15 @@ const MAX_SHRINK: f64 = 0.1;
 /// many times from the same start (then the error control alone decides).
 const EVENT_MARGIN: f64 = 1e-3;
 const MAX_RELOCATIONS: u32 = 3;
+
+/// `base + factor·rate`, component by component.
+fn advanced(base: &Packed, factor: f64, rate: &Packed) -> Packed {
+    let mut out = *base;
+    for (value, rate) in out.iter_mut().zip(rate) {
+        *value += factor * rate;
+    }
+    out
+}
 
 /// The earliest fraction of a sub-step beyond `after` at which a gap changes sign (linear
 /// interpolation between its values at the start and the end), if any does.
@@ -116,6 +115,24 @@ impl StepReport {
     }
 }
 
+/// Where a step starts: the state's configuration, its cached derivative (when it belongs to
+/// this configuration and these inputs), the stops and the proposed sub-step.
+struct StepStart {
+    configuration: Configuration,
+    first: Option<Packed>,
+    stops: StopFlags,
+    suggested_step: f64,
+}
+
+/// Where a step ends, with the derivative there and the next proposed sub-step.
+struct StepEnd {
+    configuration: Configuration,
+    derivative: Packed,
+    stops: StopFlags,
+    suggested_step: f64,
+    report: StepReport,
+}
+
 /// One sub-step's result: the new configuration, the derivative there and the error estimate
 /// relative to the tolerance.
 struct Attempt {
@@ -128,7 +145,7 @@ impl Chassis {
     /// The rate at which the prescribed yaw joint moves toward the steering input over `dt`.
     fn yaw_rate(&self, state: &ChassisState, inputs: &ChassisInputs, dt: f64) -> f64 {
         let limit = self.parameters.steering_max_rate;
-        ((inputs.steering_angle - state.joint_yaw) / dt).clamp(-limit, limit)
+        ((inputs.steering_angle - state.configuration.joint_yaw) / dt).clamp(-limit, limit)
     }
 
     /// Evaluates the model at `configuration` into `work` and returns dy/dt.
@@ -156,7 +173,7 @@ impl Chassis {
     ) -> Result<StepReport, ChassisError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(ChassisError::invalid(
-                state.time,
+                state.configuration.time,
                 "the step size must be finite and > 0",
             ));
         }
@@ -167,28 +184,63 @@ impl Chassis {
                 .iter()
                 .all(|c| c.lift.is_finite() && c.drop.is_finite()))
         {
-            return Err(ChassisError::invalid(state.time, "an input is not finite"));
+            return Err(ChassisError::invalid(
+                state.configuration.time,
+                "an input is not finite",
+            ));
         }
         let yaw_rate = self.yaw_rate(state, inputs, dt);
-        let mut current = state.configuration();
-        // The derivative cached at the end of the last step is this step's first stage; its
-        // evaluation seeds the leg-pose cache either way.
-        let (mut work, cached) = match &state.cache {
-            Some(cache) => (
-                cache.evaluation,
-                cache
-                    .matches(state, yaw_rate, inputs)
-                    .then_some(cache.derivative),
-            ),
-            None => (Evaluation::blank(self), None),
+        let start = StepStart {
+            configuration: state.configuration,
+            // The derivative cached at the end of the last step is this step's first stage.
+            first: state
+                .cache
+                .as_ref()
+                .filter(|cache| cache.matches(state, yaw_rate, inputs))
+                .map(|cache| cache.derivative),
+            stops: state.stops,
+            suggested_step: state.suggested_step,
         };
-        let mut first = match cached {
+        // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
+        // poses seed the pose cache. A failed step drops the cache with the state unchanged.
+        let cache = state
+            .cache
+            .get_or_insert_with(|| DerivativeCache::unset(self, &start.configuration, inputs));
+        match self.integrate(&start, yaw_rate, inputs, dt, &mut cache.evaluation) {
+            Ok(end) => {
+                cache.configuration = end.configuration;
+                cache.yaw_rate = yaw_rate;
+                cache.inputs = *inputs;
+                cache.derivative = end.derivative;
+                state.configuration = end.configuration;
+                state.stops = end.stops;
+                state.suggested_step = end.suggested_step;
+                Ok(end.report)
+            }
+            Err(error) => {
+                state.cache = None;
+                Err(error)
+            }
+        }
+    }
+
+    /// The sub-steps of one `step` of length `dt` from `start`, evaluating into `work`.
+    fn integrate(
+        &self,
+        start: &StepStart,
+        yaw_rate: f64,
+        inputs: &ChassisInputs,
+        dt: f64,
+        work: &mut Evaluation,
+    ) -> Result<StepEnd, ChassisError> {
+        let mut current = start.configuration;
+        let mut first = match start.first {
             Some(derivative) => derivative,
-            None => self.derivative(&current, yaw_rate, inputs, &mut work)?,
+            None => self.derivative(&current, yaw_rate, inputs, work)?,
         };
         let shortest = self.parameters.max_step.min(dt) / MIN_FRACTION;
-        let end_time = state.time + dt;
-        let end_yaw = state.joint_yaw + yaw_rate * dt;
+        let end_time = current.time + dt;
+        let end_yaw = current.joint_yaw + yaw_rate * dt;
         let lengths_from_state = !matches!(
             self.parameters.leg_mode,
             LegMode::Locked | LegMode::TerrainFollowing
@@ -197,13 +249,13 @@ impl Chassis {
             self.parameters.leg_mode,
             LegMode::ScheduleCylinder | LegMode::ScheduleWheel
         );
-        let mut stops = state.stops;
+        let mut stops = start.stops;
         let mut report = StepReport::default();
         // The last rejected sub-step from the current start: (length, error).
         let mut rejected: Option<(f64, f64)> = None;
         // Start from the sub-step the controller proposed at the end of the last step.
-        let mut h = if state.suggested_step > 0.0 {
-            state.suggested_step.min(dt)
+        let mut h = if start.suggested_step > 0.0 {
+            start.suggested_step.min(dt)
         } else {
             dt
         };
@@ -235,7 +287,7 @@ impl Chassis {
             } else {
                 (current.time + this, current.joint_yaw + yaw_rate * this)
             };
-            let outcome = self.attempt(&current, &first, end, yaw_rate, inputs, this, &mut work);
+            let outcome = self.attempt(&current, &first, end, yaw_rate, inputs, this, work);
             if let (Ok(attempt), true) = (&outcome, relocations < MAX_RELOCATIONS) {
                 // A crossing within the shortest sub-step of the start is left to the error
                 // control (it costs at most that much straddling).
@@ -276,7 +328,7 @@ impl Chassis {
                     let integrated = next.cylinders;
                     let flags = self.settle_cylinders(&mut next.cylinders, &work.legs);
                     if lengths_from_state && next.cylinders != integrated {
-                        derivative = self.derivative(&next, yaw_rate, inputs, &mut work)?;
+                        derivative = self.derivative(&next, yaw_rate, inputs, work)?;
                     }
                     rejected = None;
                     start_gaps = work.gaps;
@@ -317,17 +369,13 @@ impl Chassis {
             }
             h = h.max(shortest);
         }
-        state.set_configuration(&current);
-        state.stops = stops;
-        state.suggested_step = h;
-        state.cache = Some(DerivativeCache {
+        Ok(StepEnd {
             configuration: current,
-            yaw_rate,
-            inputs: *inputs,
             derivative: first,
-            evaluation: work,
-        });
-        Ok(report)
+            stops,
+            suggested_step: h,
+            report,
+        })
     }
 
     /// One sub-step of length `h` from `start` (whose derivative is `first`) to the time and
@@ -346,33 +394,24 @@ impl Chassis {
         work: &mut Evaluation,
     ) -> Result<Attempt, ChassisError> {
         let y0 = start.pack();
-        let mut stages = [*first; STAGES];
-        for index in 1..STAGES - 1 {
-            let (Some(row), Some(node)) = (COUPLING.get(index), NODES.get(index)) else {
-                continue;
-            };
-            let mut y = y0;
-            for (weight, stage) in row.iter().zip(&stages).take(index) {
-                if *weight != 0.0 {
-                    y.axpy(weight * h, stage, 1.0);
-                }
-            }
+        // The stage at `node`·h with the integrated part y₀ + `factor`·h·`rate`.
+        let stage = |node: f64, factor: f64, rate: &Packed, work: &mut Evaluation| {
             let offset = node * h;
             let configuration = Configuration::from_packed(
-                &y,
+                &advanced(&y0, factor * h, rate),
                 start.time + offset,
                 start.joint_yaw + yaw_rate * offset,
             );
-            let derivative = self.derivative(&configuration, yaw_rate, inputs, work)?;
-            if let Some(slot) = stages.get_mut(index) {
-                *slot = derivative;
-            }
-        }
+            self.derivative(&configuration, yaw_rate, inputs, work)
+        };
+        let k1 = first;
+        let k2 = stage(0.5, 0.5, k1, work)?;
+        let k3 = stage(0.5, 0.5, &k2, work)?;
+        let k4 = stage(1.0, 1.0, &k3, work)?;
         let mut y1 = y0;
-        for (weight, stage) in WEIGHTS.iter().zip(&stages) {
-            if *weight != 0.0 {
-                y1.axpy(weight * h, stage, 1.0);
-            }
+        let sixth = h / 6.0;
+        for ((y, a), ((b, c), d)) in y1.iter_mut().zip(k1).zip(k2.iter().zip(&k3).zip(&k4)) {
+            *y += sixth * (a + 2.0 * (b + c) + d);
         }
         let next = Configuration::from_packed(&y1, end.0, end.1);
         if !next.is_finite() {
@@ -382,22 +421,12 @@ impl Chassis {
             ));
         }
         let derivative = self.derivative(&next, yaw_rate, inputs, work)?;
-        if let Some(slot) = stages.last_mut() {
-            *slot = derivative;
-        }
-        let mut estimate = Packed::zeros();
-        for (weight, stage) in ERROR_WEIGHTS.iter().zip(&stages) {
-            if *weight != 0.0 {
-                estimate.axpy(weight * h, stage, 1.0);
-            }
-        }
         let tolerance = self.tolerance;
-        let error = estimate
-            .iter()
-            .zip(y0.iter().zip(y1.iter()))
-            .fold(0.0_f64, |worst, (e, (a, b))| {
-                worst.max(e.abs() / (tolerance * (1.0 + a.abs().max(b.abs()))))
-            });
+        let mut error = 0.0_f64;
+        for ((k4, k5), (a, b)) in k4.iter().zip(&derivative).zip(y0.iter().zip(&y1)) {
+            let estimate = sixth * (k4 - k5);
+            error = error.max(estimate.abs() / (tolerance * (1.0 + a.abs().max(b.abs()))));
+        }
         Ok(Attempt {
             next,
             derivative,
@@ -415,7 +444,7 @@ impl Chassis {
     ) -> Result<StepReport, ChassisError> {
         if !(interval.is_finite() && interval > 0.0) {
             return Err(ChassisError::invalid(
-                state.time,
+                state.configuration.time,
                 "the interval must be finite and > 0",
             ));
         }

@@ -25,7 +25,7 @@
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
-use super::geometry::{unit, unit_normal, LegGeometry};
+use super::geometry::{unit, LegGeometry};
 use super::kinematics::LegPose;
 
 /// Inertial data of the moving bodies (MODEL.md §4.4, assumption A3), SI.
@@ -133,21 +133,21 @@ pub struct LengthMap {
 impl LengthMap {
     /// At `pose`, with `lengths` = (L1, L2) of that pose.
     pub fn new(geometry: &LegGeometry, pose: &LegPose, lengths: Vector2<f64>) -> Self {
-        // L1 = |E|: E′ = L_DE·(sin θ1, −cos θ1), E″ = L_DE·(cos θ1, sin θ1).
-        let de = geometry.rotary_arm_de;
-        let (sin1, cos1) = pose.theta1.sin_cos();
-        let e1 = de * Vector2::new(sin1, -cos1);
-        let e2 = de * Vector2::new(cos1, sin1);
+        // The directions come from the pose's points, not from its angles (no trigonometry).
+        // L1 = |E|, E = D − L_DE·(cos θ1, sin θ1): E′ = L_DE·(sin θ1, −cos θ1), E″ = D − E.
+        let d_minus_e = geometry.point_d() - pose.e;
+        let e1 = perpendicular(&d_minus_e);
+        let e2 = d_minus_e;
         let lift = lengths.x;
         let dlift = pose.e.dot(&e1) / lift;
         let lift_hessian = (e1.dot(&e1) + pose.e.dot(&e2) - dlift * dlift) / lift;
-        // L2 = |d|, d = A(φ) − B(θ1): ∂d/∂θ1 = −B′, ∂d/∂φ = A′, ∂²d/∂θ1² = −B″, ∂²d/∂φ² = −(A − C).
-        let db = geometry.rotary_arm_db;
-        let (sin_psi, cos_psi) = (pose.theta1 + geometry.angle_bde).sin_cos();
-        let d_theta = -db * Vector2::new(sin_psi, -cos_psi);
-        let d_theta_theta = -db * Vector2::new(cos_psi, sin_psi);
-        let d_phi = geometry.leg_ca * unit_normal(pose.phi);
-        let d_phi_phi = -geometry.leg_ca * unit(pose.phi);
+        // L2 = |d|, d = A(φ) − B(θ1), B = D − L_DB·(cos ψ, sin ψ), ψ = θ1 + ∠BDE:
+        // ∂d/∂θ1 = −B′, ∂d/∂φ = A′, ∂²d/∂θ1² = −B″ = B − D, ∂²d/∂φ² = −(A − C).
+        let d_minus_b = geometry.point_d() - pose.b;
+        let d_theta = -perpendicular(&d_minus_b);
+        let d_theta_theta = -d_minus_b;
+        let d_phi = geometry.leg_ca * Vector2::new(-pose.along_leg.y, pose.along_leg.x);
+        let d_phi_phi = -geometry.leg_ca * pose.along_leg;
         let drop = lengths.y;
         let d = pose.a - pose.b;
         let g_theta = d.dot(&d_theta) / drop;
@@ -194,6 +194,12 @@ impl LengthMap {
     }
 }
 
+/// (v.y, −v.x): `v` turned by −90° (the derivative of L·(cos t, sin t) is L·(−sin t, cos t); of
+/// D − L·(cos t, sin t) it is this of L·(cos t, sin t)).
+fn perpendicular(v: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(v.y, -v.x)
+}
+
 /// Generalised gravity and wheel forces Q_g + Q_w on q = (θ1, φ) (N·m).
 pub fn generalized_forces(
     geometry: &LegGeometry,
@@ -202,10 +208,11 @@ pub fn generalized_forces(
     wheel_force: Vector2<f64>,
     gravity: Vector2<f64>,
 ) -> Vector2<f64> {
-    let (sin1, cos1) = pose.theta1.sin_cos();
-    // G_r = D − R_r·(cos θ1, sin θ1), G_l = C + R_l·(cos φ, sin φ).
-    let rotary_cg_rate = inertia.rotary_cg_from_d * Vector2::new(sin1, -cos1);
-    let leg_normal = unit_normal(pose.phi);
+    // G_r = D − R_r·(cos θ1, sin θ1), G_l = C + R_l·(cos φ, sin φ); the directions from the
+    // pose's points: (cos θ1, sin θ1) = (D − E)/L_DE.
+    let rotary_direction = (geometry.point_d() - pose.e) / geometry.rotary_arm_de;
+    let rotary_cg_rate = inertia.rotary_cg_from_d * perpendicular(&rotary_direction);
+    let leg_normal = Vector2::new(-pose.along_leg.y, pose.along_leg.x);
     Vector2::new(
         inertia.rotary_mass * gravity.dot(&rotary_cg_rate),
         inertia.leg_mass * inertia.leg_cg_from_c * gravity.dot(&leg_normal)

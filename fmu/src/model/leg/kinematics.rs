@@ -28,6 +28,8 @@ pub struct LegPose {
     pub a: Vector2<f64>,
     /// Wheel centre F.
     pub wheel: Vector2<f64>,
+    /// (cos φ, sin φ): the unit vector from C along the leg, through A to F.
+    pub along_leg: Vector2<f64>,
 }
 
 impl LegGeometry {
@@ -62,6 +64,7 @@ impl LegGeometry {
             b,
             a: c + ca * along_leg,
             wheel: c + self.leg_cf * along_leg,
+            along_leg,
         }
     }
 

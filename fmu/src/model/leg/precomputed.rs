@@ -104,6 +104,7 @@ impl LegKinematics {
             b,
             a: self.c + ca * along_leg,
             wheel: self.c + g.leg_cf * along_leg,
+            along_leg,
         };
         // §3: the same expressions as `LegGeometry::jacobian`.
         let dtheta1_dlift = lift_length / (od * de * sin_theta1);
@@ -161,6 +162,8 @@ mod tests {
                     (pose.a.y, fast_pose.a.y),
                     (pose.wheel.x, fast_pose.wheel.x),
                     (pose.wheel.y, fast_pose.wheel.y),
+                    (pose.along_leg.x, fast_pose.along_leg.x),
+                    (pose.along_leg.y, fast_pose.along_leg.y),
                     (jacobian.dtheta1_dlift, fast_jacobian.dtheta1_dlift),
                     (jacobian.dtheta2_ddrop, fast_jacobian.dtheta2_ddrop),
                     (jacobian.dgamma_dtheta1, fast_jacobian.dgamma_dtheta1),

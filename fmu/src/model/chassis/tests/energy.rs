@@ -19,11 +19,11 @@ fn energy_is_conserved_after_a_drop_onto_flat_ground() {
     let chassis = build(&parameters);
     let inputs = ChassisInputs::default();
     let mut state = settle(&chassis, &inputs);
-    state.joint_position.z += 0.05;
+    state.configuration.joint_position.z += 0.05;
     // A small pitch and roll disturbance so that every mode is excited.
-    state.rear_angular_velocity = nalgebra::Vector3::new(0.05, -0.08, 0.0);
-    state.joint_pitch_rate = 0.1;
-    state.joint_roll_rate = -0.05;
+    state.configuration.rear_angular_velocity = nalgebra::Vector3::new(0.05, -0.08, 0.0);
+    state.configuration.joint_pitch_rate = 0.1;
+    state.configuration.joint_roll_rate = -0.05;
     let energy = |s: &ChassisState| chassis.mechanical_energy(s, &inputs).unwrap_or(f64::NAN);
     let initial = energy(&state);
     let mut worst: f64 = 0.0;
@@ -62,7 +62,7 @@ fn damping_dissipates() {
     let rest = chassis
         .mechanical_energy(&state, &inputs)
         .unwrap_or(f64::NAN);
-    state.joint_position.z += 0.05;
+    state.configuration.joint_position.z += 0.05;
     let initial = chassis
         .mechanical_energy(&state, &inputs)
         .unwrap_or(f64::NAN);

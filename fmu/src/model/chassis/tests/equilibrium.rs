@@ -36,9 +36,9 @@ fn check(rolling_resistance: f64, tolerance: f64) {
     }
     if tolerance < 1e-3 {
         assert!(
-            (state.joint_position.z - 0.541797).abs() < 1e-6,
+            (state.configuration.joint_position.z - 0.541797).abs() < 1e-6,
             "{}",
-            state.joint_position.z
+            state.configuration.joint_position.z
         );
         // MODEL.md θR (nose up) = −rear pitch; ψ = −joint pitch.
         assert!(
@@ -67,7 +67,7 @@ fn check(rolling_resistance: f64, tolerance: f64) {
         }
     }
     assert!(out.joint_roll.abs() < 1e-12 && out.rear_frame.roll.abs() < 1e-12);
-    assert_eq!(state.joint_position.x, -0.80);
+    assert_eq!(state.configuration.joint_position.x, -0.80);
     assert!((out.speed - 0.42).abs() < 1e-12);
 }
 

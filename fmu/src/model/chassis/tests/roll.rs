@@ -60,7 +60,7 @@ fn left_only_obstacle_rolls_the_joint_and_transfers_load() {
     let (middle, rear) = middle_transfer.unwrap_or((0.0, 0.0));
     assert!(middle > 100.0 && rear > 100.0, "{middle_transfer:?}");
     assert!(
-        state.joint_position.x > parameters.obstacle.start_x,
+        state.configuration.joint_position.x > parameters.obstacle.start_x,
         "did not cross"
     );
 }

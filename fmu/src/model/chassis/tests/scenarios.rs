@@ -95,8 +95,8 @@ pub(super) fn run(parameters: &ChassisParameters, speed: f64, end: f64) -> Summa
             }
         }
     }
-    summary.final_x = state.joint_position.x;
-    summary.time = state.time;
+    summary.final_x = state.configuration.joint_position.x;
+    summary.time = state.configuration.time;
     summary
 }
 

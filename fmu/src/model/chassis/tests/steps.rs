@@ -11,7 +11,7 @@ fn a_step_that_leaves_validity_fails_and_keeps_the_state() {
     let inputs = ChassisInputs::driving(0.42);
     let mut state = settle(&chassis, &inputs);
     // Falling at 200 m/s: the wheels sink below the ground within one sub-step.
-    state.joint_velocity.z = -200.0;
+    state.configuration.joint_velocity.z = -200.0;
     let before = state;
     let error = chassis.step(&mut state, &inputs, 0.002);
     assert!(
@@ -27,8 +27,9 @@ fn a_step_that_leaves_validity_fails_and_keeps_the_state() {
     assert_eq!(state, before);
     // Upside down.
     let mut flipped = settle(&chassis, &inputs);
-    flipped.rear_orientation = nalgebra::UnitQuaternion::from_euler_angles(3.0, 0.0, 0.0);
-    flipped.joint_position.z = 2.0;
+    flipped.configuration.rear_orientation =
+        nalgebra::UnitQuaternion::from_euler_angles(3.0, 0.0, 0.0);
+    flipped.configuration.joint_position.z = 2.0;
     let before = flipped;
     assert!(chassis.step(&mut flipped, &inputs, 0.002).is_err());
     assert_eq!(flipped, before);
@@ -56,8 +57,8 @@ fn external_cylinders_stop_at_their_strokes_and_report_once() {
         assert!(!report.new_stops.lift[1] && !report.new_stops.drop[0]);
     }
     assert_eq!((lift_events, drop_events), (1, 1));
-    assert_eq!(state.cylinders[0].lift, 0.15);
-    assert_eq!(state.cylinders[2].drop, 0.48);
+    assert_eq!(state.configuration.cylinders[0].lift, 0.15);
+    assert_eq!(state.configuration.cylinders[2].drop, 0.48);
     assert!(state.stops.lift[0] && state.stops.drop[2]);
     // Hold the cylinders and let the chassis settle.
     inputs.cylinder_velocities = Default::default();
