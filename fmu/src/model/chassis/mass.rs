@@ -9,11 +9,12 @@
 //! from the 2×2 Schur complement D − Bᵀ·A⁻¹·B, the base accelerations by back-substitution.
 
 use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 
 use super::dynamics::Velocities;
 use super::kinematics::Frames;
 use super::model::Chassis;
-use crate::model::spatial::{Force, Motion};
+use crate::model::spatial::{Force, Motion, RigidBodyInertia};
 
 /// [c]×·[c]×ᵀ = |c|²·1 − c·cᵀ (the parallel-axis term per unit mass).
 fn parallel_axis(c: &Vector3<f64>) -> Matrix3<f64> {
@@ -68,6 +69,29 @@ fn cholesky3_solve(
     Vector3::new(x1, x2, x3)
 }
 
+/// The parts of M that depend on the parameters only (computed once by [`Chassis::new`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(crate) struct MassConstants {
+    /// Rotational inertia of each frame about J in its own coordinates (I_c + m·[c]×·[c]×ᵀ).
+    rear_about_joint: Matrix3<f64>,
+    front_about_joint: Matrix3<f64>,
+    /// The front frame's momentum for a unit roll rate (front coordinates; the roll axis is x).
+    roll_momentum: (Vector3<f64>, Vector3<f64>),
+}
+
+impl MassConstants {
+    pub(crate) fn new(rear: &RigidBodyInertia, front: &RigidBodyInertia) -> Self {
+        let about_joint =
+            |body: &RigidBodyInertia| body.inertia_at_com + parallel_axis(&body.com) * body.mass;
+        let roll = front.momentum(&Motion::new(Vector3::x(), Vector3::zeros()));
+        Self {
+            rear_about_joint: about_joint(rear),
+            front_about_joint: about_joint(front),
+            roll_momentum: (roll.moment, roll.force),
+        }
+    }
+}
+
 /// A factored composite rigid-body inertia about J.
 struct CompositeInertia {
     mass: f64,
@@ -111,10 +135,10 @@ impl Chassis {
         let front_centre = joint * front.com;
         let mass = rear.mass + front.mass;
         let centre = (rear.com * rear.mass + front_centre * front.mass) / mass;
-        let about_joint = rear.inertia_at_com
-            + parallel_axis(&rear.com) * rear.mass
-            + joint * front.inertia_at_com * joint.transpose()
-            + parallel_axis(&front_centre) * front.mass;
+        // The front frame's inertia about J turns with the joint: R·A_F·Rᵀ.
+        let constants = &self.mass_constants;
+        let about_joint =
+            constants.rear_about_joint + joint * constants.front_about_joint * joint.transpose();
         let factor = cholesky3(&(about_joint - parallel_axis(&centre) * mass))?;
         let composite = CompositeInertia {
             mass,
@@ -124,8 +148,9 @@ impl Chassis {
         };
         // Columns of B: front momenta of unit joint rates, rotated into rear coordinates.
         let axes = [frames.pitch_axis, Vector3::x()];
-        let columns = axes.map(|axis| {
-            let momentum = front.momentum(&Motion::new(axis, Vector3::zeros()));
+        let pitch = front.momentum(&Motion::new(frames.pitch_axis, Vector3::zeros()));
+        let (roll_moment, roll_force) = constants.roll_momentum;
+        let columns = [pitch, Force::new(roll_moment, roll_force)].map(|momentum| {
             (
                 Force::new(joint * momentum.moment, joint * momentum.force),
                 momentum.moment,

@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::mass::MassConstants;
 use super::parameters::{ChassisParameters, FrameParameters, ParameterError};
 use crate::model::leg::{LegJacobian, LegKinematics, LegPose};
 use crate::model::spatial::RigidBodyInertia;
@@ -62,6 +63,8 @@ pub struct Chassis {
     pub(crate) neutral_jacobian: LegJacobian,
     /// The leg mechanism's derived constants, for poses away from neutral.
     pub(crate) leg_kinematics: LegKinematics,
+    /// The constant parts of the mass matrix.
+    pub(crate) mass_constants: MassConstants,
     /// Relative-and-absolute tolerance of the step-size control (see `step`).
     pub(crate) tolerance: f64,
 }
@@ -110,10 +113,13 @@ impl Chassis {
         for (slot, leg) in design_wheel_x.iter_mut().skip(2).zip(&legs) {
             *slot = initial_joint_x + leg.to_frame(&neutral.wheel).x;
         }
+        let rear_inertia = inertia(&p.rear_frame);
+        let front_inertia = inertia(&p.front_frame);
         Ok(Self {
             parameters: *parameters,
-            rear_inertia: inertia(&p.rear_frame),
-            front_inertia: inertia(&p.front_frame),
+            mass_constants: MassConstants::new(&rear_inertia, &front_inertia),
+            rear_inertia,
+            front_inertia,
             front_wheels,
             legs,
             terrain,

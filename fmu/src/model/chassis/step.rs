@@ -330,6 +330,8 @@ impl Chassis {
                     if lengths_from_state && next.cylinders != integrated {
                         derivative = self.derivative(&next, yaw_rate, inputs, work)?;
                     }
+                    // No growth right after a rejection (Hairer, Nørsett & Wanner I, II.4).
+                    let growth = if rejected.is_some() { 1.0 } else { MAX_GROWTH };
                     rejected = None;
                     start_gaps = work.gaps;
                     relocations = 0;
@@ -338,7 +340,7 @@ impl Chassis {
                     stops = flags;
                     current = next;
                     first = derivative;
-                    h = this * (SAFETY * error.max(1e-12).powf(ERROR_EXPONENT)).min(MAX_GROWTH);
+                    h = this * (SAFETY * error.max(1e-12).powf(ERROR_EXPONENT)).min(growth);
                     if last {
                         break;
                     }
