@@ -17,8 +17,17 @@ pub(super) fn flat() -> Obstacle {
     }
 }
 
+/// The chassis for `parameters`; `CHASSIS_STUDY_TOLERANCE` replaces the step-size control's
+/// tolerance (the convergence and energy studies of docs/chassis-model.md vary it).
 pub(super) fn build(parameters: &ChassisParameters) -> Chassis {
-    Chassis::new(parameters).unwrap_or_else(|e| panic!("{e}"))
+    let mut chassis = Chassis::new(parameters).unwrap_or_else(|e| panic!("{e}"));
+    if let Some(tolerance) = std::env::var("CHASSIS_STUDY_TOLERANCE")
+        .ok()
+        .and_then(|s| s.parse().ok())
+    {
+        chassis.tolerance = tolerance;
+    }
+    chassis
 }
 
 pub(super) fn settle(chassis: &Chassis, inputs: &ChassisInputs) -> ChassisState {

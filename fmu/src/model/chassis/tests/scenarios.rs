@@ -45,14 +45,7 @@ pub(super) fn scenario(speed: f64, mode: LegMode, height: f64, max_step: f64) ->
 }
 
 pub(super) fn run(parameters: &ChassisParameters, speed: f64, end: f64) -> Summary {
-    let mut chassis = build(parameters);
-    // The convergence study varies the step-size control's tolerance too.
-    if let Some(tolerance) = std::env::var("CHASSIS_STUDY_TOLERANCE")
-        .ok()
-        .and_then(|s| s.parse().ok())
-    {
-        chassis.tolerance = tolerance;
-    }
+    let chassis = build(parameters);
     let inputs = ChassisInputs::driving(speed);
     let mut state = settle(&chassis, &inputs);
     let first = outputs(&chassis, &state, &inputs);
