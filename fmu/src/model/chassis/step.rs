@@ -1,7 +1,7 @@
 //! Time integration: embedded explicit Runge–Kutta sub-steps with step-size control inside each
 //! `step`, quaternion renormalized at every stage, cylinder lengths clamped to their strokes
 //! after every sub-step (hard stops). A step that leaves the model's validity fails and leaves
-//! the state untouched. See docs/chassis-model.md (integrator and convergence study).
+//! the configuration untouched. See docs/chassis-model.md (integrator and convergence study).
 
 use super::dynamics::Evaluation;
 use super::legs::first_schedule_boundary;
@@ -164,7 +164,8 @@ impl Chassis {
     /// accepted when its error estimate is within the tolerance, otherwise retried shorter
     /// (down to `solver.maxStep`/1024, accepted whatever its error). A sub-step that leaves the
     /// model's validity is retried shorter as well; at the shortest sub-step the step fails.
-    /// On error `state` is unchanged.
+    /// On error `state` is unchanged but for its derivative cache, which is dropped (it is only
+    /// ever used after checking that it belongs to the state).
     pub fn step(
         &self,
         state: &mut ChassisState,
