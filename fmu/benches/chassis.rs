@@ -227,6 +227,6 @@ fn summary() {
 }
 
 fn main() {
-    // `cargo bench` passes `--bench`; filters are not needed for five workloads.
+    // Arguments are ignored (cargo passes `--bench`; five workloads need no filter).
     summary();
 }

@@ -11,7 +11,9 @@
 use serde::{de::DeserializeOwned, Serialize};
 
 const MAGIC: [u8; 8] = *b"FCLWFMU\0";
-const FORMAT_VERSION: u32 = 1;
+/// 2 since session 3: `LegPose` gained `along_leg` and `Chassis` its mass constants, so version-1
+/// payloads would decode at the wrong positions.
+const FORMAT_VERSION: u32 = 2;
 
 /// FNV-1a, 64 bit: a cheap checksum against accidental corruption (not against tampering).
 fn checksum(bytes: &[u8]) -> u64 {

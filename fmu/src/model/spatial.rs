@@ -16,7 +16,7 @@ pub struct Motion {
 }
 
 /// A spatial force vector (moment about the frame origin, resultant force).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Force {
     pub moment: Vector3<f64>,
     pub force: Vector3<f64>,

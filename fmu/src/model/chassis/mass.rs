@@ -76,18 +76,18 @@ pub(crate) struct MassConstants {
     rear_about_joint: Matrix3<f64>,
     front_about_joint: Matrix3<f64>,
     /// The front frame's momentum for a unit roll rate (front coordinates; the roll axis is x).
-    roll_momentum: (Vector3<f64>, Vector3<f64>),
+    roll_momentum: Force,
 }
 
 impl MassConstants {
+    /// The constants of the rear and front frames' inertias.
     pub(crate) fn new(rear: &RigidBodyInertia, front: &RigidBodyInertia) -> Self {
         let about_joint =
             |body: &RigidBodyInertia| body.inertia_at_com + parallel_axis(&body.com) * body.mass;
-        let roll = front.momentum(&Motion::new(Vector3::x(), Vector3::zeros()));
         Self {
             rear_about_joint: about_joint(rear),
             front_about_joint: about_joint(front),
-            roll_momentum: (roll.moment, roll.force),
+            roll_momentum: front.momentum(&Motion::new(Vector3::x(), Vector3::zeros())),
         }
     }
 }
@@ -149,8 +149,7 @@ impl Chassis {
         // Columns of B: front momenta of unit joint rates, rotated into rear coordinates.
         let axes = [frames.pitch_axis, Vector3::x()];
         let pitch = front.momentum(&Motion::new(frames.pitch_axis, Vector3::zeros()));
-        let (roll_moment, roll_force) = constants.roll_momentum;
-        let columns = [pitch, Force::new(roll_moment, roll_force)].map(|momentum| {
+        let columns = [pitch, constants.roll_momentum].map(|momentum| {
             (
                 Force::new(joint * momentum.moment, joint * momentum.force),
                 momentum.moment,

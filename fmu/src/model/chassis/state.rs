@@ -60,7 +60,8 @@ pub(crate) struct DerivativeCache {
 }
 
 impl DerivativeCache {
-    /// A cache that matches nothing yet (its yaw rate is NaN), around a blank evaluation.
+    /// A cache that matches nothing yet (its yaw rate is NaN), around a blank evaluation; the
+    /// configuration and inputs are placeholders until the first step that succeeds.
     pub fn unset(chassis: &Chassis, configuration: &Configuration, inputs: &ChassisInputs) -> Self {
         Self {
             configuration: *configuration,

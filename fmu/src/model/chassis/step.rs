@@ -19,7 +19,7 @@ use crate::model::terrain::SEGMENTS;
 // fifth stage (first same as last: k₅ is the next sub-step's k₁). The error estimate is
 // y₁ − ŷ₁ = h/6·(k₄ − k₅), written out in `attempt`.
 
-/// 1/(q + 1) for the order q = 3 of the embedded formula.
+/// −1/(q + 1) for the order q = 3 of the embedded formula.
 const ERROR_EXPONENT: f64 = -0.25;
 
 /// Local error tolerance per component, relative to 1 + |y| (SI units).
@@ -73,8 +73,9 @@ pub struct StepReport {
     /// Cylinders that reached a stroke stop during this step (they were not on it before), so
     /// that a caller can warn once per event.
     pub new_stops: StopFlags,
-    /// Sub-steps taken, and attempts rejected by the step-size control (each cost as many model
-    /// evaluations as the method has stages).
+    /// Sub-steps taken, and attempts not taken (rejected by the error estimate, retried to end
+    /// at an event, or outside the model's validity); each attempt costs four evaluations
+    /// (k₂…k₅).
     pub substeps: u32,
     pub rejected: u32,
 }
@@ -164,8 +165,9 @@ impl Chassis {
     /// accepted when its error estimate is within the tolerance, otherwise retried shorter
     /// (down to `solver.maxStep`/1024, accepted whatever its error). A sub-step that leaves the
     /// model's validity is retried shorter as well; at the shortest sub-step the step fails.
-    /// On error `state` is unchanged but for its derivative cache, which is dropped (it is only
-    /// ever used after checking that it belongs to the state).
+    /// On error the configuration, the stops and the proposed sub-step are unchanged; the
+    /// derivative cache is dropped (its evaluation was overwritten in place while its key still
+    /// names the start state, so it would match a state it no longer describes).
     pub fn step(
         &self,
         state: &mut ChassisState,
@@ -203,7 +205,7 @@ impl Chassis {
             suggested_step: state.suggested_step,
         };
         // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
-        // poses seed the pose cache. A failed step drops the cache with the state unchanged.
+        // poses seed the pose cache. A failed step drops the cache (see above).
         let cache = state
             .cache
             .get_or_insert_with(|| DerivativeCache::unset(self, &start.configuration, inputs));
@@ -331,7 +333,8 @@ impl Chassis {
                     if lengths_from_state && next.cylinders != integrated {
                         derivative = self.derivative(&next, yaw_rate, inputs, work)?;
                     }
-                    // No growth right after a rejection (Hairer, Nørsett & Wanner I, II.4).
+                    // No growth right after a rejection by the error estimate (Hairer, Nørsett &
+                    // Wanner I, §II.4); event retries and validity retries do not count.
                     let growth = if rejected.is_some() { 1.0 } else { MAX_GROWTH };
                     rejected = None;
                     start_gaps = work.gaps;

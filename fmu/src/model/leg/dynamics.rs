@@ -136,7 +136,7 @@ impl LengthMap {
         // The directions come from the pose's points, not from its angles (no trigonometry).
         // L1 = |E|, E = D − L_DE·(cos θ1, sin θ1): E′ = L_DE·(sin θ1, −cos θ1), E″ = D − E.
         let d_minus_e = geometry.point_d() - pose.e;
-        let e1 = perpendicular(&d_minus_e);
+        let e1 = turned_clockwise(&d_minus_e);
         let e2 = d_minus_e;
         let lift = lengths.x;
         let dlift = pose.e.dot(&e1) / lift;
@@ -144,9 +144,9 @@ impl LengthMap {
         // L2 = |d|, d = A(φ) − B(θ1), B = D − L_DB·(cos ψ, sin ψ), ψ = θ1 + ∠BDE:
         // ∂d/∂θ1 = −B′, ∂d/∂φ = A′, ∂²d/∂θ1² = −B″ = B − D, ∂²d/∂φ² = −(A − C).
         let d_minus_b = geometry.point_d() - pose.b;
-        let d_theta = -perpendicular(&d_minus_b);
+        let d_theta = -turned_clockwise(&d_minus_b);
         let d_theta_theta = -d_minus_b;
-        let d_phi = geometry.leg_ca * Vector2::new(-pose.along_leg.y, pose.along_leg.x);
+        let d_phi = geometry.leg_ca * leg_normal(pose);
         let d_phi_phi = -geometry.leg_ca * pose.along_leg;
         let drop = lengths.y;
         let d = pose.a - pose.b;
@@ -194,10 +194,15 @@ impl LengthMap {
     }
 }
 
-/// (v.y, −v.x): `v` turned by −90° (the derivative of L·(cos t, sin t) is L·(−sin t, cos t); of
-/// D − L·(cos t, sin t) it is this of L·(cos t, sin t)).
-fn perpendicular(v: &Vector2<f64>) -> Vector2<f64> {
+/// (v.y, −v.x): `v` turned clockwise by 90°. For a point D − L·(cos t, sin t) on a circle about
+/// D, d/dt = L·(sin t, −cos t) = `turned_clockwise`(L·(cos t, sin t)).
+fn turned_clockwise(v: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(v.y, -v.x)
+}
+
+/// (−sin φ, cos φ): the leg's direction turned counter-clockwise, d/dφ of (cos φ, sin φ).
+fn leg_normal(pose: &LegPose) -> Vector2<f64> {
+    Vector2::new(-pose.along_leg.y, pose.along_leg.x)
 }
 
 /// Generalised gravity and wheel forces Q_g + Q_w on q = (θ1, φ) (N·m).
@@ -210,13 +215,13 @@ pub fn generalized_forces(
 ) -> Vector2<f64> {
     // G_r = D − R_r·(cos θ1, sin θ1), G_l = C + R_l·(cos φ, sin φ); the directions from the
     // pose's points: (cos θ1, sin θ1) = (D − E)/L_DE.
-    let rotary_direction = (geometry.point_d() - pose.e) / geometry.rotary_arm_de;
-    let rotary_cg_rate = inertia.rotary_cg_from_d * perpendicular(&rotary_direction);
-    let leg_normal = Vector2::new(-pose.along_leg.y, pose.along_leg.x);
+    let from_e_toward_d = (geometry.point_d() - pose.e) / geometry.rotary_arm_de;
+    let rotary_cg_rate = inertia.rotary_cg_from_d * turned_clockwise(&from_e_toward_d);
+    let normal = leg_normal(pose);
     Vector2::new(
         inertia.rotary_mass * gravity.dot(&rotary_cg_rate),
-        inertia.leg_mass * inertia.leg_cg_from_c * gravity.dot(&leg_normal)
-            + geometry.leg_cf * wheel_force.dot(&leg_normal),
+        inertia.leg_mass * inertia.leg_cg_from_c * gravity.dot(&normal)
+            + geometry.leg_cf * wheel_force.dot(&normal),
     )
 }
 

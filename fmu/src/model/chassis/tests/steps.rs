@@ -2,14 +2,20 @@
 
 use super::*;
 
-#[test]
-fn a_step_that_leaves_validity_fails_and_keeps_the_state() {
+/// The default chassis at rest on flat ground, driving at 0.42 m/s.
+fn driving_on_flat() -> (Chassis, ChassisInputs, ChassisState) {
     let chassis = build(&ChassisParameters {
         obstacle: flat(),
         ..ChassisParameters::default()
     });
     let inputs = ChassisInputs::driving(0.42);
-    let mut state = settle(&chassis, &inputs);
+    let state = settle(&chassis, &inputs);
+    (chassis, inputs, state)
+}
+
+#[test]
+fn a_step_that_leaves_validity_fails_and_keeps_the_state() {
+    let (chassis, inputs, mut state) = driving_on_flat();
     // Falling at 200 m/s: the wheels sink below the ground within one sub-step.
     state.configuration.joint_velocity.z = -200.0;
     let before = state;
@@ -33,6 +39,38 @@ fn a_step_that_leaves_validity_fails_and_keeps_the_state() {
     let before = flipped;
     assert!(chassis.step(&mut flipped, &inputs, 0.002).is_err());
     assert_eq!(flipped, before);
+}
+
+#[test]
+fn a_failed_step_after_a_good_one_keeps_the_state_and_drops_its_cache() {
+    let (chassis, inputs, mut state) = driving_on_flat();
+    chassis
+        .step(&mut state, &inputs, 0.0075)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        state.cache.is_some(),
+        "a good step leaves its derivative cached"
+    );
+    // The same inputs but a shifted configuration, so the cache no longer matches; then a step
+    // that fails (falling at 200 m/s) from there.
+    state.configuration.joint_velocity.z = -200.0;
+    let before = state;
+    assert!(chassis.step(&mut state, &inputs, 0.002).is_err());
+    assert_eq!(state.configuration, before.configuration);
+    assert_eq!(state.stops, before.stops);
+    assert_eq!(state.suggested_step, before.suggested_step);
+    assert!(state.cache.is_none());
+    // And the model still steps from a valid state afterwards, as it did before.
+    let mut again = settle(&chassis, &inputs);
+    let mut reference = again;
+    chassis
+        .step(&mut reference, &inputs, 0.0075)
+        .unwrap_or_else(|e| panic!("{e}"));
+    again.cache = None;
+    chassis
+        .step(&mut again, &inputs, 0.0075)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(again.configuration, reference.configuration);
 }
 
 #[test]
