@@ -434,6 +434,14 @@ impl<M: FmuModel> Driver<M> {
             .map_or(0, |s| s.log.messages().len())
     }
 
+    /// What the oracle notes before a call on instance `index`.
+    fn note(&self, index: usize) -> Before {
+        Before {
+            shadow: self.shadow(index),
+            logged: self.logged(index),
+        }
+    }
+
     fn shadow(&self, index: usize) -> Shadow {
         self.slots[index]
             .as_ref()
@@ -460,20 +468,10 @@ impl<M: FmuModel> Driver<M> {
         invoke: impl FnOnce(fmi2Component) -> fmi2Status,
         next: impl FnOnce(Shadow) -> Shadow,
     ) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
+        let before = noted.shadow;
         let status = invoke(self.component(index));
-        if self.check(
-            index,
-            call,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            false,
-            must_succeed,
-        ) {
+        if self.check(index, call, noted, status, false, must_succeed) {
             self.set_shadow(index, next(before));
         }
     }
@@ -505,8 +503,8 @@ impl<M: FmuModel> Driver<M> {
         }
         let index = live[bytes.below(live.len())];
         let c = self.component(index);
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
+        let before = noted.shadow;
         // SAFETY (every call below): `c` is a live instance of this driver; every other pointer
         // is NULL or valid for the counts passed.
         match op {
@@ -535,10 +533,7 @@ impl<M: FmuModel> Driver<M> {
                 if self.check(
                     index,
                     Call::SetupExperiment,
-                    Before {
-                        shadow: before,
-                        logged,
-                    },
+                    noted,
                     status,
                     invalid,
                     !invalid,
@@ -617,8 +612,8 @@ impl<M: FmuModel> Driver<M> {
     /// The next ordinary call for the instance's state (so that random inputs get deep):
     /// enter and exit initialization, step, or reset out of a final state.
     fn progress(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
+        let before = noted.shadow;
         let c = self.component(index);
         // SAFETY (every call below): a live instance of this driver.
         match before.state {
@@ -651,17 +646,7 @@ impl<M: FmuModel> Driver<M> {
                     [1e-3_f64, 0.01, 0.1, 0.25][bytes.below(4)].min(self.limits.longest_step);
                 let past_stop = before.stop.is_some_and(|stop| before.time + step > stop);
                 let status = unsafe { capi::do_step::<M>(c, before.time, step, 0) };
-                if self.check(
-                    index,
-                    Call::DoStep,
-                    Before {
-                        shadow: before,
-                        logged,
-                    },
-                    status,
-                    past_stop,
-                    false,
-                ) {
+                if self.check(index, Call::DoStep, noted, status, past_stop, false) {
                     let (state, time) = if status == fmi2Status::Discard {
                         (State::StepFailed, before.time)
                     } else {
@@ -805,8 +790,8 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn do_step(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
+        let before = noted.shadow;
         let time = if bytes.u8() < 230 {
             before.time
         } else {
@@ -827,17 +812,7 @@ impl<M: FmuModel> Driver<M> {
         let status = unsafe {
             capi::do_step::<M>(self.component(index), time, step, i32::from(bytes.flag()))
         };
-        if self.check(
-            index,
-            Call::DoStep,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            invalid,
-            false,
-        ) {
+        if self.check(index, Call::DoStep, noted, status, invalid, false) {
             let state = if status == fmi2Status::Discard {
                 State::StepFailed
             } else {
@@ -868,8 +843,7 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn get_values(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         let c = self.component(index);
         let kind = [Kind::Real, Kind::Integer, Kind::Boolean, Kind::String][bytes.below(4)];
         let (vrs, null_vr, null_values) = self.references(bytes);
@@ -901,18 +875,7 @@ impl<M: FmuModel> Driver<M> {
                 ),
             }
         };
-        if self.check(
-            index,
-            call,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            must_fail,
-            true,
-        ) && kind == Kind::Real
-        {
+        if self.check(index, call, noted, status, must_fail, true) && kind == Kind::Real {
             for (vr, value) in vrs.iter().zip(&reals) {
                 assert!(
                     value.is_finite(),
@@ -930,8 +893,7 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn set_values(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         let c = self.component(index);
         let kind = [
             Kind::Real,
@@ -977,22 +939,12 @@ impl<M: FmuModel> Driver<M> {
                 ),
             }
         };
-        self.check(
-            index,
-            call,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            must_fail,
-            false,
-        );
+        self.check(index, call, noted, status, must_fail, false);
     }
 
     fn get_state(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
+        let before = noted.shadow;
         let reuse = bytes.flag() && !self.states.is_empty();
         let slot = if reuse {
             bytes.below(self.states.len())
@@ -1008,17 +960,7 @@ impl<M: FmuModel> Driver<M> {
         let pointer: *mut fmi2FMUstate = if null_target { null_mut() } else { &mut target };
         // SAFETY: NULL or a valid pointer to NULL or one of this driver's states.
         let status = unsafe { capi::get_fmu_state::<M>(self.component(index), pointer) };
-        if self.check(
-            index,
-            Call::GetFmuState,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            null_target,
-            true,
-        ) {
+        if self.check(index, Call::GetFmuState, noted, status, null_target, true) {
             if reuse {
                 assert_eq!(
                     target, self.states[slot].0,
@@ -1033,8 +975,7 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn set_state(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         let choice =
             (!self.states.is_empty() && !bytes.flag()).then(|| bytes.below(self.states.len()));
         let (state, saved) = choice.map_or((null_mut(), Shadow::new()), |i| self.states[i]);
@@ -1043,10 +984,7 @@ impl<M: FmuModel> Driver<M> {
         if self.check(
             index,
             Call::SetFmuState,
-            Before {
-                shadow: before,
-                logged,
-            },
+            noted,
             status,
             choice.is_none(),
             true,
@@ -1056,41 +994,20 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn free_state(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         if self.states.is_empty() || bytes.flag() {
             let mut null_state: fmi2FMUstate = null_mut();
             // SAFETY: a pointer to NULL: ignored.
             let status =
                 unsafe { capi::free_fmu_state::<M>(self.component(index), &mut null_state) };
-            self.check(
-                index,
-                Call::FreeFmuState,
-                Before {
-                    shadow: before,
-                    logged,
-                },
-                status,
-                false,
-                true,
-            );
+            self.check(index, Call::FreeFmuState, noted, status, false, true);
             return;
         }
         let slot = bytes.below(self.states.len());
         let mut target = self.states[slot].0;
         // SAFETY: one of this driver's live states.
         let status = unsafe { capi::free_fmu_state::<M>(self.component(index), &mut target) };
-        if self.check(
-            index,
-            Call::FreeFmuState,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            false,
-            true,
-        ) {
+        if self.check(index, Call::FreeFmuState, noted, status, false, true) {
             assert!(target.is_null(), "fmi2FreeFMUstate left the pointer set");
             self.states.swap_remove(slot);
         }
@@ -1104,7 +1021,10 @@ impl<M: FmuModel> Driver<M> {
         let slot = bytes.below(self.states.len());
         let (state, saved) = self.states[slot];
         let c = self.component(index);
-        let logged = self.logged(index);
+        let noted = Before {
+            shadow: before,
+            logged: self.logged(index),
+        };
         let mut size = 0usize;
         let null_size = bytes.u8() == 3;
         let size_ptr: *mut usize = if null_size { null_mut() } else { &mut size };
@@ -1113,10 +1033,7 @@ impl<M: FmuModel> Driver<M> {
         if !self.check(
             index,
             Call::SerializedFmuStateSize,
-            Before {
-                shadow: before,
-                logged,
-            },
+            noted,
             status,
             null_size,
             true,
@@ -1130,22 +1047,11 @@ impl<M: FmuModel> Driver<M> {
             size + bytes.below(3)
         };
         let mut buffer = vec![0u8; length];
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         // SAFETY: `buffer` holds `length` bytes.
         let status =
             unsafe { capi::serialize_fmu_state::<M>(c, state, buffer.as_mut_ptr().cast(), length) };
-        if self.check(
-            index,
-            Call::SerializeFmuState,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            short,
-            true,
-        ) {
+        if self.check(index, Call::SerializeFmuState, noted, status, short, true) {
             buffer.truncate(size);
             if self.serialized.len() < 4 {
                 self.serialized.push((buffer, saved));
@@ -1157,8 +1063,7 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn deserialize(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         let (mut data, saved) = if self.serialized.is_empty() || bytes.u8() == 0 {
             (
                 (0..bytes.below(64)).map(|_| bytes.u8()).collect(),
@@ -1198,10 +1103,7 @@ impl<M: FmuModel> Driver<M> {
         if self.check(
             index,
             Call::DeSerializeFmuState,
-            Before {
-                shadow: before,
-                logged,
-            },
+            noted,
             status,
             must_fail,
             known,
@@ -1217,8 +1119,7 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn debug_logging(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         let known = [
             c"logEvents",
             c"logStatusWarning",
@@ -1246,18 +1147,7 @@ impl<M: FmuModel> Driver<M> {
                 categories.as_ptr(),
             )
         };
-        if self.check(
-            index,
-            Call::SetDebugLogging,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            false,
-            true,
-        ) && unknown
-        {
+        if self.check(index, Call::SetDebugLogging, noted, status, false, true) && unknown {
             assert_eq!(
                 status,
                 fmi2Status::Warning,
@@ -1267,8 +1157,7 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn status_getter(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         let c = self.component(index);
         let kind = match bytes.below(6) {
             4 => i32::from(bytes.u8() as i8),
@@ -1310,17 +1199,7 @@ impl<M: FmuModel> Driver<M> {
             }
         };
         let valid_kind = (0..=3).contains(&kind);
-        if self.check(
-            index,
-            call,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            !valid_kind,
-            false,
-        ) {
+        if self.check(index, call, noted, status, !valid_kind, false) {
             let expected = if provided {
                 fmi2Status::OK
             } else {
@@ -1334,8 +1213,7 @@ impl<M: FmuModel> Driver<M> {
     }
 
     fn not_provided(&mut self, index: usize, bytes: &mut Bytes) {
-        let before = self.shadow(index);
-        let logged = self.logged(index);
+        let noted = self.note(index);
         let call = [
             Call::GetDirectionalDerivative,
             Call::SetRealInputDerivatives,
@@ -1345,17 +1223,7 @@ impl<M: FmuModel> Driver<M> {
         // SAFETY: a live instance.
         let status =
             unsafe { capi::not_provided::<M>(self.component(index), call, "not provided") };
-        self.check(
-            index,
-            call,
-            Before {
-                shadow: before,
-                logged,
-            },
-            status,
-            true,
-            false,
-        );
+        self.check(index, call, noted, status, true, false);
     }
 
     /// Free every state (through a fresh instance, legal everywhere but Fatal) and instance.
