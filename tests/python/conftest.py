@@ -1,4 +1,4 @@
-"""Shared fixtures of the fmpy tests: where the built FMUs and the shared test vectors are."""
+"""Shared fixtures of the fmpy tests: where the built FMUs and the test vectors are."""
 
 import json
 import os
@@ -20,11 +20,8 @@ def fmu_dir() -> Path:
     return base / "fmu"
 
 
-def shared_dir() -> Path:
-    """../shared next to the repository (MODEL.md, test_vectors.json), or $FMU_SHARED_DIR."""
-    if os.environ.get("FMU_SHARED_DIR"):
-        return Path(os.environ["FMU_SHARED_DIR"])
-    return REPOSITORY.parent / "shared"
+# The repository's one copy of MODEL.md §10's oracles (spec/README.md).
+TEST_VECTORS = REPOSITORY / "spec" / "test_vectors.json"
 
 
 def all_fmus() -> list:
@@ -41,7 +38,6 @@ def luffing_wheel_leg() -> str:
 
 @pytest.fixture(scope="session")
 def test_vectors() -> list:
-    path = shared_dir() / "test_vectors.json"
-    if not path.is_file():
-        pytest.fail(f"{path} does not exist (the shared folder must sit next to the repository)")
-    return json.loads(path.read_text())
+    if not TEST_VECTORS.is_file():
+        pytest.fail(f"{TEST_VECTORS} does not exist (it is part of the repository: spec/)")
+    return json.loads(TEST_VECTORS.read_text())

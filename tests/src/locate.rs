@@ -1,4 +1,4 @@
-//! Where the built FMUs and the shared test data are.
+//! Where the built FMUs are (the test vectors are compiled in: `oracle`).
 
 use std::path::{Path, PathBuf};
 
@@ -39,16 +39,4 @@ pub fn fmu_tree(model_identifier: &str) -> Result<PathBuf, String> {
             dir.join("modelDescription.xml").display()
         ))
     }
-}
-
-/// `../shared` next to the repository (the model spec and its test vectors), or
-/// `$FMU_SHARED_DIR`.
-pub fn shared_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("FMU_SHARED_DIR") {
-        return PathBuf::from(dir);
-    }
-    workspace_root()
-        .parent()
-        .map(|p| p.join("shared"))
-        .unwrap_or_else(|| PathBuf::from("../shared"))
 }

@@ -1,9 +1,7 @@
-//! The oracles of MODEL.md §10 from `../shared/test_vectors.json` (mm, degrees, N), converted to
-//! the FMU's SI units on request.
+//! The oracles of MODEL.md §10 from `spec/test_vectors.json` (mm, degrees, N), converted to the
+//! FMU's SI units on request.
 
 use std::collections::BTreeMap;
-
-use crate::locate;
 
 /// One test vector: a pose (L1, L2) in mm and the quantities computed for it.
 #[derive(Debug, Clone)]
@@ -29,18 +27,14 @@ impl TestVector {
     }
 }
 
+/// The repository's one copy of the vectors (spec/README.md), compiled in: the tests read no
+/// file at run time, so they pass wherever the test binary runs.
+const VECTORS: &str = include_str!("../../spec/test_vectors.json");
+
 /// All vectors of the file.
 pub fn test_vectors() -> Vec<TestVector> {
-    let path = locate::shared_dir().join("test_vectors.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
-        panic!(
-            "cannot read {} ({e}); the shared folder must sit next to the repository \
-             (or set FMU_SHARED_DIR)",
-            path.display()
-        )
-    });
-    let json: serde_json::Value = serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()));
+    let json: serde_json::Value = serde_json::from_str(VECTORS)
+        .unwrap_or_else(|e| panic!("spec/test_vectors.json is not JSON: {e}"));
     let list = json.as_array().expect("test_vectors.json holds a list");
     list.iter()
         .map(|entry| {

@@ -823,7 +823,7 @@ mod tests {
 
     #[test]
     fn outputs_match_the_oracles_of_section_10() {
-        let vectors: Value = serde_json::from_str(include_str!("../model/leg/test_vectors.json"))
+        let vectors: Value = serde_json::from_str(include_str!("../../../spec/test_vectors.json"))
             .unwrap_or(Value::Null);
         let vectors = vectors.as_array().cloned().unwrap_or_default();
         assert_eq!(vectors.len(), 10);

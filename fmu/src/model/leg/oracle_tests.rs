@@ -1,6 +1,6 @@
-//! The unit-test oracles of MODEL.md §10.1–10.4: every vector of `test_vectors.json` (a copy of
-//! ../shared/test_vectors.json, in mm and degrees) to 1e-12 absolute + 1e-9 relative, and the
-//! printed §10.4 tables to half their last digit.
+//! The unit-test oracles of MODEL.md §10.1–10.4: every vector of `spec/test_vectors.json` (in mm
+//! and degrees) to 1e-12 absolute + 1e-9 relative, and the printed §10.4 tables to half their
+//! last digit.
 
 use nalgebra::Vector2;
 use serde_json::Value;
@@ -8,7 +8,9 @@ use serde_json::Value;
 use super::dynamics::{cylinder_forces, LegInertia};
 use super::geometry::LegGeometry;
 
-const VECTORS: &str = include_str!("test_vectors.json");
+/// The repository's one copy of the vectors (spec/README.md), compiled in so that the tests
+/// read no file at run time.
+const VECTORS: &str = include_str!("../../../../spec/test_vectors.json");
 
 /// Vertical wheel load of §10.3 (1/6 of the vehicle weight), N.
 const WHEEL_LOAD: f64 = 1815.0;
