@@ -8,8 +8,11 @@ use std::time::Duration;
 
 use crate::metrics::Metrics;
 use crate::reproduce::Run;
-use crate::scenarios::Legs;
-use crate::simulate::Fmu;
+use crate::scenarios::{Legs, OUTPUT_INTERVAL};
+use modeldescription::schema::VariableType;
+use modeldescription::FmiModelDescription;
+
+use crate::simulate::{Fmu, StartValue};
 
 /// One row of MODEL.md §11 (pitch-plane Python prototype, RK45 with 1 ms maximum step).
 #[derive(Debug, Clone, Copy)]
@@ -601,8 +604,107 @@ fn degrees(runs: &[Run], id: &str) -> String {
     value(runs, id, |m| format!("{:.2}°", m.peak_joint_pitch))
 }
 
+/// The name of the chassis parameter whose description says how the FMU integrates.
+const MAX_STEP: &str = "solver.maxStep";
+
+/// How the FMU that ran integrated, in its own words: the description of `solver.maxStep` in its
+/// model description (the chassis writes the integrator's description there, see
+/// `forestry_chassis::MAX_STEP_DESCRIPTION`) and the maximum sub-step the runs used, against
+/// their communication step. Read from the FMU, not written here, so it cannot go stale.
+fn integration(description: &FmiModelDescription, runs: &[Run]) -> String {
+    let scenario_values: Vec<StartValue> = runs
+        .iter()
+        .filter_map(|run| {
+            run.scenario
+                .start_values
+                .iter()
+                .find(|(name, _)| name == MAX_STEP)
+                .map(|(_, value)| value.clone())
+        })
+        .collect();
+    integration_sentence(description, &scenario_values)
+}
+
+/// [`integration`] for the values of `solver.maxStep` the scenarios set (none: its start value).
+fn integration_sentence(description: &FmiModelDescription, set_by_runs: &[StartValue]) -> String {
+    let variable = description
+        .model_variables
+        .variables
+        .iter()
+        .find(|v| v.name == MAX_STEP);
+    let Some(description) = variable.and_then(|v| v.description.clone()) else {
+        return format!(
+            "(The FMU's model description has no {MAX_STEP} to say how it integrates.)"
+        );
+    };
+    let default = variable.and_then(|v| match &v.ty {
+        VariableType::Real(real) => real.start,
+        _ => None,
+    });
+    let (prefix, suffix) = fmu::fmus::forestry_chassis::MAX_STEP_DESCRIPTION;
+    let method = description
+        .strip_prefix(prefix)
+        .and_then(|d| d.strip_suffix(suffix))
+        .map_or_else(
+            || format!("what its model description says of `{MAX_STEP}`: \"{description}\""),
+            str::to_owned,
+        );
+    let steps = match (default, set_by_runs.is_empty()) {
+        (Some(max_step), true) => {
+            let per_step = (OUTPUT_INTERVAL / max_step - 1e-9).ceil().max(1.0);
+            format!(
+                "`{MAX_STEP}` = {:.3} ms in every run (its default; no scenario sets it), so while nothing happens \
+                 it takes {} sub-step{} per {:.1} ms communication step, more only where the error control \
+                 or an event asks for them",
+                max_step * 1e3,
+                per_step,
+                if per_step > 1.0 { "s" } else { "" },
+                OUTPUT_INTERVAL * 1e3
+            )
+        }
+        (_, false) => format!(
+            "`{MAX_STEP}` as the scenarios set it ({} ms)",
+            set_by_runs
+                .iter()
+                .map(|v| match v {
+                    StartValue::Real(v) => format!("{:.3}", v * 1e3),
+                    other => format!("{other:?}"),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        (None, true) => format!("`{MAX_STEP}` at a default the model description does not give"),
+    };
+    format!("The FMU integrates with {method}; {steps}.")
+}
+
 /// The reasons for every difference; the numbers quoted are those of this run.
-fn reasons(runs: &[Run]) -> String {
+fn reasons(fmu: &Fmu, runs: &[Run]) -> String {
+    let integration = integration(&fmu.description, runs);
+    // The geometry of the first reason, from the FMU's own defaults (no scenario changes them).
+    let lever = fmu.start_of("frontAxle.x");
+    let p1_height = find(runs, "P1").map(|run| run.scenario.obstacle_height);
+    let step_tilt = match (lever, p1_height) {
+        (Some(lever), Some(height)) => format!(
+            "a {:.0} mm step under the front axle, {lever:.2} m ahead of the joint (`frontAxle.x`), tilts the \
+             front frame by about atan({height}/{lever}) ≈ {:.0}°",
+            height * 1e3,
+            (height / lever).atan().to_degrees()
+        ),
+        _ => "a step under the front axle tilts the front frame by about its height over the axle's lever".to_owned(),
+    };
+    let lever_for_37 = p1_height.map_or_else(
+        || "a far shorter lever".to_owned(),
+        |height| {
+            format!(
+                "a lever of only about {:.2} m",
+                height / 37f64.to_radians().tan()
+            )
+        },
+    );
+    let friction = fmu
+        .start_of("tyre.friction")
+        .map_or_else(|| "n/a".to_owned(), |mu| format!("{mu}"));
     let p1_window =
         |which: fn(&Metrics) -> Option<(f64, f64)>| value(runs, "P1", |m| window(which(m)));
     let slowest = value(runs, "P1", |m| format!("{:.3} m/s", m.mean_speed));
@@ -619,10 +721,9 @@ fn reasons(runs: &[Run]) -> String {
 ### From the paper
 
 * **The 37° of FC-3DOF is not reached (P1: {p1}).** At 0.42 m/s the crossing is nearly quasi-static, and
-  then the joint angle is set by the geometry: a 100 mm step under the front axle, 0.80 m ahead of the joint,
-  tilts the front frame by about atan(0.1/0.8) ≈ 7°, and the largest fold comes when the rear frame's front axle
+  then the joint angle is set by the geometry: {step_tilt}, and the largest fold comes when the rear frame's front axle
   climbs and lifts the joint while the front axle is back on flat ground (Fig. 7: P1's peak is at t = {p1_peak_time} s). A 37° fold would need
-  a lever of only about 0.13 m, a far more violent crossing (at the stated 2 m/s, V1, the front wheels are
+  {lever_for_37}, a far more violent crossing (at the stated 2 m/s, V1, the front wheels are
   airborne for {v1_off} and the peak grows to {v1}), or another angle (for example one containing roll or yaw).
   The paper's figures and most of its geometry (axle positions, joint height, masses and centres of mass, MODEL.md
   §5.2) are not available, so the model rests on the assumptions A4–A9 of MODEL.md §9: absolute angles depend on
@@ -640,7 +741,7 @@ fn reasons(runs: &[Run]) -> String {
   10.7 s must be the moments the three axles reach the obstacle; on a 3.5 m vehicle that needs v ≤ 0.456 m/s.
   The P and H runs therefore drive at 0.42 m/s with the obstacle placed for first contact at 3.8 s, and P1's
   front axle is on the obstacle during {front} s (paper 3.8 – 5.3 s). The wheels slip while they climb
-  (friction 0.3), so the vehicle averages {slowest} and the rear-frame axles are on the obstacle during
+  (friction {friction}), so the vehicle averages {slowest} and the rear-frame axles are on the obstacle during
   {rear} s: from the first touch of the rear frame's front axle to the last wheel leaving the far ramp. The
   paper's 7.5 – 11.5 s is narrower, probably read off the barycentre curves rather than from wheel contact; it lies
   inside the legs' 6.6 – 12.4 s working window, as ours does. At 2 m/s (V runs) the whole crossing takes about 2 s.
@@ -652,12 +753,11 @@ fn reasons(runs: &[Run]) -> String {
 
 * The FMU is the 3-D model of MODEL.md §0 (floating rear frame, yaw-pitch-roll joint, six tyres); §11 used the
   planar 4-DOF reduction with two lumped tyres per axle. On a full-width obstacle the two describe the same motion,
-  so what remains comes from the integration: the FMU uses fixed-step RK4 (`solver.maxStep` = 2 ms, four sub-steps
-  per 7.5 ms communication step), §11 used RK45 with at most 1 ms; the convergence study in
-  docs/chassis-model.md puts the resulting peak-pitch differences at a few hundredths of a degree.
+  so what remains comes from the integration. {integration} §11 used RK45 with at most 1 ms; the convergence
+  study in docs/chassis-model.md puts the resulting peak-pitch differences at a few hundredths of a degree.
 * **Acceleration peaks at impacts.** Peaks are read on the 7.5 ms output grid. Where a lifted wheel lands, or a
   cylinder runs into its stroke stop (a velocity jump of the leg), the acceleration is a spike of a few
-  milliseconds whose sampled height depends on where the integrator's steps fall: P2's rear-frame peak
+  milliseconds whose sampled height depends on where the output points fall relative to it: P2's rear-frame peak
   ({p2_rear_peak}, at the end of the rear legs' return stroke) is such a landing and differs from §11 by far more
   than the smooth quantities do. RMS values and the smooth peaks agree to a few per cent. Wheel-off time is counted
   per output interval (± 7.5 ms per lift-off).
@@ -694,6 +794,10 @@ fn reasons(runs: &[Run]) -> String {
         h2t_peak_time = value(runs, "H2t", |m| format!("{:.2}", m.peak_joint_pitch_time)),
         h1_peak_time = value(runs, "H1", |m| format!("{:.2}", m.peak_joint_pitch_time)),
         h2t_rear_window = value(runs, "H2t", |m| window(m.axle_windows[1])),
+        integration = integration,
+        step_tilt = step_tilt,
+        lever_for_37 = lever_for_37,
+        friction = friction,
         front = p1_window(|m| m.front_crossing),
         rear = p1_window(|m| m.rear_crossing),
     )
@@ -736,7 +840,7 @@ pub fn markdown(context: &Context<'_>) -> String {
     out.push('\n');
     prototype_deviations(&mut out, context.runs);
     paper_comparison(&mut out, context.runs);
-    out.push_str(&reasons(context.runs));
+    out.push_str(&reasons(context.fmu, context.runs));
     out.push_str("\n## Figures\n\n");
     for figure in context.figures {
         if let Some(name) = figure.file_name().and_then(|n| n.to_str()) {
@@ -755,4 +859,86 @@ pub fn markdown(context: &Context<'_>) -> String {
     }
     out.push_str(DEFINITIONS);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmu::fmus::forestry_chassis::ForestryChassis;
+    use fmu::model::chassis::integrator_description;
+
+    fn chassis_description() -> FmiModelDescription {
+        let description = match crate::describe::describe::<ForestryChassis>() {
+            Ok(d) => d,
+            Err(e) => panic!("{e}"),
+        };
+        match modeldescription::from_xml(&description.model_description_xml) {
+            Ok(d) => d,
+            Err(e) => panic!("{e}"),
+        }
+    }
+
+    fn max_step(
+        description: &mut FmiModelDescription,
+    ) -> &mut modeldescription::schema::ScalarVariable {
+        match description
+            .model_variables
+            .variables
+            .iter_mut()
+            .find(|v| v.name == MAX_STEP)
+        {
+            Some(v) => v,
+            None => panic!("no {MAX_STEP}"),
+        }
+    }
+
+    #[test]
+    fn the_integration_sentence_is_the_fmus_own_description_of_its_integrator() {
+        let sentence = integration_sentence(&chassis_description(), &[]);
+        assert!(sentence.contains(&integrator_description()), "{sentence}");
+        assert!(sentence.contains("local tolerance 1e-5"), "{sentence}");
+        assert!(
+            sentence.contains("`solver.maxStep` = 7.500 ms in every run"),
+            "{sentence}"
+        );
+        assert!(
+            sentence.contains("it takes 1 sub-step per 7.5 ms"),
+            "{sentence}"
+        );
+        assert!(!sentence.contains("fixed-step"), "{sentence}");
+    }
+
+    #[test]
+    fn the_integration_sentence_follows_the_model_description() {
+        let mut description = chassis_description();
+        let variable = max_step(&mut description);
+        variable.description = Some("Fixed-step Euler".to_owned());
+        if let VariableType::Real(real) = &mut variable.ty {
+            real.start = Some(0.002);
+        }
+        let sentence = integration_sentence(&description, &[]);
+        assert!(sentence.contains("\"Fixed-step Euler\""), "{sentence}");
+        assert!(sentence.contains("= 2.000 ms"), "{sentence}");
+        assert!(
+            sentence.contains("it takes 4 sub-steps per 7.5 ms"),
+            "{sentence}"
+        );
+        let set = integration_sentence(&description, &[StartValue::Real(0.001)]);
+        assert!(set.contains("as the scenarios set it (1.000 ms)"), "{set}");
+        max_step(&mut description).description = None;
+        let missing = integration_sentence(&description, &[]);
+        assert!(missing.contains("has no solver.maxStep"), "{missing}");
+    }
+
+    #[test]
+    fn the_fmus_documentation_page_describes_the_same_integrator() {
+        let description = match crate::describe::describe::<ForestryChassis>() {
+            Ok(d) => d,
+            Err(e) => panic!("{e}"),
+        };
+        assert!(description
+            .documentation
+            .contains(&integrator_description()));
+        assert!(!description.documentation.contains("{integrator}"));
+    }
 }

@@ -16,8 +16,9 @@ use super::info::{enumeration, project_model_info};
 use crate::fmi2::variables::{depends_on, real, real_unset, RealAttributesExt};
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
 use crate::model::chassis::{
-    Chassis, ChassisError, ChassisInputs, ChassisOutputs, ChassisParameters, ChassisState, EndStop,
-    FrameOutputs, FrameParameters, LegClock, LegMode, StopFlags, LEG_COUNT, WHEEL_COUNT,
+    integrator_description, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
+    ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
+    StopFlags, LEG_COUNT, WHEEL_COUNT,
 };
 use crate::model::terrain::{ContactRule, ObstacleShape};
 use crate::model::tyre::Drive;
@@ -410,12 +411,26 @@ fn declare_parameters(table: &mut VariableTable<ForestryChassis>) {
     );
     table.real_parameter(
         "solver.maxStep",
-        "Longest sub-step of the error-controlled RK4 integrator (contact and schedule events are located; default from the convergence study, docs/chassis-model.md)",
+        &max_step_description(),
         fixed,
         real(d.max_step).unit("s", "ms").range(1e-6, 0.1),
         |m| m.parameters.max_step,
         |m, v| m.parameters.max_step = v,
     );
+}
+
+/// The description of `solver.maxStep` is this prefix, the integrator's own description
+/// ([`integrator_description`]) and this suffix: the one place the model description says how
+/// the chassis is integrated. `tools reproduce` reads it back from the FMU it ran for REPORT.md.
+/// (The tolerance is part of that text, not a parameter: every chassis integrates at the same.)
+pub const MAX_STEP_DESCRIPTION: (&str, &str) = (
+    "Longest sub-step of the integrator: ",
+    " (default from the convergence study, docs/chassis-model.md)",
+);
+
+fn max_step_description() -> String {
+    let (prefix, suffix) = MAX_STEP_DESCRIPTION;
+    format!("{prefix}{}{suffix}", integrator_description())
 }
 
 fn declare_inputs(table: &mut VariableTable<ForestryChassis>) {
@@ -715,7 +730,11 @@ impl FmuModel for ForestryChassis {
     }
 
     fn documentation() -> &'static str {
-        include_str!("forestry_chassis.html")
+        // The integration bullet is the integrator's own description, so it cannot go stale.
+        static DOCUMENTATION: OnceLock<String> = OnceLock::new();
+        DOCUMENTATION.get_or_init(|| {
+            include_str!("forestry_chassis.html").replace("{integrator}", &integrator_description())
+        })
     }
 
     fn variables() -> &'static VariableTable<Self> {

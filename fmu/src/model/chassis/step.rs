@@ -33,6 +33,20 @@ const SAFETY: f64 = 0.9;
 const MAX_GROWTH: f64 = 5.0;
 const MAX_SHRINK: f64 = 0.1;
 
+/// The integrator in one sentence, built from the constants the step-size control runs on, so
+/// that what the FMU documents (the `solver.maxStep` description, the HTML documentation) and
+/// what `tools reproduce` reports cannot drift from what is integrated. Every chassis uses
+/// [`DEFAULT_TOLERANCE`]; only the convergence study's tests change it.
+pub fn integrator_description() -> String {
+    format!(
+        "classical RK4 with an embedded third-order error estimate; a sub-step is accepted when \
+         the root mean square of its estimated error over the {PACKED} integrated components, each \
+         relative to 1 + |y|, is within the local tolerance {DEFAULT_TOLERANCE:e}, otherwise it is \
+         retried shorter; sub-steps run from 1/{MIN_FRACTION} of the maximum sub-step up to the \
+         maximum sub-step, and contact onsets and leg-schedule boundaries are located as events"
+    )
+}
+
 /// A sub-step that contains a touchdown (a segment gap turning negative; a lift-off too for an
 /// undamped tyre, see `integrate`) or a leg
 /// schedule boundary (the commanded cylinder rates jump; located so that a stroke that ends on
