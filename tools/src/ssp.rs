@@ -3,9 +3,13 @@
 //!
 //! The connections are derived by name: every `LevelingController` input is named after the
 //! `ForestryChassis` output it reads, every cylinder-velocity output after the chassis input it
-//! drives. The chassis component carries a parameter binding `legs.mode = external`, without which
-//! it would ignore the controller. [`read_ssd`] parses a description back and [`check`] verifies
-//! each connector against the FMUs' own model descriptions (existence, causality, type).
+//! drives. The chassis inputs that the controller does not drive (`drive.speed`,
+//! `steering.angle`) are inputs of the system itself (system connectors connected to the chassis,
+//! start values the chassis' own in a parameter binding of the system), so an importer can drive
+//! the vehicle. The chassis component carries a parameter binding `legs.mode = external`, without
+//! which it would ignore the controller. [`read_ssd`] parses a description back and [`check`]
+//! verifies each connector against the FMUs' own model descriptions (existence, causality, type)
+//! and every connection's direction (SSP 1.0, `ssd:Connection`).
 
 use std::collections::BTreeMap;
 use std::io::{Cursor, Read, Write};
@@ -125,19 +129,26 @@ pub struct Component {
     pub parameters: Vec<(String, Value)>,
 }
 
-/// A directed connection from an output connector to an input connector.
+/// A directed connection from an output connector to an input connector, or from an input of the
+/// system to an input of a component. An element `None` is the system itself (SSP 1.0 omits
+/// `startElement` / `endElement` for the system's own connectors).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Connection {
-    pub start_element: String,
+    pub start_element: Option<String>,
     pub start_connector: String,
-    pub end_element: String,
+    pub end_element: Option<String>,
     pub end_connector: String,
 }
 
-/// The system: components in their Gauss–Seidel order, connections, default experiment.
+/// The system: its own connectors and their start values, components in their Gauss–Seidel
+/// order, connections, default experiment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct System {
     pub name: String,
+    /// Inputs of the system (the chassis inputs no component drives).
+    pub connectors: Vec<Connector>,
+    /// Start values of the system's connectors (a parameter binding of the system).
+    pub parameters: Vec<(String, Value)>,
     pub components: Vec<Component>,
     pub connections: Vec<Connection>,
     pub start_time: f64,
@@ -162,7 +173,8 @@ fn source_of(description: &FmuDescription) -> String {
     format!("resources/{}.fmu", description.info.model_identifier)
 }
 
-/// The chassis in `legs.mode = external` and the controller, wired by name.
+/// The chassis in `legs.mode = external` and the controller, wired by name; the chassis inputs
+/// the controller leaves free are inputs of the system, starting at the chassis' start values.
 pub fn closed_loop(
     chassis: &FmuDescription,
     controller: &FmuDescription,
@@ -211,9 +223,41 @@ pub fn closed_loop(
             (CONTROLLER, CHASSIS)
         };
         connections.push(Connection {
-            start_element: start.to_owned(),
+            start_element: Some(start.to_owned()),
             start_connector: variable.name.clone(),
-            end_element: end.to_owned(),
+            end_element: Some(end.to_owned()),
+            end_connector: variable.name.clone(),
+        });
+    }
+    let mut system_connectors = Vec::new();
+    let mut system_parameters = Vec::new();
+    for variable in &chassis.variables {
+        let driven = connections
+            .iter()
+            .any(|c| c.end_element.as_deref() == Some(CHASSIS) && c.end_connector == variable.name);
+        if variable.causality != Causality::Input || driven {
+            continue;
+        }
+        let ScalarType::Real(attributes) = &variable.ty else {
+            return Err(format!(
+                "free chassis input {} is not Real: the system exposes Real inputs only",
+                variable.name
+            ));
+        };
+        let connector = Connector {
+            name: variable.name.clone(),
+            kind: kind_of(Causality::Input).to_owned(),
+            ty: Some(Type::Real),
+        };
+        chassis_connectors.push(connector.clone());
+        system_connectors.push(connector);
+        if let Some(start) = attributes.start {
+            system_parameters.push((variable.name.clone(), Value::Real(start)));
+        }
+        connections.push(Connection {
+            start_element: None,
+            start_connector: variable.name.clone(),
+            end_element: Some(CHASSIS.to_owned()),
             end_connector: variable.name.clone(),
         });
     }
@@ -221,14 +265,31 @@ pub fn closed_loop(
     let Some(mode) = find(chassis, legs_mode) else {
         return Err("the chassis has no legs.mode parameter".to_owned());
     };
-    chassis_connectors.push(Connector {
+    let mode_connector = Connector {
         name: legs_mode.to_owned(),
         kind: kind_of(mode.causality).to_owned(),
         ty: None,
+    };
+    chassis_connectors.push(mode_connector.clone());
+    // legs.mode is also a parameter of the system, bound to `external` there and connected to the
+    // chassis: a reader that applies no component binding (FMU Manipulation Toolbox 2.0) then
+    // still shows it as a parameter of the system for the user to set (docs/controller.md).
+    system_connectors.push(mode_connector);
+    system_parameters.push((
+        legs_mode.to_owned(),
+        Value::Enumeration("external".to_owned()),
+    ));
+    connections.push(Connection {
+        start_element: None,
+        start_connector: legs_mode.to_owned(),
+        end_element: Some(CHASSIS.to_owned()),
+        end_connector: legs_mode.to_owned(),
     });
     let experiment = chassis.info.default_experiment.as_ref();
     Ok(System {
         name: "ClosedLoopChassis".to_owned(),
+        connectors: system_connectors,
+        parameters: system_parameters,
         components: vec![
             Component {
                 name: CHASSIS.to_owned(),
@@ -294,9 +355,11 @@ fn write_connectors(writer: &mut Writer<Vec<u8>>, connectors: &[Connector]) -> X
     end(writer, "ssd:Connectors")
 }
 
+/// An inline `ssd:ParameterBindings` of the system or a component `owner` (the names are the
+/// owner's variables, or for the system its connectors, SSP 1.0 `ssd:ParameterBinding`).
 fn write_parameters(
     writer: &mut Writer<Vec<u8>>,
-    component: &str,
+    owner: &str,
     parameters: &[(String, Value)],
 ) -> XmlResult {
     if parameters.is_empty() {
@@ -305,7 +368,7 @@ fn write_parameters(
     start(writer, element("ssd:ParameterBindings", &[]))?;
     start(writer, element("ssd:ParameterBinding", &[]))?;
     start(writer, element("ssd:ParameterValues", &[]))?;
-    let set_name = format!("{component} parameters");
+    let set_name = format!("{owner} parameters");
     start(
         writer,
         element(
@@ -356,6 +419,11 @@ fn write_system(writer: &mut Writer<Vec<u8>>, system: &System) -> XmlResult {
         writer,
         element("ssd:System", &[("name", system.name.as_str())]),
     )?;
+    // TElement's order: Connectors, (ElementGeometry), ParameterBindings; then TSystem's Elements.
+    if !system.connectors.is_empty() {
+        write_connectors(writer, &system.connectors)?;
+    }
+    write_parameters(writer, &system.name, &system.parameters)?;
     start(writer, element("ssd:Elements", &[]))?;
     for component in &system.components {
         start(
@@ -376,18 +444,16 @@ fn write_system(writer: &mut Writer<Vec<u8>>, system: &System) -> XmlResult {
     end(writer, "ssd:Elements")?;
     start(writer, element("ssd:Connections", &[]))?;
     for c in &system.connections {
-        empty(
-            writer,
-            element(
-                "ssd:Connection",
-                &[
-                    ("startElement", c.start_element.as_str()),
-                    ("startConnector", c.start_connector.as_str()),
-                    ("endElement", c.end_element.as_str()),
-                    ("endConnector", c.end_connector.as_str()),
-                ],
-            ),
-        )?;
+        let mut attributes = Vec::new();
+        if let Some(start_element) = &c.start_element {
+            attributes.push(("startElement", start_element.as_str()));
+        }
+        attributes.push(("startConnector", c.start_connector.as_str()));
+        if let Some(end_element) = &c.end_element {
+            attributes.push(("endElement", end_element.as_str()));
+        }
+        attributes.push(("endConnector", c.end_connector.as_str()));
+        empty(writer, element("ssd:Connection", &attributes))?;
     }
     end(writer, "ssd:Connections")?;
     end(writer, "ssd:System")?;
@@ -471,6 +537,8 @@ pub fn read_ssd(xml: &str) -> Result<System, String> {
     let mut reader = Reader::from_str(xml);
     let mut system = System {
         name: String::new(),
+        connectors: Vec::new(),
+        parameters: Vec::new(),
         components: Vec::new(),
         connections: Vec::new(),
         start_time: 0.0,
@@ -494,6 +562,9 @@ pub fn read_ssd(xml: &str) -> Result<System, String> {
         };
         let name = local_name(element);
         let parent = stack.last().map(String::as_str);
+        // Connectors and parameter bindings belong to the innermost open component, else to the
+        // system.
+        let in_component = stack.iter().any(|open| open == "Component");
         match (name.as_str(), parent) {
             ("SystemStructureDescription", _) => {
                 if attribute(element, "version")?.as_deref() != Some("1.0") {
@@ -513,16 +584,22 @@ pub fn read_ssd(xml: &str) -> Result<System, String> {
                     kind: required(element, "kind")?,
                     ty: None,
                 };
-                if let Some(component) = system.components.last_mut() {
+                if !in_component {
+                    system.connectors.push(connector);
+                } else if let Some(component) = system.components.last_mut() {
                     component.connectors.push(connector);
                 }
             }
             (ty, Some("Connector")) => {
-                if let Some(connector) = system
-                    .components
-                    .last_mut()
-                    .and_then(|c| c.connectors.last_mut())
-                {
+                let connector = if in_component {
+                    system
+                        .components
+                        .last_mut()
+                        .and_then(|c| c.connectors.last_mut())
+                } else {
+                    system.connectors.last_mut()
+                };
+                if let Some(connector) = connector {
                     connector.ty = Type::from_element(ty);
                 }
             }
@@ -537,16 +614,18 @@ pub fn read_ssd(xml: &str) -> Result<System, String> {
                     "Boolean" => Value::Boolean(value == "true" || value == "1"),
                     _ => Value::Enumeration(value),
                 };
-                if let (Some(component), Some(name)) =
-                    (system.components.last_mut(), parameter.take())
-                {
-                    component.parameters.push((name, parsed));
+                if let Some(name) = parameter.take() {
+                    if !in_component {
+                        system.parameters.push((name, parsed));
+                    } else if let Some(component) = system.components.last_mut() {
+                        component.parameters.push((name, parsed));
+                    }
                 }
             }
             ("Connection", _) => system.connections.push(Connection {
-                start_element: required(element, "startElement")?,
+                start_element: attribute(element, "startElement")?,
                 start_connector: required(element, "startConnector")?,
-                end_element: required(element, "endElement")?,
+                end_element: attribute(element, "endElement")?,
                 end_connector: required(element, "endConnector")?,
             }),
             ("DefaultExperiment", _) => {
@@ -569,23 +648,51 @@ pub fn read_ssd(xml: &str) -> Result<System, String> {
 
 /// Every problem of `system` against the model descriptions of its FMUs (keyed by `source`):
 /// unknown components or variables, a connector's kind that is not its variable's causality, a
-/// connector or parameter type that is not its variable's, connections between connectors that do
-/// not exist or that do not run from an output to an input. Empty when all is well.
+/// connector or parameter type that is not its variable's, a start value of the system that
+/// names no system connector or has another type, connections between connectors that do not
+/// exist or that run the wrong way (SSP 1.0 `ssd:Connection`: between two elements, or two
+/// connectors of the system, from an output to an input; between the system and an element,
+/// connectors of the same kind, input or parameter into the element or output out of it), an input driven
+/// twice, and an FMU input that nothing drives (an importer could not set it). Empty when all is
+/// well.
 pub fn check(system: &System, descriptions: &BTreeMap<String, FmiModelDescription>) -> Vec<String> {
     let mut problems = Vec::new();
-    let mut connectors: BTreeMap<(String, String), String> = BTreeMap::new();
+    // (element, connector) → (kind, type); element `None` is the system.
+    let mut connectors: BTreeMap<(Option<String>, String), (String, Option<Type>)> =
+        BTreeMap::new();
+    let mut fmu_inputs = Vec::new();
+    for connector in &system.connectors {
+        connectors.insert(
+            (None, connector.name.clone()),
+            (connector.kind.clone(), connector.ty),
+        );
+    }
+    for (name, value) in &system.parameters {
+        match system.connectors.iter().find(|c| &c.name == name) {
+            None => problems.push(format!(
+                "system start value {name}: the system has no such connector"
+            )),
+            Some(c) if c.ty.is_some_and(|ty| ty != value.ty()) => problems.push(format!(
+                "system start value {name}: {:?} for a {:?} connector",
+                value.ty(),
+                c.ty
+            )),
+            Some(_) => {}
+        }
+    }
     for component in &system.components {
         let Some(description) = descriptions.get(&component.source) else {
             problems.push(format!("{}: no FMU {}", component.name, component.source));
             continue;
         };
-        let variable = |name: &str| {
-            description
-                .model_variables
-                .variables
+        let variables = &description.model_variables.variables;
+        let variable = |name: &str| variables.iter().find(|v| v.name == name);
+        fmu_inputs.extend(
+            variables
                 .iter()
-                .find(|v| v.name == name)
-        };
+                .filter(|v| v.causality == Causality::Input)
+                .map(|v| (component.name.clone(), v.name.clone())),
+        );
         for connector in &component.connectors {
             let Some(v) = variable(&connector.name) else {
                 problems.push(format!(
@@ -611,8 +718,8 @@ pub fn check(system: &System, descriptions: &BTreeMap<String, FmiModelDescriptio
                 }
             }
             connectors.insert(
-                (component.name.clone(), connector.name.clone()),
-                connector.kind.clone(),
+                (Some(component.name.clone()), connector.name.clone()),
+                (connector.kind.clone(), Some(Type::of_variable(&v.ty))),
             );
         }
         for (name, value) in &component.parameters {
@@ -632,27 +739,63 @@ pub fn check(system: &System, descriptions: &BTreeMap<String, FmiModelDescriptio
             }
         }
     }
+    let label = |element: &Option<String>, connector: &str| match element {
+        Some(element) => format!("{element}.{connector}"),
+        None => format!("{}.{connector} (system)", system.name),
+    };
     for c in &system.connections {
         let start = connectors.get(&(c.start_element.clone(), c.start_connector.clone()));
         let end = connectors.get(&(c.end_element.clone(), c.end_connector.clone()));
-        match (start.map(String::as_str), end.map(String::as_str)) {
-            (Some("output"), Some("input")) => {}
-            (s, e) => problems.push(format!(
-                "connection {}.{} -> {}.{}: start is {s:?}, end is {e:?} (want an output and an input connector)",
-                c.start_element, c.start_connector, c.end_element, c.end_connector
-            )),
+        let kinds = (
+            start.map(|(kind, _)| kind.as_str()),
+            end.map(|(kind, _)| kind.as_str()),
+        );
+        let direction_ok = match (c.start_element.is_some(), c.end_element.is_some()) {
+            (false, true) => {
+                matches!(kinds, (Some(a), Some(b)) if a == b && (a == "input" || a == "parameter"))
+            }
+            (true, false) => kinds == (Some("output"), Some("output")),
+            _ => kinds == (Some("output"), Some("input")),
+        };
+        if !direction_ok {
+            problems.push(format!(
+                "connection {} -> {}: start is {:?}, end is {:?} (want an output into an input, or the system's \
+                 input into an element's input)",
+                label(&c.start_element, &c.start_connector),
+                label(&c.end_element, &c.end_connector),
+                kinds.0,
+                kinds.1
+            ));
+        }
+        if let (Some((_, Some(a))), Some((_, Some(b)))) = (start, end) {
+            if a != b {
+                problems.push(format!(
+                    "connection {} -> {}: {a:?} into {b:?}",
+                    label(&c.start_element, &c.start_connector),
+                    label(&c.end_element, &c.end_connector)
+                ));
+            }
         }
     }
-    let mut inputs = BTreeMap::new();
+    let mut inputs: BTreeMap<(Option<String>, String), usize> = BTreeMap::new();
     for c in &system.connections {
         *inputs
             .entry((c.end_element.clone(), c.end_connector.clone()))
             .or_insert(0) += 1;
     }
-    for ((element, connector), count) in inputs {
-        if count > 1 {
+    for ((element, connector), count) in &inputs {
+        if *count > 1 {
             problems.push(format!(
-                "{element}.{connector} is driven by {count} connections"
+                "{} is driven by {count} connections",
+                label(element, connector)
+            ));
+        }
+    }
+    for (element, name) in fmu_inputs {
+        if !inputs.contains_key(&(Some(element.clone()), name.clone())) {
+            problems.push(format!(
+                "{element}.{name}: an input of the FMU that no connection drives (neither a component nor \
+                 the system's inputs)"
             ));
         }
     }
@@ -738,10 +881,16 @@ pub fn write_closed_loop(fmu_dir: &std::path::Path) -> Result<String, String> {
     let path = fmu_dir.join(format!("{}.ssp", system.name));
     std::fs::write(&path, &bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok(format!(
-        "{}: {} components, {} connections, {} bytes; read back and checked against both model descriptions",
+        "{}: {} components, {} connections, system connectors {}, {} bytes; read back and checked against both \
+         model descriptions",
         path.display(),
         back.components.len(),
         back.connections.len(),
+        back.connectors
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
         bytes.len()
     ))
 }
@@ -782,12 +931,98 @@ mod tests {
             .iter()
             .filter(|v| v.causality == Causality::Input)
             .count();
-        // 5 attitude/velocity inputs, 8 cylinder lengths, distance and speed; 8 velocity outputs.
+        // 5 attitude/velocity inputs, 8 cylinder lengths, distance and speed; 8 velocity outputs;
+        // the system's drive.speed, steering.angle and legs.mode into the chassis.
         assert_eq!(inputs, 15);
-        assert_eq!(system.connections.len(), inputs + 8);
+        assert_eq!(system.connections.len(), inputs + 8 + 3);
         for c in &system.connections {
             assert_eq!(c.start_connector, c.end_connector);
         }
+    }
+
+    #[test]
+    fn the_free_chassis_inputs_and_legs_mode_are_connectors_of_the_system() {
+        let (chassis, controller) = descriptions();
+        let Ok(system) = closed_loop(&chassis, &controller) else {
+            panic!("system")
+        };
+        let connectors: Vec<(&str, &str, Option<Type>)> = system
+            .connectors
+            .iter()
+            .map(|c| (c.name.as_str(), c.kind.as_str(), c.ty))
+            .collect();
+        assert_eq!(
+            connectors,
+            [
+                ("drive.speed", "input", Some(Type::Real)),
+                ("steering.angle", "input", Some(Type::Real)),
+                ("legs.mode", "parameter", None),
+            ]
+        );
+        let names = connectors.iter().map(|c| c.0);
+        // Start values: the chassis' own (the P runs' 0.42 m/s, straight ahead), and the legs
+        // driven by the controller.
+        assert_eq!(
+            system.parameters,
+            [
+                ("drive.speed".to_owned(), Value::Real(0.42)),
+                ("steering.angle".to_owned(), Value::Real(0.0)),
+                (
+                    "legs.mode".to_owned(),
+                    Value::Enumeration("external".to_owned())
+                ),
+            ]
+        );
+        for name in names {
+            assert!(system.connections.contains(&Connection {
+                start_element: None,
+                start_connector: name.to_owned(),
+                end_element: Some(CHASSIS.to_owned()),
+                end_connector: name.to_owned(),
+            }));
+        }
+        let xml = match ssd_xml(&system) {
+            Ok(x) => x,
+            Err(e) => panic!("{e}"),
+        };
+        assert!(
+            xml.contains(r#"<ssd:Connection startConnector="drive.speed" endElement="chassis" endConnector="drive.speed"/>"#),
+            "{xml}"
+        );
+    }
+
+    #[test]
+    fn the_check_finds_an_undriven_input_and_a_bad_start_value() {
+        let (chassis, controller) = descriptions();
+        let Ok(mut system) = closed_loop(&chassis, &controller) else {
+            panic!("system")
+        };
+        let mut map = BTreeMap::new();
+        map.insert(source_of(&chassis), parsed(&chassis));
+        map.insert(source_of(&controller), parsed(&controller));
+        // The SSP as it was before issue 19: drive.speed neither connected nor exposed.
+        system
+            .connections
+            .retain(|c| c.end_connector != "drive.speed");
+        system
+            .parameters
+            .push(("drive.sped".to_owned(), Value::Real(1.0)));
+        system.parameters[1].1 = Value::Boolean(true);
+        let problems = check(&system, &map);
+        let has = |text: &str| problems.iter().any(|p| p.contains(text));
+        assert!(
+            has("chassis.drive.speed: an input of the FMU that no connection drives"),
+            "{problems:?}"
+        );
+        assert!(
+            has("drive.sped: the system has no such connector"),
+            "{problems:?}"
+        );
+        assert!(
+            has("steering.angle: Boolean for a Some(Real) connector"),
+            "{problems:?}"
+        );
+        assert_eq!(problems.len(), 3, "{problems:?}");
     }
 
     #[test]
@@ -838,7 +1073,7 @@ mod tests {
         assert!(has("connector kind input"), "{problems:?}");
         assert!(has("connector type Boolean"), "{problems:?}");
         assert!(has("rearFrame.nonsense: no such variable"), "{problems:?}");
-        assert!(has("want an output and an input"), "{problems:?}");
+        assert!(has("want an output into an input"), "{problems:?}");
         assert!(has("legs.mode: bound as Real"), "{problems:?}");
     }
 
