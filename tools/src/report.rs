@@ -702,6 +702,10 @@ fn reasons(fmu: &Fmu, runs: &[Run]) -> String {
             )
         },
     );
+    let ramp = fmu.start_of("obstacle.rampAngle").map_or_else(
+        || "obstacle's".to_owned(),
+        |a| format!("{:.0}°", a.to_degrees()),
+    );
     let friction = fmu
         .start_of("tyre.friction")
         .map_or_else(|| "n/a".to_owned(), |mu| format!("{mu}"));
@@ -731,7 +735,7 @@ fn reasons(fmu: &Fmu, runs: &[Run]) -> String {
 * **With the legs the paper reports ≈ 4°; the schedule read as wheel speed gives {p3} ({p3_ratio}), the ideal
   legs {p4} ({p4_ratio}, against the paper's −89.1 %).** The paper's schedule is open loop: fixed rates during
   fixed intervals, written for its own (unknown) axle positions and speed. Read as wheel speed it moves each wheel
-  100 mm down or 120 mm up at a constant rate, which does not follow the 30° ramps, so part of the fold remains.
+  100 mm down or 120 mm up at a constant rate, which does not follow the {ramp} ramps, so part of the fold remains.
   Read literally as rod speed (P2, {p2}) it moves the wheels about twice the obstacle height (MODEL.md §7.3: a
   0.6 s lift at 200 mm/s is longer than the 100 mm stroke, so the cylinder sits on its stop; the FMU warns each
   time, see P2's messages), lifted wheels lose contact and the free pitch joint folds further: P2 is *worse*
@@ -767,7 +771,7 @@ fn reasons(fmu: &Fmu, runs: &[Run]) -> String {
   the distance clock of MODEL.md §7.6 peaks at {h2}. On the time clock the schedule's lift, hold and return for
   that axle (6.6 – 8.3 s) run at the paper's fixed instants; they fit the 100 mm obstacle, on which the rear
   frame's front axle spends {p1_axle_window} s (P1), but the 150 mm obstacle has longer ramps and is climbed more
-  slowly (the wheels slip at friction 0.3): that axle is on it during {h2t_rear_window} s ({h2t_axle_speed} on
+  slowly (the wheels slip at friction {friction}): that axle is on it during {h2t_rear_window} s ({h2t_axle_speed} on
   average against {p1_axle_speed}). The legs are back at neutral before the axle has left the plateau, and the
   joint folds as without legs (H2t's peak at t = {h2t_peak_time} s, H1's at {h1_peak_time} s). The distance clock
   runs the schedule at the pace of the travelled distance and so stretches it over the slow climb. At 100 mm both
@@ -798,6 +802,7 @@ fn reasons(fmu: &Fmu, runs: &[Run]) -> String {
         step_tilt = step_tilt,
         lever_for_37 = lever_for_37,
         friction = friction,
+        ramp = ramp,
         front = p1_window(|m| m.front_crossing),
         rear = p1_window(|m| m.rear_crossing),
     )
