@@ -7,7 +7,8 @@
 //! `steering.angle`) are inputs of the system itself (system connectors connected to the chassis,
 //! start values the chassis' own in a parameter binding of the system), so an importer can drive
 //! the vehicle. The chassis component carries a parameter binding `legs.mode = external`, without
-//! which it would ignore the controller. [`read_ssd`] parses a description back and [`check`]
+//! which it would ignore the controller; `legs.mode` is also a parameter of the system, bound the
+//! same and connected to the chassis, for readers that apply no component binding. [`read_ssd`] parses a description back and [`check`]
 //! verifies each connector against the FMUs' own model descriptions (existence, causality, type)
 //! and every connection's direction (SSP 1.0, `ssd:Connection`).
 
@@ -145,7 +146,7 @@ pub struct Connection {
 #[derive(Debug, Clone, PartialEq)]
 pub struct System {
     pub name: String,
-    /// Inputs of the system (the chassis inputs no component drives).
+    /// The system's own connectors: the chassis inputs no component drives, and `legs.mode`.
     pub connectors: Vec<Connector>,
     /// Start values of the system's connectors (a parameter binding of the system).
     pub parameters: Vec<(String, Value)>,
