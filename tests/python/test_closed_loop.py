@@ -139,3 +139,22 @@ def test_preview_helps_at_both_speeds(locked):
     for speed in (0.42, 2.0):
         assert reduction(master(speed, True), locked[speed]) > reduction(master(speed, False),
                                                                           locked[speed]) + 5.0
+
+
+@pytest.mark.parametrize("order", closed_loop.ORDERS)
+def test_p1_never_pushes_a_stroke_end_and_cuts_75_percent_under_both_master_orders(locked, order):
+    """Issue 12, point 4: under a Gauss–Seidel and a Jacobi (parallel) master, at a constant
+    7.5 ms, no communication step starts with a cylinder at a stroke end (within 1 µm) and a
+    command that drives it further out at more than 1 mm/s, and the peak joint pitch of P1 is
+    cut by at least 75 % against the locked legs."""
+    chassis_values, controller_values = closed_loop.scenario(0.42, False)
+    result = closed_loop.run_closed_loop(chassis_values, controller_values, order=order)
+    assert closed_loop.stroke_pushes(result) == 0
+    assert reduction(result, locked[0.42]) >= 75.0
+    # The criterion can fire: the legs reach their stroke ends, and with the stroke ends moved
+    # 1 mm inward (the rods then sit 1 mm outside them) the same run counts pushes.
+    lengths = result["lengths"]
+    tops = [closed_loop.STROKES[c][1] for _ in closed_loop.LEGS for c in closed_loop.CYLINDERS]
+    assert np.any(lengths >= np.array(tops) - closed_loop.AT_STOP)
+    shifted = dict(result, lengths=lengths + 1e-3)
+    assert closed_loop.stroke_pushes(shifted) > 0

@@ -20,9 +20,24 @@ second (4) closes the loop at every communication point without a step of delay:
 moves over [t_k+1, t_k+2] with commands computed from its own state at t_k+1. This is also
 exactly the order of fmpy's FMU container (container.py): both give the same numbers to the bit.
 
+With `order="jacobi"` (`--jacobi`) the master is parallel instead, as FMU Manipulation Toolbox's
+default container and many masters are: both FMUs step on the last exchange, then all outputs
+are read and all inputs set at once:
+
+    for k = 0, 1, ...:
+        1. chassis.doStep(t_k, h), controller.doStep(t_k, h)
+        2. read chassis outputs at t_k+1 and controller outputs (computed from the sample of t_k)
+        3. controller inputs <- chassis outputs, chassis inputs <- controller outputs
+
+so the chassis moves over [t_k+1, t_k+2] with commands computed from its state at t_k: one step
+older than the cylinder lengths they are applied from. The controller's stroke limiting is
+conservative enough for both orders (docs/controller.md); `stroke_pushes` counts the steps that
+drive a cylinder at a stroke end further out.
+
 Usage:
     python tools/python/closed_loop.py --speed 0.42            # P1, no terrain preview
     python tools/python/closed_loop.py --speed 2.0 --preview   # V1 with the obstacle known
+    python tools/python/closed_loop.py --jacobi                # P1 under a Jacobi master
 """
 
 from __future__ import annotations
@@ -53,6 +68,14 @@ RECORDED = [
     "leg[3].liftCylinder.length",
     "leg[3].dropCylinder.length",
 ]
+LEGS = range(1, 5)
+CYLINDERS = ("lift", "drop")
+# Every cylinder, leg by leg: the chassis' length outputs and the controller's velocity outputs.
+LENGTHS = [f"leg[{i}].{c}Cylinder.length" for i in LEGS for c in CYLINDERS]
+VELOCITIES = [f"leg[{i}].{c}Cylinder.velocity" for i in LEGS for c in CYLINDERS]
+# The chassis' strokes (MODEL.md §2.3, the chassis' fixed defaults), in the order of CYLINDERS.
+STROKES = {"lift": (0.15, 0.25), "drop": (0.32, 0.48)}
+ORDERS = ("gauss-seidel", "jacobi")
 
 
 def fmu_dir() -> Path:
@@ -137,13 +160,18 @@ def run_closed_loop(
     step: float = STEP,
     directory: Path | None = None,
     grid_steps: bool = False,
+    order: str = "gauss-seidel",
 ) -> dict:
-    """The Gauss–Seidel closed loop of the module docstring; returns the recorded chassis outputs
-    at every communication point (numpy arrays, key "time" included).
+    """The closed loop of the module docstring (`order` "gauss-seidel" or "jacobi"); returns the
+    recorded chassis outputs at every communication point (numpy arrays, key "time" included),
+    "lengths" (every cylinder length, columns LENGTHS) and "commands" (row k: the cylinder
+    velocities the chassis holds over the step from t_k, columns VELOCITIES).
 
     Every step is `step` long (as in fmpy's container). With `grid_steps`, step k is instead
     (k+1)·step − k·step, which differs by an ulp now and then: the grid of fmpy's simulate_fmu
     and of the Rust runner of `tools reproduce`, which then agree with this loop to the bit."""
+    if order not in ORDERS:
+        raise ValueError(f"order {order!r} is none of {ORDERS}")
     directory = directory or fmu_dir()
     chassis = Slave(directory / "ForestryChassis.fmu", "chassis")
     controller = Slave(directory / "LevelingController.fmu", "controller")
@@ -154,6 +182,8 @@ def run_closed_loop(
         command_vr = controller.references(to_chassis)
         command_in_vr = chassis.references(to_chassis)
         recorded_vr = chassis.references(RECORDED)
+        lengths_vr = chassis.references(LENGTHS)
+        held_vr = chassis.references(VELOCITIES)
         for slave, values in ((chassis, chassis_values), (controller, controller_values)):
             slave.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
             slave.set(values)
@@ -161,21 +191,51 @@ def run_closed_loop(
             slave.fmu.exitInitializationMode()
         steps = int(round(stop_time / step))
         rows = [chassis.fmu.getReal(recorded_vr)]
+        lengths = [chassis.fmu.getReal(lengths_vr)]
+        commands = [chassis.fmu.getReal(held_vr)]
         for k in range(steps):
             t = k * step
             h = (k + 1) * step - t if grid_steps else step
             chassis.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             controller.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-            controller.fmu.setReal(measured_in_vr, chassis.fmu.getReal(measured_vr))
-            chassis.fmu.setReal(command_in_vr, controller.fmu.getReal(command_vr))
+            if order == "jacobi":
+                measured = chassis.fmu.getReal(measured_vr)
+                command = controller.fmu.getReal(command_vr)
+                controller.fmu.setReal(measured_in_vr, measured)
+                chassis.fmu.setReal(command_in_vr, command)
+            else:
+                controller.fmu.setReal(measured_in_vr, chassis.fmu.getReal(measured_vr))
+                chassis.fmu.setReal(command_in_vr, controller.fmu.getReal(command_vr))
             rows.append(chassis.fmu.getReal(recorded_vr))
+            lengths.append(chassis.fmu.getReal(lengths_vr))
+            commands.append(chassis.fmu.getReal(held_vr))
     finally:
         chassis.close()
         controller.close()
     data = np.array(rows)
     result = {name: data[:, i] for i, name in enumerate(RECORDED)}
     result["time"] = np.arange(len(rows)) * step
+    result["lengths"] = np.array(lengths)
+    result["commands"] = np.array(commands)
     return result
+
+
+# A cylinder within this of a stroke end is on it (m); the controller lands 0.1 µm short.
+AT_STOP = 1e-6
+# Commanded further out than this at a stroke end counts as pushing the stop (m/s).
+PUSH_SPEED = 1e-3
+
+
+def stroke_pushes(result: dict) -> int:
+    """Communication steps in which some cylinder is at a stroke end (within AT_STOP) at the
+    step's start and the command held over the step drives it further out at more than
+    PUSH_SPEED (issue 12, point 4)."""
+    lengths, commands = result["lengths"][:-1], result["commands"][:-1]
+    low = np.array([STROKES[c][0] for _ in LEGS for c in CYLINDERS])
+    high = np.array([STROKES[c][1] for _ in LEGS for c in CYLINDERS])
+    pushing = ((lengths <= low + AT_STOP) & (commands < -PUSH_SPEED)) | (
+        (lengths >= high - AT_STOP) & (commands > PUSH_SPEED))
+    return int(np.count_nonzero(pushing.any(axis=1)))
 
 
 def run_locked(speed: float, stop_time: float = STOP, step: float = STEP,
@@ -212,14 +272,19 @@ def main() -> None:
     parser.add_argument("--speed", type=float, default=0.42, help="drive speed (m/s)")
     parser.add_argument("--preview", action="store_true", help="terrain preview on")
     parser.add_argument("--stop", type=float, default=STOP)
+    parser.add_argument("--jacobi", action="store_true",
+                        help="parallel (Jacobi) master instead of Gauss–Seidel")
     parser.add_argument("--csv", type=Path, help="write the closed-loop outputs here")
     args = parser.parse_args()
     chassis_values, controller_values = scenario(args.speed, args.preview)
-    closed = run_closed_loop(chassis_values, controller_values, stop_time=args.stop)
+    order = "jacobi" if args.jacobi else "gauss-seidel"
+    closed = run_closed_loop(chassis_values, controller_values, stop_time=args.stop, order=order)
     locked = run_locked(args.speed, stop_time=args.stop)
     peak, reference = peak_joint_pitch(closed), peak_joint_pitch(locked)
-    print(f"v = {args.speed} m/s, preview {'on' if args.preview else 'off'}: peak joint pitch "
-          f"{peak:.3f} deg, locked legs {reference:.3f} deg, change {100 * (peak / reference - 1):+.1f} %")
+    print(f"v = {args.speed} m/s, preview {'on' if args.preview else 'off'}, {order}: peak joint "
+          f"pitch {peak:.3f} deg, locked legs {reference:.3f} deg, change "
+          f"{100 * (peak / reference - 1):+.1f} %, steps pushing a stroke end "
+          f"{stroke_pushes(closed)}")
     if args.csv:
         names = ["time"] + RECORDED
         np.savetxt(args.csv, np.column_stack([closed[n] for n in names]), delimiter=",",

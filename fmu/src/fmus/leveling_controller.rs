@@ -295,9 +295,11 @@ const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>A discrete-time leveling controller for the four luffing wheel-legs of the FC-3DOF&amp;LW
 chassis, sampled once per communication step. Couple it to <code>ForestryChassis</code>
 (<code>legs.mode = 1</code>) by name: every input is named after the chassis output it reads,
-every output after the chassis input it drives. Gauss–Seidel order chassis → controller: the
-controller reads the chassis outputs at the end of a step and its outputs are the cylinder
-speeds held over the next step (no direct feedthrough).</p>
+every output after the chassis input it drives. The outputs depend directly on the inputs: a
+Gauss–Seidel master (chassis, controller, then chassis outputs to the controller and its outputs
+to the chassis) closes the loop without a step of delay; under a parallel (Jacobi) master the
+commands act one step later, and the stroke limiting reserves the travel of the commands still
+held, so the chassis' stroke stops are not pushed in either order.</p>
 <h3>Control law</h3>
 <p>Three first-order loops on filtered measurements (second-order low-pass, natural frequency
 <code>filter.frequency</code>): rear-frame pitch θ by rotating the rear frame about the front axle

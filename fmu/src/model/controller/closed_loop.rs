@@ -1,7 +1,9 @@
-//! The chassis and the controller coupled in plain Rust, with the same fixed-step Gauss–Seidel
-//! scheme as the Python master (tools/python/closed_loop.py): per communication step h, the
-//! chassis advances with the commands held, then the controller samples the chassis outputs at
-//! the end of the step and computes the commands for the next one.
+//! The chassis and the controller coupled in plain Rust, with the same fixed-step schemes as the
+//! Python master (tools/python/closed_loop.py): per communication step h, the chassis advances
+//! with the commands held, then the controller samples the chassis outputs at the end of the step
+//! and computes the commands for the next one ([`MasterOrder::GaussSeidel`]), or for the one after
+//! ([`MasterOrder::Jacobi`], a parallel master: the chassis holds the commands computed from its
+//! state one step earlier).
 //!
 //! It is the quick way to tune and test the law (no FMI in the loop) and the entry point for
 //! the closed-loop runs of the reports.
@@ -34,13 +36,27 @@ pub fn measurements(outputs: &ChassisOutputs) -> Measurements {
     }
 }
 
+/// How the master passes the commands on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MasterOrder {
+    /// Chassis, then controller, then the controller's outputs (from the chassis state at t_k+1)
+    /// to the chassis: the commands act from the state they were computed from.
+    GaussSeidel,
+    /// Both step on the last exchange, then all outputs are exchanged at once: the commands the
+    /// chassis holds over [t_k+1, t_k+2] were computed from its state at t_k.
+    Jacobi,
+}
+
 /// One communication point of a closed-loop run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
     pub time: f64,
     pub outputs: ChassisOutputs,
-    /// The commands computed at this point (applied over the next step).
+    /// The commands computed at this point (applied over the next step by a Gauss–Seidel
+    /// master, over the one after by a Jacobi master).
     pub commands: Commands,
+    /// The cylinder velocities the chassis holds over the step from this point.
+    pub held: [Cylinders; LEG_COUNT],
 }
 
 /// A whole run, from t = 0 to the stop time.
@@ -71,6 +87,32 @@ impl ClosedLoopRun {
             .fold(0.0, f64::max)
     }
 
+    /// Communication steps in which some cylinder starts within `at_stop` (m) of a stroke end of
+    /// `controller`'s strokes and the velocity held over the step drives it further out at more
+    /// than `push_speed` (m/s): the chassis would have to hold it on its stop.
+    pub fn stroke_pushes(
+        &self,
+        controller: &LevelingParameters,
+        at_stop: f64,
+        push_speed: f64,
+    ) -> usize {
+        let lift = controller.lift_stroke();
+        let drop = controller.drop_stroke();
+        let pushes = |length: f64, rate: f64, min: f64, max: f64| {
+            (length <= min + at_stop && rate < -push_speed)
+                || (length >= max - at_stop && rate > push_speed)
+        };
+        self.samples
+            .iter()
+            .filter(|s| {
+                s.outputs.legs.iter().zip(&s.held).any(|(leg, held)| {
+                    pushes(leg.lift_length, held.lift, lift.min, lift.max)
+                        || pushes(leg.drop_length, held.drop, drop.min, drop.max)
+                })
+            })
+            .count()
+    }
+
     /// Fastest cylinder speed commanded (m/s).
     pub fn fastest_command(&self) -> f64 {
         self.samples
@@ -82,13 +124,32 @@ impl ClosedLoopRun {
 }
 
 /// Runs the chassis (`parameters`, switched to external legs) at `drive_speed` with the
-/// controller for `stop_time` seconds in communication steps of `step`.
+/// controller for `stop_time` seconds in communication steps of `step`, Gauss–Seidel.
 pub fn run(
     parameters: &ChassisParameters,
     controller: &LevelingParameters,
     drive_speed: f64,
     stop_time: f64,
     step: f64,
+) -> Result<ClosedLoopRun, String> {
+    run_in_order(
+        parameters,
+        controller,
+        drive_speed,
+        stop_time,
+        step,
+        MasterOrder::GaussSeidel,
+    )
+}
+
+/// [`run`] with the master order `order`.
+pub fn run_in_order(
+    parameters: &ChassisParameters,
+    controller: &LevelingParameters,
+    drive_speed: f64,
+    stop_time: f64,
+    step: f64,
+    order: MasterOrder,
 ) -> Result<ClosedLoopRun, String> {
     let parameters = ChassisParameters {
         leg_mode: LegMode::External,
@@ -103,24 +164,33 @@ pub fn run(
     let outputs = chassis
         .outputs(&state, &inputs)
         .map_err(|e| e.to_string())?;
+    // Nothing is exchanged before the first step: the legs start at rest.
+    let mut held = [Cylinders::default(); LEG_COUNT];
     samples.push(Sample {
         time: 0.0,
         outputs,
         commands: *law.commands(),
+        held,
     });
     for k in 0..steps {
-        inputs.cylinder_velocities = law.commands().cylinder_velocities;
+        inputs.cylinder_velocities = held;
         chassis
             .advance(&mut state, &inputs, step)
             .map_err(|e| e.to_string())?;
         let outputs = chassis
             .outputs(&state, &inputs)
             .map_err(|e| e.to_string())?;
+        let previous = law.commands().cylinder_velocities;
         let commands = law.step(&measurements(&outputs), step);
+        held = match order {
+            MasterOrder::GaussSeidel => commands.cylinder_velocities,
+            MasterOrder::Jacobi => previous,
+        };
         samples.push(Sample {
             time: (k + 1) as f64 * step,
             outputs,
             commands,
+            held,
         });
     }
     Ok(ClosedLoopRun { samples })

@@ -29,7 +29,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::allocation::{allocate, wheel_drop};
+use super::allocation::{allocate, wheel_drop, InFlight};
 use super::filter::{FilterState, LowPass};
 use super::parameters::{InvalidParameter, LevelingParameters};
 use super::preview::{leg_x, side, Preview};
@@ -182,7 +182,10 @@ impl LevelingController {
     }
 
     /// The commands for the sample `measured`, taken `elapsed` seconds (> 0) after the last
-    /// committed one, to be held over the next `step` seconds (> 0). Changes nothing.
+    /// committed one, to be held over the next `step` seconds (> 0). Changes nothing. Toward a
+    /// stroke end the last committed commands count as still in flight over `elapsed` (see
+    /// [`super::allocation::InFlight`]), so the result holds whether the master passes it to
+    /// the chassis at once (Gauss–Seidel) or one exchange later (Jacobi).
     pub fn evaluate(&self, measured: &Measurements, elapsed: f64, step: f64) -> Evaluation {
         let p = self.parameters;
         let (filtered, targets) = match &self.last {
@@ -259,7 +262,14 @@ impl LevelingController {
                 *rate += add;
             }
         }
-        let allocation = allocate(&p, &measured.cylinders, &wheel_rates, step);
+        // The chassis may still be moving with the last committed commands before these take
+        // effect (a parallel master exchanges them one interval later): the stroke limit
+        // reserves their travel over the last interval.
+        let in_flight = InFlight {
+            velocities: self.commands.cylinder_velocities,
+            interval: elapsed,
+        };
+        let allocation = allocate(&p, &measured.cylinders, &wheel_rates, step, &in_flight);
         Evaluation {
             commands: Commands {
                 cylinder_velocities: allocation.rates,

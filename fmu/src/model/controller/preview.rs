@@ -170,7 +170,8 @@ impl Preview {
         step: f64,
     ) {
         if let Source::Trail(trail) = &mut self.source {
-            trail.record(
+            // At most the ring's capacity + 1 grid points (see `Trail::record`).
+            let _filled = trail.record(
                 &TrailSample {
                     distance: measured.distance,
                     rear_vz: measured.rear_vz,

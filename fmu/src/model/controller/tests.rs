@@ -510,8 +510,14 @@ fn identify() {
                 panic!("outputs")
             };
             let measured = closed_loop::measurements(&outputs);
-            let allocation =
-                super::allocation::allocate(&controller, &measured.cylinders, &wheel_rates, H);
+            // Gauss–Seidel here: the last command is already in the measured lengths.
+            let allocation = super::allocation::allocate(
+                &controller,
+                &measured.cylinders,
+                &wheel_rates,
+                H,
+                &super::allocation::InFlight::default(),
+            );
             inputs.cylinder_velocities = allocation.rates;
             if chassis.advance(&mut state, &inputs, H).is_err() {
                 panic!("step");
@@ -540,5 +546,66 @@ fn identify() {
         let gain = (a * a + b * b).sqrt() / amplitude;
         let phase = (-b).atan2(a).to_degrees();
         println!("f {frequency:5.2} Hz: gain {gain:.3}, phase {phase:7.1} deg");
+    }
+}
+
+/// Peak |ψ − ψ(0)| (rad) over P1 with the legs locked: the reference of the closed-loop goals.
+fn locked_peak_joint_pitch(chassis: &crate::model::chassis::ChassisParameters) -> f64 {
+    use crate::model::chassis::{Chassis, ChassisInputs, ChassisParameters, LegMode};
+    let parameters = ChassisParameters {
+        leg_mode: LegMode::Locked,
+        ..*chassis
+    };
+    let Ok(model) = Chassis::new(&parameters) else {
+        panic!("chassis")
+    };
+    let inputs = ChassisInputs::driving(0.42);
+    let Ok(mut state) = model.equilibrium(&inputs) else {
+        panic!("equilibrium")
+    };
+    let pitch = |state: &_| match model.outputs(state, &inputs) {
+        Ok(outputs) => outputs.joint_pitch,
+        Err(e) => panic!("{e}"),
+    };
+    let initial = pitch(&state);
+    let mut peak: f64 = 0.0;
+    for _ in 0..(15.0 / H).round() as usize {
+        if let Err(e) = model.advance(&mut state, &inputs, H) {
+            panic!("{e}")
+        }
+        peak = peak.max((pitch(&state) - initial).abs());
+    }
+    peak
+}
+
+/// Issue 12, point 4: on P1 (0.42 m/s, no terrain preview, 7.5 ms), under a Gauss–Seidel and
+/// under a Jacobi master, no communication step drives a cylinder at its stroke end (within
+/// 1 µm) further out at more than 1 mm/s, and the peak joint pitch is cut by at least 75 %.
+#[test]
+fn p1_never_pushes_a_stroke_end_and_cuts_the_joint_pitch_under_both_master_orders() {
+    let mut chassis = crate::model::chassis::ChassisParameters::default();
+    chassis.obstacle.start_x = 0.42 * 3.8 + 0.0478;
+    let controller = LevelingParameters::default();
+    let locked = locked_peak_joint_pitch(&chassis);
+    assert!(
+        (locked.to_degrees() - 12.99).abs() < 1.0,
+        "{}",
+        locked.to_degrees()
+    );
+    for order in [
+        closed_loop::MasterOrder::GaussSeidel,
+        closed_loop::MasterOrder::Jacobi,
+    ] {
+        let run = match closed_loop::run_in_order(&chassis, &controller, 0.42, 15.0, H, order) {
+            Ok(run) => run,
+            Err(e) => panic!("{order:?}: {e}"),
+        };
+        let pushes = run.stroke_pushes(&controller, 1e-6, 1e-3);
+        let cut = 100.0 * (1.0 - run.peak_joint_pitch() / locked);
+        println!("{order:?}: {pushes} steps pushing a stroke end, cut {cut:.1} %");
+        assert_eq!(pushes, 0, "{order:?}");
+        assert!(cut >= 75.0, "{order:?}: {cut}");
+        // The legs did move through their strokes: the test is not vacuous.
+        assert!(run.fastest_command() > 0.1, "{order:?}");
     }
 }

@@ -108,8 +108,12 @@ impl Trail {
         (wheel(1.0), wheel(-1.0))
     }
 
-    /// Records one sample taken `step` seconds after the previous one.
-    pub fn record(&mut self, sample: &TrailSample, step: f64) {
+    /// Records one sample taken `step` seconds after the previous one; returns how many grid
+    /// points it filled. That is at most the ring's capacity + 1, whatever the distance: only the
+    /// last `capacity` grid points passed since the previous sample can survive in the ring, so
+    /// the older ones are skipped rather than written and overwritten (issue 12: the cost of a
+    /// step must not grow with an input value such as a distance of 1e6 m).
+    pub fn record(&mut self, sample: &TrailSample, step: f64) -> usize {
         if let Some(previous) = &self.previous {
             self.rear_cg_height += 0.5 * (previous.rear_vz + sample.rear_vz) * step;
         }
@@ -120,11 +124,22 @@ impl Trail {
         self.previous = Some(*sample);
         let point = (sample.distance, left - self.start.0, right - self.start.1);
         let (from_distance, from_left, from_right) = self.last.unwrap_or(point);
-        // Fill every grid point passed since the last sample by linear interpolation.
+        self.last = Some(point);
         let capacity = self.left.len() as u64;
-        loop {
+        if capacity == 0 {
+            return 0;
+        }
+        // The grid index the sample reaches (saturating: `as` clamps to 0..=u64::MAX).
+        let reach = (point.0 / SPACING).floor() as u64;
+        let skipped = reach.saturating_sub(capacity);
+        if skipped > self.next_index {
+            self.next_index = skipped;
+        }
+        // Fill every grid point passed since the last sample by linear interpolation.
+        let mut filled = 0;
+        for _ in 0..=capacity {
             let grid = self.next_index as f64 * SPACING;
-            if grid > point.0 || capacity == 0 {
+            if grid > point.0 || self.next_index == u64::MAX {
                 break;
             }
             let span = point.0 - from_distance;
@@ -141,8 +156,9 @@ impl Trail {
                 *value = from_right + w * (point.2 - from_right);
             }
             self.next_index += 1;
+            filled += 1;
         }
-        self.last = Some(point);
+        filled
     }
 
     /// The ground height (m, relative to the start) the front wheel on `side` (+1 left, −1 right)
@@ -233,6 +249,45 @@ mod tests {
         };
         trail.record(&rolled, 0.01);
         assert!(trail.ground(0.6, 1.0) > 0.01 && trail.ground(0.6, -1.0) < -0.01);
+    }
+
+    #[test]
+    fn a_jump_in_distance_fills_at_most_the_ring_and_keeps_its_last_four_metres() {
+        let capacity = (LENGTH / SPACING).ceil() as usize;
+        for far in [1e6, -1e6, 1e300, -1e300, f64::MAX, 5e-324, -0.0] {
+            let mut trail = Trail::new(geometry());
+            let mut sample = TrailSample::default();
+            trail.record(&sample, 0.01);
+            sample.distance = 1.0;
+            assert!((199..=200).contains(&trail.record(&sample, 0.01)));
+            // A jump to `far` with the front axle raised by ψ: at most capacity + 1 points.
+            sample.distance = far;
+            sample.joint_pitch = -0.1;
+            let filled = trail.record(&sample, 0.01);
+            assert!(filled <= capacity + 1, "{far}: {filled}");
+            sample.distance = far + 1.0;
+            assert!(trail.record(&sample, 0.01) <= capacity + 1);
+            let ahead = trail.ground(far + 1.0, 1.0);
+            assert!(ahead.is_finite(), "{far}: {ahead}");
+        }
+        // 1 km at once: the last four metres hold the linear interpolation between the two
+        // samples, as if every grid point had been written.
+        let mut trail = Trail::new(geometry());
+        let mut sample = TrailSample::default();
+        trail.record(&sample, 0.01);
+        sample.distance = 1000.0;
+        sample.joint_pitch = -0.1;
+        assert_eq!(trail.record(&sample, 0.01), capacity + 1);
+        let top = trail.ground(1000.0, 1.0);
+        assert!(top > 0.05, "{top}");
+        for distance in [996.5, 998.0, 999.995] {
+            let expected = top * distance / 1000.0;
+            let got = trail.ground(distance, 1.0);
+            assert!(
+                (got - expected).abs() < 1e-12,
+                "{distance}: {got} {expected}"
+            );
+        }
     }
 
     #[test]
