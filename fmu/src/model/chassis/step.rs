@@ -42,6 +42,31 @@ const MAX_SHRINK: f64 = 0.1;
 const EVENT_MARGIN: f64 = 1e-3;
 const MAX_RELOCATIONS: u32 = 3;
 
+/// The most sub-step attempts (accepted or not) one [`Chassis::step`] of length `dt` may make
+/// when the shortest sub-step is `shortest`, so that its cost is bounded by dt/shortest (that
+/// is, by dt/`solver.maxStep`) and by nothing else (issue 12: no loop may run a number of times
+/// that depends on a value such as a speed or a stiffness). The bound, by construction of
+/// `integrate`:
+/// * every accepted sub-step but the last is at least `shortest`/2 long (h ≥ `shortest`, half
+///   the remainder when that is shorter than 2·h, or an event target past `shortest`), so there
+///   are at most 2·dt/`shortest` + 1 of them;
+/// * from one start, each rejection by the error estimate or the validity shrinks the attempt
+///   by at least the factor `SAFETY` (the error is above 1; a validity failure quarters it), and
+///   an attempt of at most `shortest` is accepted (or fails the step), so there are at most
+///   ln(dt/`shortest`)/ln(1/`SAFETY`) + 1 of them, plus `MAX_RELOCATIONS` event retries.
+///
+/// The loop stops with an error at this bound; `tests/steps.rs` counts the attempts of hard
+/// steps against it.
+pub fn max_attempts(dt: f64, shortest: f64) -> u64 {
+    // The small shrink keeps an exact ratio (7.5 ms over 7.5 ms / 1024) from rounding up.
+    let ratio = (dt / shortest * (1.0 - 1e-12)).max(1.0);
+    let shrinks = (ratio.ln() / (1.0 / SAFETY).ln()).ceil() + 1.0;
+    let starts = 2.0 * ratio.ceil() + 1.0;
+    let attempts = starts * (shrinks + f64::from(MAX_RELOCATIONS) + 1.0);
+    // dt/shortest ≤ MIN_FRACTION for the steps `advance` takes; the cast saturates otherwise.
+    attempts.min(u64::MAX as f64) as u64
+}
+
 /// `base + factor·rate`, component by component.
 fn advanced(base: &Packed, factor: f64, rate: &Packed) -> Packed {
     let mut out = *base;
@@ -302,7 +327,16 @@ impl Chassis {
         let mut start_gaps = work.gaps;
         let mut event_target: Option<f64> = None;
         let mut relocations = 0_u32;
+        let most_attempts = max_attempts(dt, shortest);
+        let mut attempts = 0_u64;
         loop {
+            attempts += 1;
+            if attempts > most_attempts {
+                return Err(ChassisError::invalid(
+                    current.time,
+                    "the step needed more sub-step attempts than its bound (see max_attempts)",
+                ));
+            }
             let remaining = end_time - current.time;
             let (last, this) = match event_target.take() {
                 Some(target) if target < remaining * (1.0 - 1e-9) => (false, target),
@@ -508,6 +542,12 @@ impl Chassis {
             report.merge(&one);
         }
         Ok(report)
+    }
+
+    /// The most sub-step attempts one [`Chassis::step`] of length `dt` may make
+    /// ([`max_attempts`]).
+    pub fn attempt_bound(&self, dt: f64) -> u64 {
+        max_attempts(dt, self.parameters.max_step.min(dt) / MIN_FRACTION)
     }
 
     /// Number of sub-steps `advance` uses for `interval`.

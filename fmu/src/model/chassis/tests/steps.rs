@@ -126,3 +126,89 @@ fn external_cylinders_stop_at_their_strokes_and_report_once() {
         assert_eq!(pushing, wheel.contact, "{:?}", out.legs);
     }
 }
+
+/// Issue 12, point 5: the sub-step loop of `Chassis::step` is bounded by `max_attempts`, which
+/// depends on dt/`solver.maxStep` alone. Hard steps (a box obstacle at 2 m/s, a drop onto the
+/// ground, cylinders driven at their top speed into their stops) count their attempts against it.
+#[test]
+fn hard_steps_stay_within_the_attempt_bound() {
+    use crate::model::terrain::{Obstacle, ObstacleShape};
+    let h = 0.0075;
+    let box_obstacle = Obstacle {
+        shape: ObstacleShape::Box,
+        start_x: 1.0,
+        ..Obstacle::default()
+    };
+    let cases: [(&str, ChassisParameters, f64, f64); 3] = [
+        (
+            "box at 2 m/s",
+            ChassisParameters {
+                obstacle: box_obstacle,
+                ..ChassisParameters::default()
+            },
+            2.0,
+            0.0,
+        ),
+        (
+            "dropped from 0.3 m at 1 m/s",
+            ChassisParameters {
+                obstacle: flat(),
+                ..ChassisParameters::default()
+            },
+            0.42,
+            -1.0,
+        ),
+        (
+            "cylinders into their stops",
+            ChassisParameters {
+                obstacle: box_obstacle,
+                leg_mode: LegMode::External,
+                ..ChassisParameters::default()
+            },
+            0.42,
+            0.0,
+        ),
+    ];
+    let mut hardest = 0_u64;
+    for (name, parameters, speed, fall) in cases {
+        let chassis = build(&parameters);
+        let bound = chassis.attempt_bound(h);
+        // 2·1024 + 1 starts, each with at most 67 shrinks, 3 relocations and the accepted one.
+        assert_eq!(bound, 2049 * 71, "{name}");
+        let mut inputs = ChassisInputs::driving(speed);
+        let mut state = settle(&chassis, &inputs);
+        if fall != 0.0 {
+            state.configuration.joint_position.z += 0.3;
+            state.configuration.joint_velocity.z = fall;
+        }
+        for k in 0..400 {
+            if parameters.leg_mode == LegMode::External {
+                let sign = if (k / 40) % 2 == 0 { 1.0 } else { -1.0 };
+                for cylinders in &mut inputs.cylinder_velocities {
+                    cylinders.lift = sign * 0.2;
+                    cylinders.drop = -sign * 0.2;
+                }
+            }
+            let report = chassis
+                .step(&mut state, &inputs, h)
+                .unwrap_or_else(|e| panic!("{name}, step {k}: {e}"));
+            let attempts = u64::from(report.substeps) + u64::from(report.rejected);
+            assert!(attempts <= bound, "{name}, step {k}: {attempts} > {bound}");
+            hardest = hardest.max(attempts);
+        }
+    }
+    // The bound is generous: real steps take a handful of attempts.
+    assert!(hardest >= 2, "{hardest}");
+    println!("most attempts in one step: {hardest} (bound {})", 2049 * 71);
+}
+
+#[test]
+fn the_attempt_bound_grows_with_the_step_over_the_shortest_sub_step_only() {
+    assert_eq!(max_attempts(0.0075, 0.0075 / 1024.0), 2049 * 71);
+    // A step no longer than the shortest sub-step: one start, one attempt and the retries.
+    assert_eq!(max_attempts(1e-6, 1e-6), 3 * 5);
+    // Twice the ratio: twice the starts, ln 2 / ln(1/0.9) ≈ 7 more shrinks.
+    assert_eq!(max_attempts(0.015, 0.0075 / 1024.0), 4097 * 78);
+    // Any finite ratio gives a finite bound.
+    assert!(max_attempts(1e300, 5e-324) > 0);
+}
