@@ -186,7 +186,8 @@ pub fn allocate(
         } else {
             remaining / step
         };
-        let rate = if remaining <= 0.0 || room <= 0.0 {
+        // (`clamp` needs a room that is a number: 0/0 from a zero step counts as none.)
+        let rate = if remaining <= 0.0 || room.is_nan() || room <= 0.0 {
             0.0
         } else {
             wanted.clamp(-room, room)
