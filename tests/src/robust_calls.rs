@@ -274,13 +274,11 @@ fn may_answer(call: Call, status: fmi2Status) -> bool {
     use fmi2Status::*;
     match status {
         OK | Error => true,
-        Warning => matches!(
-            call,
-            Call::SetupExperiment
-                | Call::SetDebugLogging
-                | Call::ExitInitializationMode
-                | Call::DoStep
-        ),
+        // Only a model's Severity::Warning (a result that may be wrong) answers fmi2Warning,
+        // from the two calls that run the model; everything handled as designed (an unused
+        // tolerance, an unknown log category, stroke stops) is a notice answered fmi2OK
+        // (docs/fmi-shell.md, "Statuses"), which strict masters require.
+        Warning => matches!(call, Call::ExitInitializationMode | Call::DoStep),
         Discard => matches!(
             call,
             Call::DoStep
@@ -1150,8 +1148,8 @@ impl<M: FmuModel> Driver<M> {
         if self.check(index, Call::SetDebugLogging, noted, status, false, true) && unknown {
             assert_eq!(
                 status,
-                fmi2Status::Warning,
-                "an unknown category must be warned about"
+                fmi2Status::OK,
+                "an unknown category is noted, not warned about"
             );
         }
     }

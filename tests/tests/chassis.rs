@@ -138,6 +138,8 @@ fn inconsistent_parameters_are_refused_at_initialization() {
     instance.assert_error(status, &["tyre.rollingResistance", "tyre.radius"]);
 }
 
+/// Inputs the chosen `legs.mode` ignores are handled as designed: fmi2OK, and one notice in the
+/// default-on `logNotices` (docs/fmi-shell.md, "Statuses").
 #[test]
 fn leg_inputs_outside_external_mode_are_reported_once() {
     let fmu = Fmu::open(CHASSIS);
@@ -147,16 +149,20 @@ fn leg_inputs_outside_external_mode_are_reported_once() {
         instance.set("leg[1].liftCylinder.velocity", -0.05),
         Status::Ok
     );
-    let mut warnings = 0;
     for index in 0..10 {
-        if instance.do_step(index as f64 * 0.01, 0.01) == Status::Warning {
-            warnings += 1;
-        }
+        let status = instance.do_step(index as f64 * 0.01, 0.01);
+        assert_eq!(
+            status,
+            Status::Ok,
+            "step {index}: {}",
+            instance.log().dump()
+        );
     }
-    assert_eq!(warnings, 1, "{}", instance.log().dump());
-    assert!(
-        instance.log().dump().contains("ignored"),
-        "{}",
-        instance.log().dump()
-    );
+    let notices: Vec<_> = instance
+        .messages()
+        .into_iter()
+        .filter(|m| m.category == "logNotices" && m.text.contains("ignored"))
+        .collect();
+    assert_eq!(notices.len(), 1, "{}", instance.log().dump());
+    assert_eq!(notices[0].status, Status::Ok as i32);
 }

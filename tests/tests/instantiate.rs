@@ -107,7 +107,7 @@ fn a_null_logger_is_refused_or_never_called() {
         assert_eq!(instance.do_step(0.0, 0.1), Status::Error);
         assert_eq!(
             instance.set_debug_logging(true, &["noSuchCategory"]),
-            Status::Warning
+            Status::Ok
         );
     }
 }
@@ -174,8 +174,9 @@ fn instance_names_with_printf_directives_are_logged_verbatim() {
     }
 }
 
+/// An unknown category switches nothing: fmi2OK with a notice naming it (docs/fmi-shell.md).
 #[test]
-fn set_debug_logging_accepts_declared_categories_and_warns_on_unknown_ones() {
+fn set_debug_logging_accepts_declared_categories_and_notes_unknown_ones() {
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);
     let categories: Vec<String> = fmu
         .description
@@ -199,18 +200,29 @@ fn set_debug_logging_accepts_declared_categories_and_warns_on_unknown_ones() {
     assert_eq!(instance.set_debug_logging(true, &[]), Status::Ok);
     assert_eq!(
         instance.set_debug_logging(true, &["noSuchCategory"]),
-        Status::Warning
+        Status::Ok
     );
-    let warning = instance
+    let notice = instance
         .messages()
         .into_iter()
         .rev()
-        .find(|m| m.status == Status::Warning as i32)
-        .expect("a warning message");
-    assert!(
-        warning.text.contains("noSuchCategory"),
-        "{:?}",
-        warning.text
-    );
+        .find(|m| m.category == "logNotices")
+        .expect("a notice");
+    assert_eq!(notice.status, Status::Ok as i32);
+    assert!(notice.text.contains("noSuchCategory"), "{:?}", notice.text);
+    // Still noted with logging off (the notices stay on with `loggingOn = false`).
     assert_eq!(instance.set_debug_logging(false, &[]), Status::Ok);
+    let before = instance.messages().len();
+    assert_eq!(
+        instance.set_debug_logging(false, &["alsoUnknown"]),
+        Status::Ok
+    );
+    let after = instance.messages();
+    assert!(
+        after[before..]
+            .iter()
+            .any(|m| m.category == "logNotices" && m.text.contains("alsoUnknown")),
+        "{}",
+        instance.log().dump()
+    );
 }

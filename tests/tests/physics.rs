@@ -107,35 +107,44 @@ fn constant_velocities_reach_every_test_pose() {
     }
 }
 
+/// A stroke stop is handled as designed (docs/fmi-shell.md, "Statuses"): every step answers
+/// fmi2OK, and the arrival is still logged once, in `logNotices`, with the default logging
+/// (`loggingOn = false`, nothing switched on).
 #[test]
-fn a_cylinder_stops_at_its_stroke_limit_and_warns_once() {
+fn a_cylinder_stops_at_its_stroke_limit_answers_ok_and_notes_it_once() {
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);
     let mut instance = fmu.instantiate("stroke stop");
-    assert_eq!(instance.set_debug_logging(true, &[]), Status::Ok);
     instance.initialize(None);
     // From 0.25 m at −0.2 m/s the lift cylinder reaches 0.15 m after 0.5 s, then rests there.
     assert_eq!(instance.set("liftCylinder.velocity", -0.2), Status::Ok);
     let step = 0.0075;
     for index in 0..200 {
         let status = instance.do_step(index as f64 * step, step);
-        assert!(
-            matches!(status, Status::Ok | Status::Warning),
-            "{status:?}: {}",
+        assert_eq!(
+            status,
+            Status::Ok,
+            "step {index}: {}",
             instance.log().dump()
         );
     }
     assert_eq!(instance.real("liftCylinder.length"), 0.15);
     assert_eq!(instance.real("dropCylinder.length"), 0.38);
-    let warnings = instance
+    let notices: Vec<_> = instance
         .messages()
-        .iter()
-        .filter(|m| m.status == Status::Warning as i32)
-        .count();
+        .into_iter()
+        .filter(|m| m.category == "logNotices")
+        .collect();
     assert_eq!(
-        warnings,
+        notices.len(),
         1,
-        "one warning per stop event; log:\n{}",
+        "one notice per stop event; log:\n{}",
         instance.log().dump()
+    );
+    assert_eq!(notices[0].status, Status::Ok as i32);
+    assert!(
+        notices[0].text.contains("liftCylinder") && notices[0].text.contains("stop"),
+        "{}",
+        notices[0].text
     );
 }
 

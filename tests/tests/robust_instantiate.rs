@@ -1,8 +1,9 @@
 //! fmi2Instantiate with hostile arguments, for every FMU of the suite (issue 5): wrong GUIDs,
 //! odd resource URIs, instance names full of printf directives or not UTF-8, out-of-range
 //! fmuType values. A refusal answers NULL with an error message (when a logger exists); an odd
-//! resource location is tolerated with a warning; every message goes through the logger with the
-//! format "%s", so no directive is ever interpreted.
+//! resource location is tolerated with a notice (status fmi2OK, category `logNotices`: no FMU of
+//! the project reads resources); every message goes through the logger with the format "%s", so
+//! no directive is ever interpreted.
 
 use std::ffi::CString;
 use std::sync::Arc;
@@ -110,6 +111,14 @@ fn odd_resource_locations_are_tolerated() {
             let mut instance = instance.unwrap_or_else(|| {
                 panic!("{}: refused {location:?}: {messages:?}", subject.name())
             });
+            // Not needed, so nothing the user must look at: notices at most, never a warning.
+            assert!(
+                messages
+                    .iter()
+                    .all(|m| m.status == Status::Ok as i32 && m.category == "logNotices"),
+                "{}: {location:?}: {messages:?}",
+                subject.name()
+            );
             instance.initialize(None);
             assert_eq!(
                 instance.do_step(0.0, 0.01),
@@ -118,6 +127,23 @@ fn odd_resource_locations_are_tolerated() {
                 subject.name()
             );
         }
+    }
+}
+
+#[test]
+fn a_resource_location_that_is_no_local_folder_is_noted() {
+    for subject in SUBJECTS {
+        let fmu = subject.open();
+        let mut args = fmu.default_args("remote resources");
+        args.resource_location = Some("http://example.com/resources".to_owned());
+        let (instance, messages) = attempt(&fmu, &args);
+        assert!(instance.is_some(), "{}: {messages:?}", subject.name());
+        let notice = messages
+            .iter()
+            .find(|m| m.category == "logNotices")
+            .unwrap_or_else(|| panic!("{}: no notice: {messages:?}", subject.name()));
+        assert_eq!(notice.status, Status::Ok as i32);
+        assert!(notice.text.contains("resources"), "{}", notice.text);
     }
 }
 

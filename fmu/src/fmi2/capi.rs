@@ -208,10 +208,12 @@ pub unsafe fn instantiate<M: FmuModel>(
             Some(uri) => match resource_folder(uri) {
                 Ok(folder) => Some(folder),
                 Err(reason) => {
-                    logger.log(
-                        fmi2Status::Warning,
-                        &format!("fmi2Instantiate: {reason}; continuing without resources"),
-                    );
+                    // No model of this project reads resources, so nothing is lost: a notice
+                    // (fmi2OK), not a warning (docs/fmi-shell.md, "Statuses").
+                    logger.notice(&format!(
+                        "fmi2Instantiate: {reason}; continuing without resources (this FMU \
+                         reads none)"
+                    ));
                     None
                 }
             },

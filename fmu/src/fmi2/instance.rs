@@ -220,17 +220,17 @@ impl<M: FmuModel> Instance<M> {
             self.logger.set_all(logging_on);
             return fmi2Status::OK;
         }
-        let mut status = fmi2Status::OK;
         for name in categories {
             if !self.logger.set_category(name, logging_on) {
-                self.logger.log(
-                    fmi2Status::Warning,
-                    &format!("fmi2SetDebugLogging: unknown log category `{name}` is ignored"),
-                );
-                status = fmi2Status::Warning;
+                // Nothing is computed differently: the name switches nothing, and saying so is
+                // enough (docs/fmi-shell.md, "Statuses").
+                self.logger.notice(&format!(
+                    "fmi2SetDebugLogging: unknown log category `{name}` is ignored (the \
+                     categories are listed in modelDescription.xml)"
+                ));
             }
         }
-        status
+        fmi2Status::OK
     }
 
     pub fn setup_experiment(
@@ -254,7 +254,6 @@ impl<M: FmuModel> Instance<M> {
                 );
             }
         }
-        let mut status = fmi2Status::OK;
         if let Some(tolerance) = tolerance {
             if !(tolerance.is_finite() && tolerance > 0.0) {
                 return self.fail(
@@ -262,19 +261,15 @@ impl<M: FmuModel> Instance<M> {
                     &format!("tolerance = {tolerance} is not a positive number"),
                 );
             }
-            self.logger.log(
-                fmi2Status::Warning,
-                &format!(
-                    "fmi2SetupExperiment: tolerance = {tolerance} is not used: the model sets its \
-                     own integration accuracy (see its parameters and documentation)"
-                ),
-            );
-            status = fmi2Status::Warning;
+            // The model says in a notice what it does with the tolerance; a warning would make
+            // strict masters, which always pass one, fail the run (docs/fmi-shell.md).
+            let mut log = CallLog::new(&self.logger, call.name());
+            self.simulation.model.use_tolerance(tolerance, &mut log);
         }
         self.simulation.time = start_time;
         self.simulation.last_successful_time = start_time;
         self.simulation.stop_time = stop_time;
-        status
+        fmi2Status::OK
     }
 
     pub fn enter_initialization_mode(&mut self) -> fmi2Status {

@@ -5,8 +5,9 @@
 //!
 //! Filtering: `logStatusError` and `logStatusFatal` messages are always delivered (a refused call
 //! must say why). The other categories are delivered when enabled: at instantiation with
-//! `loggingOn = true` all are on; with `loggingOn = false` only the status categories
-//! (`logStatusWarning`, `logStatusDiscard`) are on, so warnings are never silent by default.
+//! `loggingOn = true` all are on; with `loggingOn = false` the notices (`logNotices`: conditions
+//! handled as designed, answered `fmi2OK`) and the status categories (`logStatusWarning`,
+//! `logStatusDiscard`) stay on, so neither a notice nor a warning is silent by default.
 //! `fmi2SetDebugLogging` switches the categories it names (or all when it names none).
 
 use std::ffi::CString;
@@ -20,6 +21,7 @@ use super::model::{Diagnostics, Severity};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Category {
     Events,
+    Notices,
     StatusWarning,
     StatusDiscard,
     StatusError,
@@ -28,8 +30,9 @@ pub enum Category {
 }
 
 impl Category {
-    pub const ALL: [Category; 6] = [
+    pub const ALL: [Category; 7] = [
         Category::Events,
+        Category::Notices,
         Category::StatusWarning,
         Category::StatusDiscard,
         Category::StatusError,
@@ -40,6 +43,7 @@ impl Category {
     pub fn name(self) -> &'static str {
         match self {
             Category::Events => "logEvents",
+            Category::Notices => "logNotices",
             Category::StatusWarning => "logStatusWarning",
             Category::StatusDiscard => "logStatusDiscard",
             Category::StatusError => "logStatusError",
@@ -53,6 +57,10 @@ impl Category {
             Category::Events => {
                 "Model events: stroke stops reached, contacts made and lost, schedule phases"
             }
+            Category::Notices => {
+                "Conditions handled as designed, answered fmi2OK (stroke stops, ignored inputs, \
+                 the tolerance used; on by default)"
+            }
             Category::StatusWarning => "Messages of calls that answer fmi2Warning",
             Category::StatusDiscard => "Messages of steps that answer fmi2Discard",
             Category::StatusError => "Messages of calls that answer fmi2Error (always logged)",
@@ -64,11 +72,12 @@ impl Category {
     fn index(self) -> usize {
         match self {
             Category::Events => 0,
-            Category::StatusWarning => 1,
-            Category::StatusDiscard => 2,
-            Category::StatusError => 3,
-            Category::StatusFatal => 4,
-            Category::Calls => 5,
+            Category::Notices => 1,
+            Category::StatusWarning => 2,
+            Category::StatusDiscard => 3,
+            Category::StatusError => 4,
+            Category::StatusFatal => 5,
+            Category::Calls => 6,
         }
     }
 
@@ -141,11 +150,15 @@ impl Logger {
         self.instance_name.to_str().unwrap_or("")
     }
 
-    /// `loggingOn` for every category (`false` keeps warnings and discards on, see module docs).
+    /// `loggingOn` for every category (`false` keeps notices, warnings and discards on, see
+    /// module docs).
     pub fn set_all(&mut self, on: bool) {
         self.enabled = 0;
         for category in Category::ALL {
-            let keep = matches!(category, Category::StatusWarning | Category::StatusDiscard);
+            let keep = matches!(
+                category,
+                Category::Notices | Category::StatusWarning | Category::StatusDiscard
+            );
             self.switch(category, on || keep);
         }
     }
@@ -186,6 +199,12 @@ impl Logger {
         self.log_in(Category::for_status(status), status, message);
     }
 
+    /// Deliver `message` as a notice: a condition handled as designed, in `logNotices` with
+    /// status `fmi2OK` (the call that reports it answers `fmi2OK`).
+    pub fn notice(&self, message: &str) {
+        self.log_in(Category::Notices, fmi2Status::OK, message);
+    }
+
     /// Deliver `message` in `category`, if that category is enabled and a logger exists.
     pub fn log_in(&self, category: Category, status: fmi2Status, message: &str) {
         if !self.is_enabled(category) {
@@ -213,7 +232,8 @@ impl Logger {
 }
 
 /// The model's [`Diagnostics`] during one FMI call: messages go straight to the logger, prefixed
-/// with the call's name, and warnings are counted so that the call can answer `fmi2Warning`.
+/// with the call's name, and warnings (not notices) are counted so that the call can answer
+/// `fmi2Warning`.
 pub struct CallLog<'a> {
     logger: &'a Logger,
     call: &'static str,
@@ -241,6 +261,9 @@ impl Diagnostics for CallLog<'_> {
                         &format!("{}: {message}", self.call),
                     );
                 }
+            }
+            Severity::Notice => {
+                self.logger.notice(&format!("{}: {message}", self.call));
             }
             Severity::Warning => {
                 self.warnings += 1;

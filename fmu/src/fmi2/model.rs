@@ -9,12 +9,20 @@ use serde::{de::DeserializeOwned, Serialize};
 
 use super::variables::VariableTable;
 
-/// Severity of a message a model reports; the shell maps it onto an FMI status and log category.
+/// Severity of a message a model reports; the shell maps it onto an FMI status and log category
+/// (the rule, and every message with its status: docs/fmi-shell.md, "Statuses").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Severity {
-    /// Something worth knowing (category `logEvents`).
+    /// Something worth knowing (category `logEvents`, follows `loggingOn`); the call answers
+    /// `fmi2OK`.
     Event,
-    /// A warning (category `logStatusWarning`); the call still answers `fmi2OK`.
+    /// A condition the model handles as designed that the user should still hear of (a cylinder
+    /// held on its stroke stop, an input the chosen mode ignores, a setting the model does not
+    /// use): category `logNotices`, on by default even with `loggingOn = false`; the call answers
+    /// `fmi2OK`, so strict masters (which fail on anything else) go on.
+    Notice,
+    /// A result of the call may be wrong and the user must look (category `logStatusWarning`,
+    /// on by default); the call answers `fmi2Warning`.
     Warning,
 }
 
@@ -23,6 +31,9 @@ pub trait Diagnostics {
     fn report(&mut self, severity: Severity, message: &str);
     fn event(&mut self, message: &str) {
         self.report(Severity::Event, message);
+    }
+    fn notice(&mut self, message: &str) {
+        self.report(Severity::Notice, message);
     }
     fn warning(&mut self, message: &str) {
         self.report(Severity::Warning, message);
@@ -75,6 +86,18 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
         dt: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<(), ModelError>;
+
+    /// `fmi2SetupExperiment` with `toleranceDefined = fmi2True`: the importer's relative tolerance
+    /// (finite and > 0, checked by the shell), before `initialize`. A model with error-controlled
+    /// integration decides how to use it; either way it accepts it (strict masters always pass
+    /// one and fail on any status but `fmi2OK`) and says in a notice what it does with it. The
+    /// value must become part of `Self` if it changes the run (FMU states and `fmi2Reset`).
+    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
+        diagnostics.notice(&format!(
+            "tolerance = {tolerance:e} is accepted and not used: this model has no \
+             error-controlled integration (see its documentation)"
+        ));
+    }
 
     /// Recompute outputs that depend directly on inputs or tunable parameters. The shell calls it
     /// before a getter reads, whenever a setter ran since the last update, and after each step.

@@ -12,8 +12,9 @@ use serde::{de::DeserializeOwned, Serialize};
 
 const MAGIC: [u8; 8] = *b"FCLWFMU\0";
 /// 2 since session 3: `LegPose` gained `along_leg` and `Chassis` its mass constants, so version-1
-/// payloads would decode at the wrong positions.
-const FORMAT_VERSION: u32 = 2;
+/// payloads would decode at the wrong positions. 3 since issue 12: `ForestryChassis` carries the
+/// step-error tolerance an importer passed to fmi2SetupExperiment.
+const FORMAT_VERSION: u32 = 3;
 
 /// FNV-1a, 64 bit: a cheap checksum against accidental corruption (not against tampering).
 fn checksum(bytes: &[u8]) -> u64 {

@@ -17,7 +17,8 @@ use crate::fmi2::variables::{depends_on, real, real_unset, RealAttributesExt};
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
 use crate::model::chassis::{
     Chassis, ChassisError, ChassisInputs, ChassisOutputs, ChassisParameters, ChassisState, EndStop,
-    FrameOutputs, FrameParameters, LegClock, LegMode, StopFlags, LEG_COUNT, WHEEL_COUNT,
+    FrameOutputs, FrameParameters, LegClock, LegMode, StopFlags, DEFAULT_TOLERANCE, LEG_COUNT,
+    TOLERANCE_FLOOR, WHEEL_COUNT,
 };
 use crate::model::terrain::{ContactRule, ObstacleShape};
 use crate::model::tyre::Drive;
@@ -33,6 +34,18 @@ pub struct ForestryChassis {
     outputs: ChassisOutputs,
     /// Nonzero leg inputs while `legs.mode` ignores them are reported once.
     ignored_leg_inputs_reported: bool,
+    /// The step-size control's tolerance: [`DEFAULT_TOLERANCE`], or the tighter one an importer
+    /// passed to fmi2SetupExperiment (see [`step_tolerance_for`]); given to the chassis by
+    /// `initialize`.
+    step_tolerance: f64,
+}
+
+/// The step-error tolerance used for an importer's `requested` one: the importer's tolerance is
+/// an upper bound. A tighter request than the validated default is used, down to
+/// [`TOLERANCE_FLOOR`]; a looser one keeps the default, so a master that always passes its own
+/// (OMSimulator: 10⁻⁴) gets the validated default results (docs/chassis-model.md).
+fn step_tolerance_for(requested: f64) -> f64 {
+    requested.clamp(TOLERANCE_FLOOR, DEFAULT_TOLERANCE)
 }
 
 const LEG_NAMES: [&str; LEG_COUNT] = ["front-left", "front-right", "rear-left", "rear-right"];
@@ -639,7 +652,7 @@ fn table() -> VariableTable<ForestryChassis> {
     table
 }
 
-/// Which cylinder reached a stop, for the warning.
+/// Which cylinder reached a stop: a notice (held there as designed, fmi2OK; docs/fmi-shell.md).
 fn report_stops(
     diagnostics: &mut dyn Diagnostics,
     stops: &StopFlags,
@@ -654,14 +667,14 @@ fn report_stops(
             .copied()
             .unwrap_or_default();
         if stops.lift.get(leg).copied().unwrap_or(false) {
-            diagnostics.warning(&format!(
+            diagnostics.notice(&format!(
                 "leg[{}].liftCylinder reached a stroke stop at L1 = {:.4} m at t = {time:.6} s; it is held there (MODEL.md §7.2)",
                 leg + 1,
                 cylinders.lift
             ));
         }
         if stops.drop.get(leg).copied().unwrap_or(false) {
-            diagnostics.warning(&format!(
+            diagnostics.notice(&format!(
                 "leg[{}].dropCylinder reached a stroke stop at L2 = {:.4} m at t = {time:.6} s; it is held there (MODEL.md §7.2)",
                 leg + 1,
                 cylinders.drop
@@ -681,7 +694,7 @@ impl ForestryChassis {
 
 impl FmuModel for ForestryChassis {
     fn info() -> ModelInfo {
-        project_model_info(
+        let mut info = project_model_info(
             "ForestryChassis",
             "FC-3DOF&LW forestry chassis (Zhu, Kan, Li & Kang 2018): articulated 3-DOF body with four luffing wheel-legs crossing an obstacle; 3-D multibody model with six Fiala tyres",
             15.0,
@@ -711,7 +724,12 @@ impl FmuModel for ForestryChassis {
                     ("voronoi", "Each penetration counted once"),
                 ]),
             ],
-        )
+        );
+        // The tolerance the model runs at when the importer passes none (or a looser one).
+        if let Some(experiment) = info.default_experiment.as_mut() {
+            experiment.tolerance = Some(DEFAULT_TOLERANCE);
+        }
+        info
     }
 
     fn documentation() -> &'static str {
@@ -731,12 +749,30 @@ impl FmuModel for ForestryChassis {
             state: None,
             outputs: ChassisOutputs::default(),
             ignored_leg_inputs_reported: false,
+            step_tolerance: DEFAULT_TOLERANCE,
         }
     }
 
+    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
+        self.step_tolerance = step_tolerance_for(tolerance);
+        let how = if tolerance >= DEFAULT_TOLERANCE {
+            "looser than or equal to the validated default, which is kept"
+        } else if tolerance < TOLERANCE_FLOOR {
+            "tighter than the floor of the step-size control, which is used instead"
+        } else {
+            "tighter than the default, so it is used"
+        };
+        diagnostics.notice(&format!(
+            "tolerance = {tolerance:e} is an upper bound of the step-error tolerance: {how}; \
+             step-error tolerance {:e} (default {DEFAULT_TOLERANCE:e}, floor {TOLERANCE_FLOOR:e})",
+            self.step_tolerance
+        ));
+    }
+
     fn initialize(&mut self, diagnostics: &mut dyn Diagnostics) -> Result<(), ModelError> {
-        let chassis =
-            Chassis::new(&self.parameters).map_err(|e| ModelError::Invalid(e.to_string()))?;
+        let chassis = Chassis::new(&self.parameters)
+            .map_err(|e| ModelError::Invalid(e.to_string()))?
+            .with_tolerance(self.step_tolerance);
         let state = chassis
             .equilibrium(&self.inputs)
             .map_err(|e| ModelError::Invalid(e.to_string()))?;
@@ -765,7 +801,8 @@ impl FmuModel for ForestryChassis {
             && self.leg_inputs_nonzero()
         {
             self.ignored_leg_inputs_reported = true;
-            diagnostics.warning(
+            // The chosen mode ignores them by design: a notice (fmi2OK), once per run.
+            diagnostics.notice(
                 "nonzero leg[i].*Cylinder.velocity inputs are ignored: legs.mode is not 1 (external)",
             );
         }

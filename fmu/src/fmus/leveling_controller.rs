@@ -245,6 +245,13 @@ impl FmuModel for LevelingController {
         Ok(())
     }
 
+    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
+        diagnostics.notice(&format!(
+            "tolerance = {tolerance:e} is accepted and not used: the controller is a sampled law \
+             (one sample per communication step), it integrates nothing"
+        ));
+    }
+
     fn max_substep(&self) -> f64 {
         // One controller sample per communication step.
         f64::INFINITY

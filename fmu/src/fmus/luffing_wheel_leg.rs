@@ -135,7 +135,8 @@ fn report_arrival(
     stroke: &Stroke,
     time: f64,
 ) {
-    diagnostics.warning(&format!(
+    // Held on the stop as designed: a notice (fmi2OK), see docs/fmi-shell.md "Statuses".
+    diagnostics.notice(&format!(
         "{cylinder} reached its {} length {} m (stroke {} … {} m) at t = {time:.6} s; it is \
          held at the hard stop (MODEL.md §7.2)",
         side.name(),
@@ -500,6 +501,14 @@ impl FmuModel for LuffingWheelLeg {
         Ok(())
     }
 
+    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
+        diagnostics.notice(&format!(
+            "tolerance = {tolerance:e} is accepted and not used: the leg has no error-controlled \
+             integrator (velocity mode is exact, force mode takes fixed RK4 sub-steps of at most \
+             solver.maxStep)"
+        ));
+    }
+
     fn max_substep(&self) -> f64 {
         if self.actuation == FORCE {
             self.max_step
@@ -563,13 +572,19 @@ mod tests {
 
     #[derive(Default)]
     struct Recorder {
-        warnings: Vec<String>,
+        /// The notices (stroke stops are handled as designed: fmi2OK).
+        notices: Vec<String>,
     }
 
     impl Diagnostics for Recorder {
         fn report(&mut self, severity: Severity, message: &str) {
-            if severity == Severity::Warning {
-                self.warnings.push(message.to_owned());
+            assert_ne!(
+                severity,
+                Severity::Warning,
+                "the leg warns of nothing: {message}"
+            );
+            if severity == Severity::Notice {
+                self.notices.push(message.to_owned());
             }
         }
     }
@@ -760,22 +775,22 @@ mod tests {
                 "t = {t}"
             );
             // The drop is saturated from t = 0.5 s on; its rate (and so its wheel-speed share) is 0.
-            let expected_warnings = usize::from(t > 0.5 - 1e-9) + usize::from(t > 1.0 - 1e-9);
+            let expected_notices = usize::from(t > 0.5 - 1e-9) + usize::from(t > 1.0 - 1e-9);
             assert_eq!(
-                recorder.warnings.len(),
-                expected_warnings,
+                recorder.notices.len(),
+                expected_notices,
                 "t = {t}: {:?}",
-                recorder.warnings
+                recorder.notices
             );
         }
-        let drop_warning = recorder.warnings.first().cloned().unwrap_or_default();
-        assert!(drop_warning.contains("dropCylinder") && drop_warning.contains("maximum"));
+        let drop_notice = recorder.notices.first().cloned().unwrap_or_default();
+        assert!(drop_notice.contains("dropCylinder") && drop_notice.contains("maximum"));
         assert!(
-            drop_warning.contains("0.48") && drop_warning.contains("t = 0.500000 s"),
-            "{drop_warning}"
+            drop_notice.contains("0.48") && drop_notice.contains("t = 0.500000 s"),
+            "{drop_notice}"
         );
-        let lift_warning = recorder.warnings.get(1).cloned().unwrap_or_default();
-        assert!(lift_warning.contains("liftCylinder") && lift_warning.contains("minimum"));
+        let lift_notice = recorder.notices.get(1).cloned().unwrap_or_default();
+        assert!(lift_notice.contains("liftCylinder") && lift_notice.contains("minimum"));
         // Both saturated: no wheel motion although both velocity inputs are nonzero.
         assert_eq!(get(&model, "wheel.vx"), 0.0);
         assert_eq!(get(&model, "wheel.vy"), 0.0);
@@ -793,17 +808,17 @@ mod tests {
             }
         };
         run(&mut model, &mut recorder, 1.0); // arrives at 0.5 s and keeps pushing
-        assert_eq!(recorder.warnings.len(), 1);
+        assert_eq!(recorder.notices.len(), 1);
         set(&mut model, "dropCylinder.velocity", 0.0);
         run(&mut model, &mut recorder, 0.3); // rests on the stop
         set(&mut model, "dropCylinder.velocity", 0.2);
         run(&mut model, &mut recorder, 0.3); // pushes again: same event
-        assert_eq!(recorder.warnings.len(), 1);
+        assert_eq!(recorder.notices.len(), 1);
         set(&mut model, "dropCylinder.velocity", -0.2);
         run(&mut model, &mut recorder, 0.3); // leaves the stop
         set(&mut model, "dropCylinder.velocity", 0.2);
         run(&mut model, &mut recorder, 0.5); // and comes back: a new event
-        assert_eq!(recorder.warnings.len(), 2, "{:?}", recorder.warnings);
+        assert_eq!(recorder.notices.len(), 2, "{:?}", recorder.notices);
     }
 
     #[test]
@@ -812,8 +827,8 @@ mod tests {
         let mut model = initialized(|m| set(m, "liftCylinder.velocity", 0.05));
         let mut recorder = Recorder::default();
         assert_eq!(model.advance(0.0, 0.01, &mut recorder), Ok(()));
-        assert_eq!(recorder.warnings.len(), 1);
-        assert!(recorder.warnings.iter().all(|w| w.contains("liftCylinder")));
+        assert_eq!(recorder.notices.len(), 1);
+        assert!(recorder.notices.iter().all(|w| w.contains("liftCylinder")));
         assert_eq!(get(&model, "liftCylinder.length"), 0.25);
     }
 
@@ -982,7 +997,7 @@ mod tests {
         assert!((get(&dynamic, "dropCylinder.length") - 0.4).abs() < 1e-9);
         assert!(get(&dynamic, "wheel.vy").abs() < 1e-8);
         assert_eq!(get(&dynamic, "liftCylinder.force"), f1);
-        assert!(recorder.warnings.is_empty());
+        assert!(recorder.notices.is_empty());
         // Unbalanced: the drop cylinder pushes the wheel down to its stop (reported once).
         set(&mut dynamic, "dropCylinder.appliedForce", f2 + 500.0);
         for step in 0..1000 {
@@ -993,9 +1008,9 @@ mod tests {
         }
         dynamic.update_outputs();
         assert_eq!(get(&dynamic, "dropCylinder.length"), 0.48);
-        assert_eq!(recorder.warnings.len(), 1, "{:?}", recorder.warnings);
+        assert_eq!(recorder.notices.len(), 1, "{:?}", recorder.notices);
         assert!(recorder
-            .warnings
+            .notices
             .iter()
             .all(|w| w.contains("dropCylinder") && w.contains("maximum")));
         // Held on the stop, the cylinder transmits less than it applies (the stop takes the rest).

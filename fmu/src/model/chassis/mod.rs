@@ -35,7 +35,7 @@ pub use parameters::{
     ChassisParameters, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
 };
 pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
-pub use step::StepReport;
+pub use step::{StepReport, DEFAULT_TOLERANCE, TOLERANCE_FLOOR};
 
 /// Default `solver.maxStep` (s), from the convergence study in docs/chassis-model.md: one
 /// step-size-controlled sub-step per 7.5 ms communication step when nothing happens.

@@ -137,6 +137,21 @@ impl Chassis {
         })
     }
 
+    /// The same chassis with the step-size control's tolerance `tolerance`, clamped to
+    /// [`TOLERANCE_FLOOR`](super::step::TOLERANCE_FLOOR) (a non-finite or non-positive value
+    /// keeps the current one).
+    pub fn with_tolerance(mut self, tolerance: f64) -> Self {
+        if tolerance.is_finite() && tolerance > 0.0 {
+            self.tolerance = tolerance.max(super::step::TOLERANCE_FLOOR);
+        }
+        self
+    }
+
+    /// The step-size control's tolerance (see `step`).
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
     pub fn parameters(&self) -> &ChassisParameters {
         &self.parameters
     }

@@ -25,7 +25,13 @@ const ERROR_EXPONENT: f64 = -0.25;
 /// Local error tolerance of the root mean square over the 26 integrated components, each
 /// relative to 1 + |y| (SI units): one component alone may reach √26 ≈ 5.1 times it; with
 /// locked or terrain-following legs the eight cylinder components add no error.
-pub(crate) const DEFAULT_TOLERANCE: f64 = 1e-5;
+/// Validated in docs/chassis-model.md (energy drift, convergence of the §11 peaks).
+pub const DEFAULT_TOLERANCE: f64 = 1e-5;
+/// The tightest tolerance the step-size control accepts ([`Chassis::with_tolerance`] clamps to
+/// it): at 10⁻¹⁰ every §11 peak is within 0.0003° of the converged solution, and each further
+/// decade changes no peak by more than 0.0003° while it costs 1.6–1.7 times the sub-steps
+/// (docs/chassis-model.md, tolerance table), so a tighter request only multiplies the cost.
+pub const TOLERANCE_FLOOR: f64 = 1e-10;
 /// The shortest sub-step is `solver.maxStep` divided by this; it is accepted whatever its error.
 const MIN_FRACTION: f64 = 1024.0;
 /// Safety factor and growth limits of the step-size controller.
