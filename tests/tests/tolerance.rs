@@ -204,6 +204,20 @@ fn a_tighter_tolerance_is_used_down_to_the_floor() {
 }
 
 #[test]
+fn the_last_setup_experiment_defines_the_tolerance() {
+    let (default, _) = p1(None);
+    let fmu = Fmu::open(CHASSIS);
+    // 1e-7 first, then again without a tolerance: the default, bit for bit.
+    let mut instance = set_up(&fmu, P1, Some(1e-7));
+    assert_eq!(instance.setup_experiment(None, 0.0, None), Status::Ok);
+    initialize(&mut instance);
+    assert_eq!(
+        bits(&pitch_history(&mut instance, 0.0, 6.0)),
+        bits(&default)
+    );
+}
+
+#[test]
 fn reset_restores_the_default_tolerance() {
     let (default, _) = p1(None);
     let fmu = Fmu::open(CHASSIS);

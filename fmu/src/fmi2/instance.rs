@@ -261,11 +261,13 @@ impl<M: FmuModel> Instance<M> {
                     &format!("tolerance = {tolerance} is not a positive number"),
                 );
             }
-            // The model says in a notice what it does with the tolerance; a warning would make
-            // strict masters, which always pass one, fail the run (docs/fmi-shell.md).
-            let mut log = CallLog::new(&self.logger, call.name());
-            self.simulation.model.use_tolerance(tolerance, &mut log);
         }
+        // Also without a tolerance: the last call defines the experiment (the standard allows
+        // fmi2SetupExperiment until initialization). The model says in a notice what it does
+        // with a tolerance; a warning would make strict masters, which always pass one, fail
+        // the run (docs/fmi-shell.md, "Statuses").
+        let mut log = CallLog::new(&self.logger, call.name());
+        self.simulation.model.use_tolerance(tolerance, &mut log);
         self.simulation.time = start_time;
         self.simulation.last_successful_time = start_time;
         self.simulation.stop_time = stop_time;

@@ -87,16 +87,19 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<(), ModelError>;
 
-    /// `fmi2SetupExperiment` with `toleranceDefined = fmi2True`: the importer's relative tolerance
-    /// (finite and > 0, checked by the shell), before `initialize`. A model with error-controlled
-    /// integration decides how to use it; either way it accepts it (strict masters always pass
-    /// one and fail on any status but `fmi2OK`) and says in a notice what it does with it. The
-    /// value must become part of `Self` if it changes the run (FMU states and `fmi2Reset`).
-    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
-        diagnostics.notice(&format!(
-            "tolerance = {tolerance:e} is accepted and not used: this model has no \
-             error-controlled integration (see its documentation)"
-        ));
+    /// `fmi2SetupExperiment`: the importer's relative tolerance (`None` when `toleranceDefined =
+    /// fmi2False`; finite and > 0, checked by the shell), before `initialize`. A model with
+    /// error-controlled integration decides how to use it (`None`: its default); either way it
+    /// accepts it (strict masters always pass one and fail on any status but `fmi2OK`) and says
+    /// in a notice what it does with a tolerance. The value must become part of `Self` if it
+    /// changes the run (FMU states and `fmi2Reset`).
+    fn use_tolerance(&mut self, tolerance: Option<f64>, diagnostics: &mut dyn Diagnostics) {
+        if let Some(tolerance) = tolerance {
+            diagnostics.notice(&format!(
+                "tolerance = {tolerance:e} is accepted and not used: this model has no \
+                 error-controlled integration (see its documentation)"
+            ));
+        }
     }
 
     /// Recompute outputs that depend directly on inputs or tunable parameters. The shell calls it

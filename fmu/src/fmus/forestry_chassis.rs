@@ -753,7 +753,12 @@ impl FmuModel for ForestryChassis {
         }
     }
 
-    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
+    fn use_tolerance(&mut self, tolerance: Option<f64>, diagnostics: &mut dyn Diagnostics) {
+        let Some(tolerance) = tolerance else {
+            // No tolerance defined by this (last) fmi2SetupExperiment: the default.
+            self.step_tolerance = DEFAULT_TOLERANCE;
+            return;
+        };
         self.step_tolerance = step_tolerance_for(tolerance);
         let how = if tolerance >= DEFAULT_TOLERANCE {
             "looser than or equal to the validated default, which is kept"

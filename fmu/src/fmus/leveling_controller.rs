@@ -245,7 +245,10 @@ impl FmuModel for LevelingController {
         Ok(())
     }
 
-    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
+    fn use_tolerance(&mut self, tolerance: Option<f64>, diagnostics: &mut dyn Diagnostics) {
+        let Some(tolerance) = tolerance else {
+            return;
+        };
         diagnostics.notice(&format!(
             "tolerance = {tolerance:e} is accepted and not used: the controller is a sampled law \
              (one sample per communication step), it integrates nothing"

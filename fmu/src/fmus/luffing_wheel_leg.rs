@@ -501,7 +501,10 @@ impl FmuModel for LuffingWheelLeg {
         Ok(())
     }
 
-    fn use_tolerance(&mut self, tolerance: f64, diagnostics: &mut dyn Diagnostics) {
+    fn use_tolerance(&mut self, tolerance: Option<f64>, diagnostics: &mut dyn Diagnostics) {
+        let Some(tolerance) = tolerance else {
+            return;
+        };
         diagnostics.notice(&format!(
             "tolerance = {tolerance:e} is accepted and not used: the leg has no error-controlled \
              integrator (velocity mode is exact, force mode takes fixed RK4 sub-steps of at most \
