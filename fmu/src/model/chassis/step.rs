@@ -25,7 +25,13 @@ const ERROR_EXPONENT: f64 = -0.25;
 /// Local error tolerance of the root mean square over the 26 integrated components, each
 /// relative to 1 + |y| (SI units): one component alone may reach √26 ≈ 5.1 times it; with
 /// locked or terrain-following legs the eight cylinder components add no error.
-pub(crate) const DEFAULT_TOLERANCE: f64 = 1e-5;
+/// Validated in docs/chassis-model.md (energy drift, convergence of the §11 peaks).
+pub const DEFAULT_TOLERANCE: f64 = 1e-5;
+/// The tightest tolerance the step-size control accepts ([`Chassis::with_tolerance`] clamps to
+/// it): at 10⁻¹⁰ every §11 peak is within 0.0003° of the converged solution, and each further
+/// decade changes no peak by more than 0.0003° while it costs 1.6–1.7 times the sub-steps
+/// (docs/chassis-model.md, tolerance table), so a tighter request only multiplies the cost.
+pub const TOLERANCE_FLOOR: f64 = 1e-10;
 /// The shortest sub-step is `solver.maxStep` divided by this; it is accepted whatever its error.
 const MIN_FRACTION: f64 = 1024.0;
 /// Safety factor and growth limits of the step-size controller.
@@ -35,14 +41,15 @@ const MAX_SHRINK: f64 = 0.1;
 
 /// The integrator in one sentence, built from the constants the step-size control runs on, so
 /// that what the FMU documents (the `solver.maxStep` description, the HTML documentation) and
-/// what `tools reproduce` reports cannot drift from what is integrated. Every chassis uses
-/// [`DEFAULT_TOLERANCE`]; only the convergence study's tests change it.
+/// what `tools reproduce` reports cannot drift from what is integrated. The tolerance is
+/// [`DEFAULT_TOLERANCE`] unless an importer passes a tighter one (down to [`TOLERANCE_FLOOR`]).
 pub fn integrator_description() -> String {
     format!(
         "classical RK4 with an embedded third-order error estimate; a sub-step is accepted when \
          the root mean square of its estimated error over the {PACKED} integrated components, each \
-         relative to 1 + |y|, is within the local tolerance {DEFAULT_TOLERANCE:e}, otherwise it is \
-         retried shorter; sub-steps run from 1/{MIN_FRACTION} of the maximum sub-step up to the \
+         relative to 1 + |y|, is within the local tolerance ({DEFAULT_TOLERANCE:e} by default; an \
+         importer may ask for a tighter one, down to {TOLERANCE_FLOOR:e}), otherwise it is retried \
+         shorter; sub-steps run from 1/{MIN_FRACTION} of the maximum sub-step up to the \
          maximum sub-step, and contact onsets and leg-schedule boundaries are located as events"
     )
 }
