@@ -108,6 +108,10 @@ pub enum Dependencies {
     Unknown,
     /// Depends directly on exactly these variables (by name: inputs for outputs). Empty = on none.
     On(Vec<String>),
+    /// Depends on every known of its list except these (by name; each must be such a known).
+    /// Written as the explicit list; it keeps a declaration short where an unknown depends on
+    /// nearly everything (a model initialized by solving for its whole state).
+    AllExcept(Vec<String>),
 }
 
 /// One scalar variable as the model declares it.
@@ -121,10 +125,17 @@ pub struct VariableDecl {
     /// `None` = the attribute is absent (the standard's default for the combination applies).
     pub initial: Option<Initial>,
     pub ty: ScalarType,
-    /// Direct dependencies of an output at communication points (`<Outputs>`). For outputs and
-    /// calculated parameters, `On(..)` also makes the builder list explicit `dependencies` in
-    /// `<InitialUnknowns>` (see [`crate::structure`]); ignored for other causalities.
+    /// Direct dependencies of an output at communication points (`<Outputs>`): the inputs (or
+    /// the independent variable) whose change changes the output without a step in between.
+    /// Ignored for other causalities (see [`crate::structure`]).
     pub dependencies: Dependencies,
+    /// Dependencies of an initial unknown (an output with `initial` = approx/calculated, or a
+    /// calculated parameter) in Initialization Mode (`<InitialUnknowns>`): the initial knowns
+    /// (inputs, `initial="exact"` variables, the independent variable) its value at the end of
+    /// initialization is computed from. Independent of `dependencies`: the hidden state is set up
+    /// from parameters during initialization, so an output that reads only the state at run time
+    /// still depends on parameters initially. Ignored for variables that are no initial unknown.
+    pub initial_dependencies: Dependencies,
 }
 
 /// One item of an enumeration type.

@@ -1,26 +1,42 @@
 //! `<ModelStructure>` of a Co-Simulation FMU that exposes no state derivatives.
 //!
-//! How the FMI 2.0 standard (section 2.2.8 and the annotations of fmi2ModelDescription.xsd) is read:
+//! How the FMI 2.0 standard (section 2.2.8 and the annotations of fmi2ModelDescription.xsd and
+//! fmi2VariableDependency.xsd) is read:
 //!
-//! * `<Outputs>`: exactly the variables with causality="output", ordered by their ScalarVariable
-//!   index (1-based position in `<ModelVariables>`). Their `dependencies` at communication points
-//!   may name the knowns "inputs, continuous states and independent variable"; this FMU exposes no
-//!   states, so a [`Dependencies::On`] name must be an input or the independent variable. `On`
-//!   writes the resolved indices, sorted ascending without duplicates (`On(vec![])` writes
-//!   `dependencies=""`: depends on no known); [`Dependencies::Unknown`] writes no attribute
-//!   (depends on every known). `dependenciesKind` is never written: absent means "dependent",
-//!   which is always true and never claims a special structure (constant/fixed/tunable factor).
+//! * `dependencies` of an `<Unknown>`: absent means "depends on every known"; present and empty
+//!   means "depends on none"; otherwise the 1-based ScalarVariable indices of exactly the knowns
+//!   it depends on, ascending. Over-declaring is allowed (a master only loses the chance to break
+//!   a loop), under-declaring is not (a master may then read the unknown before setting a known
+//!   it depends on). `dependenciesKind` is never written: absent means "dependent", which is
+//!   always true and claims no special structure (constant/fixed/tunable factor).
+//! * `<Outputs>`: exactly the variables with causality="output", ordered by index. Their
+//!   `dependencies` are the *direct* ones at a communication point: which knowns, when set, change
+//!   the output without an fmi2DoStep in between. The knowns there are "inputs, continuous states
+//!   and the independent variable"; this FMU exposes no states, so a [`Dependencies::On`] name in
+//!   [`VariableDecl::dependencies`] must be an input or the independent variable. An output that
+//!   reads only the (hidden) state is `On(vec![])`, written `dependencies=""`.
 //! * `<Derivatives>`: omitted; a Co-Simulation FMU need not expose its state derivatives.
 //! * `<InitialUnknowns>`: exactly (1) the outputs with initial="approx" or "calculated" and
 //!   (2) the calculated parameters; (3), the states and derivatives, is empty without
-//!   `<Derivatives>`. Ordered by index, without duplicates.
-//!   Their `dependencies` may only name the knowns of Initialization Mode: "inputs, variables with
-//!   initial=exact, and the independent variable". The run-time dependencies do not bound the
-//!   initial ones: the hidden states are initialized from parameters, exact start values and
-//!   possibly inputs, and an output reads those states. So the only safe explicit list is every
-//!   initial known (the declared `On` names are among them and are checked to be initial knowns);
-//!   for `Unknown` the attribute is omitted, which the standard reads as "depends on all knowns".
-//!   `dependenciesKind` is never written (same reason as for outputs).
+//!   `<Derivatives>`. Ordered by index. Their `dependencies` name the knowns of Initialization
+//!   Mode: "inputs, variables with initial=exact, and the independent variable" (a parameter
+//!   with initial="exact" is one, a calculated parameter or an output is not). They are declared
+//!   separately, in [`VariableDecl::initial_dependencies`], and written exactly as declared:
+//!   the run-time list does not bound them (the hidden state is initialized from parameters and
+//!   possibly inputs, and an output reads that state), nor do they include the run-time list by
+//!   rule (an input an output depends on at run time may not enter its initial value). Earlier
+//!   versions listed every initial known for every initial unknown; that made two coupled FMUs
+//!   look like an algebraic loop at initialization wherever one's output feeds the other's
+//!   input, even where no value flows back within the initialization.
+//!   [`Dependencies::Unknown`] omits the attribute ("depends on every known").
+//! * [`Dependencies::AllExcept`] (either list) is written as the explicit list of every known of
+//!   that list but the named ones, which must be knowns themselves.
+//!
+//! What the project's three FMUs declare, and why, is in docs/fmi-shell.md ("Model structure")
+//! and, for the chassis, docs/chassis-model.md ("Direct dependencies"): there, for instance, the
+//! frame accelerations depend directly on the drive speed and the leg-velocity inputs (every tyre
+//! force), the attitudes and cylinder lengths on no input; `tests/tests/dependencies.rs` checks
+//! the declarations against the FMUs' behaviour.
 
 use std::collections::{BTreeSet, HashMap};
 
@@ -55,26 +71,26 @@ pub(crate) fn model_structure(
     let mut outputs = Vec::new();
     let mut initial_unknowns = Vec::new();
     for &(index, variable, initial) in &numbered {
-        let resolve = |list: &'static str, is_known: &dyn Fn(u32, &VariableDecl) -> bool| {
-            resolve_dependencies(variable, &index_of, list, is_known)
-        };
         let is_output = variable.causality == Causality::Output;
         if is_output {
-            let dependencies = resolve("Outputs", &|_, known| {
-                matches!(known.causality, Causality::Input | Causality::Independent)
-            })?;
-            outputs.push(unknown(
-                index,
-                dependencies.map(|names| names.into_iter().collect()),
-            ));
+            let dependencies = resolve_dependencies(
+                variable,
+                &variable.dependencies,
+                &index_of,
+                "Outputs",
+                &|_, known| matches!(known.causality, Causality::Input | Causality::Independent),
+            )?;
+            outputs.push(unknown(index, dependencies));
         }
         let calculated = matches!(initial, Some(Initial::Approx | Initial::Calculated));
         if (is_output && calculated) || variable.causality == Causality::CalculatedParameter {
-            let dependencies = resolve("InitialUnknowns", &|known_index, _| {
-                initial_knowns.contains(&known_index)
-            })?;
-            let dependencies =
-                dependencies.map(|names| names.union(&initial_knowns).copied().collect());
+            let dependencies = resolve_dependencies(
+                variable,
+                &variable.initial_dependencies,
+                &index_of,
+                "InitialUnknowns",
+                &|known_index, _| initial_knowns.contains(&known_index),
+            )?;
             initial_unknowns.push(unknown(index, dependencies));
         }
     }
@@ -85,17 +101,41 @@ pub(crate) fn model_structure(
     })
 }
 
-/// The indices named by `variable.dependencies`, each checked with `is_known`; `None` for
-/// [`Dependencies::Unknown`].
+/// The indices named by `dependencies` (declared by `variable`), each checked with `is_known`,
+/// ascending without duplicates; `None` for [`Dependencies::Unknown`]. For
+/// [`Dependencies::AllExcept`], every known of `index_of` but the named ones.
 fn resolve_dependencies(
     variable: &VariableDecl,
+    dependencies: &Dependencies,
     index_of: &HashMap<&str, (u32, &VariableDecl)>,
     list: &'static str,
     is_known: &dyn Fn(u32, &VariableDecl) -> bool,
-) -> Result<Option<BTreeSet<u32>>, DescriptionError> {
-    let Dependencies::On(names) = &variable.dependencies else {
-        return Ok(None);
+) -> Result<Option<Vec<u32>>, DescriptionError> {
+    let names = match dependencies {
+        Dependencies::Unknown => return Ok(None),
+        Dependencies::On(names) => names,
+        Dependencies::AllExcept(excluded) => {
+            let excluded = indices_of(variable, excluded, index_of, list, is_known)?;
+            let all: BTreeSet<u32> = index_of
+                .values()
+                .filter(|(index, known)| is_known(*index, known))
+                .map(|(index, _)| *index)
+                .collect();
+            return Ok(Some(all.difference(&excluded).copied().collect()));
+        }
     };
+    let indices = indices_of(variable, names, index_of, list, is_known)?;
+    Ok(Some(indices.into_iter().collect()))
+}
+
+/// The indices of `names`, each checked to be a variable and a known (`is_known`).
+fn indices_of(
+    variable: &VariableDecl,
+    names: &[String],
+    index_of: &HashMap<&str, (u32, &VariableDecl)>,
+    list: &'static str,
+    is_known: &dyn Fn(u32, &VariableDecl) -> bool,
+) -> Result<BTreeSet<u32>, DescriptionError> {
     let fail = |problem| Err(DescriptionError::variable_error(&variable.name, problem));
     let mut indices = BTreeSet::new();
     for name in names {
@@ -112,7 +152,7 @@ fn resolve_dependencies(
         }
         indices.insert(index);
     }
-    Ok(Some(indices))
+    Ok(indices)
 }
 
 fn unknown(index: u32, dependencies: Option<Vec<u32>>) -> Unknown {

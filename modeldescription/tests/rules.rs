@@ -383,8 +383,10 @@ fn output_dependencies_must_be_inputs() {
             ..
         }
     ));
-    // A calculated parameter may only name initial knowns (here an output, which is not one).
-    let variables = changed("weight", |v| v.dependencies = common::on(&["velocity"]));
+    // An initial unknown may only name initial knowns: not an output (calculated)...
+    let variables = changed("weight", |v| {
+        v.initial_dependencies = common::on(&["velocity"])
+    });
     assert!(matches!(
         problem_of(&variables, "weight"),
         P::DependencyNotAKnown {
@@ -392,9 +394,38 @@ fn output_dependencies_must_be_inputs() {
             ..
         }
     ));
+    // ...nor a calculated parameter, nor another calculated output.
+    for known in ["weight", "in_contact"] {
+        let variables = changed("position", |v| {
+            v.initial_dependencies = common::on(&[known])
+        });
+        assert!(
+            matches!(
+                problem_of(&variables, "position"),
+                P::DependencyNotAKnown {
+                    list: "InitialUnknowns",
+                    ..
+                }
+            ),
+            "{known}"
+        );
+    }
+    // The run-time list of an output stays limited to inputs, whatever the initial one says.
+    let variables = changed("position", |v| {
+        v.initial_dependencies = common::on(&["mass"]);
+        v.dependencies = common::on(&["mass"]);
+    });
+    assert!(matches!(
+        problem_of(&variables, "position"),
+        P::DependencyNotAKnown {
+            list: "Outputs",
+            ..
+        }
+    ));
     // Dependencies of locals are ignored.
     let variables = changed("body.pitch", |v| {
-        v.dependencies = Dependencies::On(vec!["nowhere".to_owned()])
+        v.dependencies = Dependencies::On(vec!["nowhere".to_owned()]);
+        v.initial_dependencies = Dependencies::On(vec!["nowhere".to_owned()]);
     });
     assert!(build(&info(), &variables).is_ok());
 }

@@ -15,11 +15,6 @@ fn unknown(index: u32, dependencies: Option<&[u32]>) -> Unknown {
     }
 }
 
-/// Initial knowns of the example: time(1, independent), mass(2), stiffness(3), drive_force(5),
-/// steering_angle(6), gravity(10, constant, exact), drive_mode(11), step_count(12, exact output),
-/// label(13), body.pitch(14, exact local).
-const INITIAL_KNOWNS: [u32; 10] = [1, 2, 3, 5, 6, 10, 11, 12, 13, 14];
-
 #[test]
 fn outputs_are_exactly_the_output_variables_in_index_order() {
     let structure = build(&info(), &variables()).expect("valid").model_structure;
@@ -57,15 +52,58 @@ fn initial_unknowns_are_calculated_outputs_and_calculated_parameters() {
         .initial_unknowns
         .expect("has initial unknowns")
         .unknowns;
+    // `common::var` declares the same list for both phases; each is written as declared.
     assert_eq!(
         initial_unknowns,
         vec![
-            unknown(4, Some(&INITIAL_KNOWNS)), // weight: calculatedParameter, On(mass)
-            unknown(7, Some(&INITIAL_KNOWNS)), // position: On(drive_force) -> every initial known
-            unknown(8, None),                  // velocity: Unknown -> attribute omitted
-            unknown(9, Some(&INITIAL_KNOWNS)), // in_contact
+            unknown(4, Some(&[2])), // weight: calculatedParameter, On(mass)
+            unknown(7, Some(&[5])), // position: On(drive_force)
+            unknown(8, None),       // velocity: Unknown -> attribute omitted
+            unknown(9, Some(&[])),  // in_contact: On([]) -> depends on no initial known
         ]
     );
+}
+
+#[test]
+fn initial_dependencies_are_declared_apart_from_the_run_time_ones() {
+    // position reads only its state at run time, but its initial value comes from the
+    // parameters mass and stiffness (exact) and the input drive_force; time is a known too.
+    let variables = changed("position", |v| {
+        v.dependencies = on(&[]);
+        v.initial_dependencies = on(&["stiffness", "drive_force", "mass", "time", "mass"]);
+    });
+    let structure = build(&info(), &variables).expect("valid").model_structure;
+    let outputs = structure.outputs.expect("outputs").unknowns;
+    assert_eq!(outputs[0], unknown(7, Some(&[])));
+    let initial_unknowns = structure.initial_unknowns.expect("some").unknowns;
+    assert_eq!(initial_unknowns[1], unknown(7, Some(&[1, 2, 3, 5])));
+}
+
+#[test]
+fn all_except_lists_every_known_of_its_list_but_the_named_ones() {
+    let variables = changed("position", |v| {
+        v.dependencies = Dependencies::AllExcept(vec!["steering_angle".to_owned()]);
+        v.initial_dependencies =
+            Dependencies::AllExcept(vec!["label".to_owned(), "time".to_owned()]);
+    });
+    let structure = build(&info(), &variables).expect("valid").model_structure;
+    // Knowns at communication points: time(1), drive_force(5), steering_angle(6).
+    assert_eq!(
+        structure.outputs.expect("outputs").unknowns[0],
+        unknown(7, Some(&[1, 5]))
+    );
+    // Initial knowns: time(1), mass(2), stiffness(3), drive_force(5), steering_angle(6),
+    // gravity(10, constant), drive_mode(11), step_count(12, exact output), label(13),
+    // body.pitch(14, exact local).
+    assert_eq!(
+        structure.initial_unknowns.expect("some").unknowns[1],
+        unknown(7, Some(&[2, 3, 5, 6, 10, 11, 12, 14]))
+    );
+    // An excluded name must be a known of that list.
+    let variables = changed("position", |v| {
+        v.dependencies = Dependencies::AllExcept(vec!["mass".to_owned()])
+    });
+    assert!(build(&info(), &variables).is_err());
 }
 
 #[test]
@@ -84,21 +122,21 @@ fn approx_outputs_are_initial_unknowns_and_exact_outputs_are_knowns() {
         .collect();
     assert_eq!(indices, vec![4, 7, 8, 9]);
 
-    let variables = changed("position", |v| {
+    let mut variables = changed("position", |v| {
         v.initial = Some(Initial::Exact);
         common::real_attributes(v).start = Some(0.0);
     });
+    // position (7) is now a known itself: an initial unknown may name it.
+    if let Some(weight) = variables.iter_mut().find(|v| v.name == "weight") {
+        weight.initial_dependencies = on(&["position"]);
+    }
     let structure = build(&info(), &variables).expect("valid").model_structure;
     let unknowns = structure.initial_unknowns.expect("some").unknowns;
     assert_eq!(
         unknowns.iter().map(|u| u.index).collect::<Vec<_>>(),
         vec![4, 8, 9]
     );
-    // position (7) is now a known itself.
-    assert!(unknowns[0]
-        .dependencies
-        .as_ref()
-        .is_some_and(|d| d.0.contains(&7)));
+    assert_eq!(unknowns[0], unknown(4, Some(&[7])));
 }
 
 #[test]

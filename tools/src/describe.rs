@@ -53,6 +53,7 @@ pub fn sample() -> FmuDescription {
         initial,
         ty,
         dependencies: Dependencies::Unknown,
+        initial_dependencies: Dependencies::Unknown,
     };
     FmuDescription {
         info: ModelInfo {

@@ -19,4 +19,4 @@ pub mod uri;
 pub mod variables;
 
 pub use model::{Diagnostics, FmuModel, ModelError, Severity};
-pub use variables::{Access, Variable, VariableTable};
+pub use variables::{Access, OutputDependencies, Variable, VariableTable};

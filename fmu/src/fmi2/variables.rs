@@ -1,8 +1,8 @@
 //! The variable table: one declaration per variable, with its accessors.
 //!
 //! Every fact about a variable (name, value reference, type, causality, variability, initial,
-//! start, unit, display unit, range, description, direct dependencies) is stated once, here, by the
-//! model. The model description, the get/set dispatch of the shell and the generated documentation
+//! start, unit, display unit, range, description, direct and initial dependencies) is stated once,
+//! here, by the model. The model description, the get/set dispatch of the shell and the generated documentation
 //! all read this table. Value references are assigned in declaration order (0, 1, 2, ...), so they
 //! are unique by construction.
 
@@ -15,6 +15,32 @@ pub type Getter<M, T> = Box<dyn Fn(&M) -> T + Send + Sync>;
 pub type Setter<M, T> = Box<dyn Fn(&mut M, T) + Send + Sync>;
 pub type StringGetter<M> = Box<dyn for<'a> Fn(&'a M) -> &'a str + Send + Sync>;
 pub type StringSetter<M> = Box<dyn Fn(&mut M, &str) + Send + Sync>;
+
+/// What an output depends on: directly at a communication point (`<Outputs>`), and for its value
+/// at the end of initialization (`<InitialUnknowns>`); see `modeldescription::structure`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OutputDependencies {
+    /// Inputs whose change changes the output without an fmi2DoStep in between.
+    pub direct: Dependencies,
+    /// Initial knowns (inputs, exact parameters) the initial value is computed from.
+    pub initial: Dependencies,
+}
+
+/// Run-time dependencies alone leave the initial ones undeclared (the attribute is omitted:
+/// "depends on every initial known"), which is never wrong.
+impl From<Dependencies> for OutputDependencies {
+    fn from(direct: Dependencies) -> Self {
+        Self {
+            direct,
+            initial: Dependencies::Unknown,
+        }
+    }
+}
+
+/// Both lists of an output.
+pub fn dependencies(direct: Dependencies, initial: Dependencies) -> OutputDependencies {
+    OutputDependencies { direct, initial }
+}
 
 /// How the shell reads and writes one variable of model `M`.
 pub enum Access<M> {
@@ -116,6 +142,16 @@ impl<M> VariableTable<M> {
         self.variables.iter().find(|v| v.decl.name == name)
     }
 
+    /// Names of the variables declared so far that `select` picks, in declaration order (to
+    /// declare a dependency on a whole group, e.g. every parameter, from the table itself).
+    pub fn names_where(&self, select: impl Fn(&VariableDecl) -> bool) -> Vec<String> {
+        self.variables
+            .iter()
+            .filter(|v| select(&v.decl))
+            .map(|v| v.decl.name.clone())
+            .collect()
+    }
+
     /// The declarations, in value-reference order (input of the model-description builder).
     pub fn declarations(&self) -> Vec<VariableDecl> {
         self.variables.iter().map(|v| v.decl.clone()).collect()
@@ -131,7 +167,7 @@ impl<M> VariableTable<M> {
         variability: Variability,
         initial: Option<Initial>,
         ty: ScalarType,
-        dependencies: Dependencies,
+        dependencies: OutputDependencies,
         access: Access<M>,
     ) -> u32 {
         let value_reference = self.variables.len() as u32;
@@ -144,7 +180,8 @@ impl<M> VariableTable<M> {
                 variability,
                 initial,
                 ty,
-                dependencies,
+                dependencies: dependencies.direct,
+                initial_dependencies: dependencies.initial,
             },
             access,
         });
@@ -168,17 +205,19 @@ impl<M> VariableTable<M> {
             variability,
             Some(Initial::Exact),
             ScalarType::Real(attributes),
-            Dependencies::Unknown,
+            Dependencies::Unknown.into(),
             Access::Real(Box::new(get), Some(Box::new(set))),
         )
     }
 
-    /// A Real calculated parameter (`variability="fixed"`, `initial="calculated"`), computed from parameters.
+    /// A Real calculated parameter (`variability="fixed"`, `initial="calculated"`), computed from
+    /// the parameters named in `initial_dependencies`.
     pub fn real_calculated_parameter(
         &mut self,
         name: &str,
         description: &str,
         attributes: RealAttributes,
+        initial_dependencies: Dependencies,
         get: impl Fn(&M) -> f64 + Send + Sync + 'static,
     ) -> u32 {
         self.push(
@@ -188,7 +227,7 @@ impl<M> VariableTable<M> {
             Variability::Fixed,
             Some(Initial::Calculated),
             ScalarType::Real(attributes),
-            Dependencies::Unknown,
+            dependencies(Dependencies::Unknown, initial_dependencies),
             Access::Real(Box::new(get), None),
         )
     }
@@ -209,18 +248,19 @@ impl<M> VariableTable<M> {
             Variability::Continuous,
             None,
             ScalarType::Real(attributes),
-            Dependencies::Unknown,
+            Dependencies::Unknown.into(),
             Access::Real(Box::new(get), Some(Box::new(set))),
         )
     }
 
-    /// A continuous Real output (`initial="calculated"`) depending directly on `dependencies`.
+    /// A continuous Real output (`initial="calculated"`) with its dependencies (a bare
+    /// [`Dependencies`] declares the direct ones only).
     pub fn real_output(
         &mut self,
         name: &str,
         description: &str,
         attributes: RealAttributes,
-        dependencies: Dependencies,
+        dependencies: impl Into<OutputDependencies>,
         get: impl Fn(&M) -> f64 + Send + Sync + 'static,
     ) -> u32 {
         self.push(
@@ -230,7 +270,7 @@ impl<M> VariableTable<M> {
             Variability::Continuous,
             Some(Initial::Calculated),
             ScalarType::Real(attributes),
-            dependencies,
+            dependencies.into(),
             Access::Real(Box::new(get), None),
         )
     }
@@ -240,7 +280,7 @@ impl<M> VariableTable<M> {
         &mut self,
         name: &str,
         description: &str,
-        dependencies: Dependencies,
+        dependencies: impl Into<OutputDependencies>,
         get: impl Fn(&M) -> bool + Send + Sync + 'static,
     ) -> u32 {
         self.push(
@@ -250,7 +290,7 @@ impl<M> VariableTable<M> {
             Variability::Discrete,
             Some(Initial::Calculated),
             ScalarType::Boolean(BooleanAttributes::default()),
-            dependencies,
+            dependencies.into(),
             Access::Boolean(Box::new(get), None),
         )
     }
@@ -271,7 +311,7 @@ impl<M> VariableTable<M> {
             Variability::Fixed,
             Some(Initial::Exact),
             ScalarType::Boolean(BooleanAttributes { start: Some(start) }),
-            Dependencies::Unknown,
+            Dependencies::Unknown.into(),
             Access::Boolean(Box::new(get), Some(Box::new(set))),
         )
     }
@@ -299,7 +339,7 @@ impl<M> VariableTable<M> {
                 min: Some(min),
                 max: Some(max),
             }),
-            Dependencies::Unknown,
+            Dependencies::Unknown.into(),
             Access::Integer(Box::new(get), Some(Box::new(set))),
         )
     }
@@ -325,7 +365,7 @@ impl<M> VariableTable<M> {
                 declared_type: declared_type.to_owned(),
                 start: Some(start),
             }),
-            Dependencies::Unknown,
+            Dependencies::Unknown.into(),
             Access::Integer(Box::new(get), Some(Box::new(set))),
         )
     }
@@ -334,4 +374,15 @@ impl<M> VariableTable<M> {
 /// Dependencies on the named variables.
 pub fn depends_on(names: &[&str]) -> Dependencies {
     Dependencies::On(names.iter().map(|n| (*n).to_owned()).collect())
+}
+
+/// Dependencies on the variables of several groups of names (duplicates are harmless: the
+/// builder writes each index once).
+pub fn depends_on_groups(groups: &[&[String]]) -> Dependencies {
+    Dependencies::On(
+        groups
+            .iter()
+            .flat_map(|group| group.iter().cloned())
+            .collect(),
+    )
 }

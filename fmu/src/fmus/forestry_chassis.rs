@@ -9,11 +9,14 @@
 
 use std::sync::OnceLock;
 
-use modeldescription::{Dependencies, ModelInfo, RealAttributes, Variability};
+use modeldescription::{Causality, Dependencies, ModelInfo, RealAttributes, Variability};
 use serde::{Deserialize, Serialize};
 
 use super::info::{enumeration, project_model_info};
-use crate::fmi2::variables::{depends_on, real, real_unset, RealAttributesExt};
+use crate::fmi2::variables::{
+    dependencies, depends_on, depends_on_groups, real, real_unset, OutputDependencies,
+    RealAttributesExt,
+};
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
 use crate::model::chassis::{
     Chassis, ChassisError, ChassisInputs, ChassisOutputs, ChassisParameters, ChassisState, EndStop,
@@ -461,8 +464,101 @@ fn declare_inputs(table: &mut VariableTable<ForestryChassis>) {
     }
 }
 
+/// Parameters only the time step reads: they do not enter the state or the outputs at the end of
+/// initialization (the outputs are evaluated with the steering joint at rest).
+const STEP_ONLY_PARAMETERS: [&str; 2] = ["steering.maxRate", "solver.maxStep"];
+
+fn leg_velocity_inputs(leg: usize) -> [String; 2] {
+    let index = leg + 1;
+    [
+        format!("leg[{index}].liftCylinder.velocity"),
+        format!("leg[{index}].dropCylinder.velocity"),
+    ]
+}
+
+/// What the chassis outputs depend on (docs/chassis-model.md, "Direct dependencies").
+///
+/// At a communication point the state is fixed; an output reads the state alone, or also the
+/// model evaluated with the current inputs: the drive speed enters every tyre's slip, hence the
+/// traction forces; a leg's cylinder velocities (used in legs.mode = 1) move its wheel centre,
+/// hence its tyre's penetration rate (damping) and slip. The steering angle acts through the
+/// yaw rate the step prescribes, never within a communication point.
+///
+/// At initialization the static equilibrium is solved with the model evaluated at the inputs,
+/// so every output that reads the pose depends on every initial known but the step-only
+/// parameters (declared as "all but", which keeps the table small: it is built once per loaded
+/// library); the exceptions are listed where they are declared.
+struct ChassisDependencies {
+    /// The initial knowns that reach no output at t0: the step-only parameters, and for the
+    /// outputs that read parameters only, also every input.
+    step_only: Vec<String>,
+    step_only_and_inputs: Vec<String>,
+    drive_speed: Vec<String>,
+    all_leg_velocities: Vec<String>,
+}
+
+impl ChassisDependencies {
+    fn of(table: &VariableTable<ForestryChassis>) -> Self {
+        let step_only: Vec<String> = STEP_ONLY_PARAMETERS.map(str::to_owned).to_vec();
+        let inputs = table.names_where(|decl| decl.causality == Causality::Input);
+        Self {
+            step_only_and_inputs: [step_only.as_slice(), inputs.as_slice()].concat(),
+            step_only,
+            drive_speed: vec!["drive.speed".to_owned()],
+            all_leg_velocities: (0..LEG_COUNT).flat_map(leg_velocity_inputs).collect(),
+        }
+    }
+
+    /// The equilibrium: every initial known but the step-only parameters.
+    fn equilibrium(&self) -> Dependencies {
+        Dependencies::AllExcept(self.step_only.clone())
+    }
+
+    /// Reads the state only, which the equilibrium sets up.
+    fn pose(&self) -> OutputDependencies {
+        dependencies(depends_on(&[]), self.equilibrium())
+    }
+
+    /// Reads the accelerations: every tyre force.
+    fn accelerations(&self) -> OutputDependencies {
+        dependencies(
+            depends_on_groups(&[&self.drive_speed, &self.all_leg_velocities]),
+            self.equilibrium(),
+        )
+    }
+
+    /// Reads the tyre force of leg `leg`'s wheel (traction and normal force) and its rates.
+    fn leg_force(&self, leg: usize) -> OutputDependencies {
+        dependencies(
+            depends_on_groups(&[&self.drive_speed, &leg_velocity_inputs(leg)]),
+            self.equilibrium(),
+        )
+    }
+
+    /// Reads the normal force of wheel `wheel` (0, 1 front; 2.. the legs' wheels): stiffness
+    /// times penetration plus damping times penetration rate; the drive speed changes the slip,
+    /// not the normal force.
+    fn normal_force(&self, wheel: usize) -> OutputDependencies {
+        let direct = match wheel.checked_sub(2) {
+            Some(leg) => depends_on_groups(&[&leg_velocity_inputs(leg)]),
+            None => depends_on(&[]),
+        };
+        dependencies(direct, self.equilibrium())
+    }
+
+    /// Reads only parameters at t0 and only the state later: the leg cylinders start at their
+    /// neutral lengths (or, in terrain following, where the obstacle at distance 0 puts them),
+    /// and the schedule clock at t0 is 0 or 3.8 s − s_c / v_ref.
+    fn parameters_then_state(&self) -> OutputDependencies {
+        dependencies(
+            depends_on(&[]),
+            Dependencies::AllExcept(self.step_only_and_inputs.clone()),
+        )
+    }
+}
+
 fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
-    let state_only = || depends_on(&[]);
+    let depends = ChassisDependencies::of(table);
     type FrameField = (
         &'static str,
         &'static str,
@@ -503,7 +599,7 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
                 &format!("{prefix}.{name}"),
                 &format!("{description} of the {what}"),
                 attributes,
-                state_only(),
+                depends.pose(),
                 move |m| get(&frame(m)),
             );
         }
@@ -513,7 +609,7 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
                 "Vertical acceleration of the {what}'s barycentre, gravity not included (Fig. 9)"
             ),
             real_unset().unit_only("m/s2"),
-            Dependencies::Unknown,
+            depends.accelerations(),
             move |m| frame(m).az,
         );
         let angles: [FrameField; 3] = [
@@ -541,7 +637,7 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
                 &format!("{prefix}.{name}"),
                 &format!("{description} of the {what}"),
                 attributes,
-                state_only(),
+                depends.pose(),
                 move |m| get(&frame(m)),
             );
         }
@@ -550,26 +646,28 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
         "joint.yaw",
         "Articulation joint yaw (steering) angle",
         real_unset().unit("rad", "deg"),
-        state_only(),
+        // The equilibrium starts the joint at the steering angle.
+        dependencies(depends_on(&[]), depends_on(&["steering.angle"])),
         |m| m.outputs.joint_yaw,
     );
-    table.real_output("joint.pitch", "Articulation joint pitch angle, front relative to rear frame, positive = front nose down; the paper's Fig. 7 angle is -joint.pitch", real_unset().unit("rad", "deg"), state_only(), |m| m.outputs.joint_pitch);
-    table.real_output("joint.roll", "Articulation joint roll angle, front relative to rear frame, positive = front left side up", real_unset().unit("rad", "deg"), state_only(), |m| m.outputs.joint_roll);
+    table.real_output("joint.pitch", "Articulation joint pitch angle, front relative to rear frame, positive = front nose down; the paper's Fig. 7 angle is -joint.pitch", real_unset().unit("rad", "deg"), depends.pose(), |m| m.outputs.joint_pitch);
+    table.real_output("joint.roll", "Articulation joint roll angle, front relative to rear frame, positive = front left side up", real_unset().unit("rad", "deg"), depends.pose(), |m| m.outputs.joint_roll);
     table.real_output(
         "speed",
         "Forward speed of the articulation joint along the rear frame's heading",
         real_unset().unit("m/s", "mm/s"),
-        state_only(),
+        depends.pose(),
         |m| m.outputs.speed,
     );
     table.real_output(
         "distance",
         "Distance travelled by the articulation joint since t = 0",
         real_unset().unit("m", "mm"),
-        state_only(),
+        // 0 at t0, whatever the parameters and inputs.
+        dependencies(depends_on(&[]), depends_on(&[])),
         |m| m.outputs.distance,
     );
-    table.real_output("legs.scheduleTime", "Time on the leg schedule's clock (paper time, or 3.8 s + distance since first contact / legs.referenceSpeed)", real_unset().unit_only("s"), state_only(), |m| m.outputs.schedule_time);
+    table.real_output("legs.scheduleTime", "Time on the leg schedule's clock (paper time, or 3.8 s + distance since first contact / legs.referenceSpeed)", real_unset().unit_only("s"), depends.parameters_then_state(), |m| m.outputs.schedule_time);
     for (leg, name) in LEG_NAMES.iter().enumerate() {
         let index = leg + 1;
         let get = move |m: &ForestryChassis| m.outputs.legs.get(leg).copied().unwrap_or_default();
@@ -577,24 +675,24 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
             &format!("leg[{index}].liftCylinder.length"),
             &format!("Length L1 of the lifting cylinder of leg {index} ({name})"),
             real_unset().unit("m", "mm"),
-            state_only(),
+            depends.parameters_then_state(),
             move |m| get(m).lift_length,
         );
         table.real_output(
             &format!("leg[{index}].dropCylinder.length"),
             &format!("Length L2 of the dropping cylinder of leg {index} ({name})"),
             real_unset().unit("m", "mm"),
-            state_only(),
+            depends.parameters_then_state(),
             move |m| get(m).drop_length,
         );
-        table.real_output(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing)"), real_unset().unit_only("N"), Dependencies::Unknown, move |m| get(m).lift_force);
+        table.real_output(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing)"), real_unset().unit_only("N"), depends.leg_force(leg), move |m| get(m).lift_force);
         table.real_output(
             &format!("leg[{index}].dropCylinder.force"),
             &format!(
                 "Force in the dropping cylinder of leg {index} (MODEL.md §4.4; positive = pushing)"
             ),
             real_unset().unit_only("N"),
-            Dependencies::Unknown,
+            depends.leg_force(leg),
             move |m| get(m).drop_force,
         );
     }
@@ -604,13 +702,14 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
             &format!("wheel[{index}].normalForce"),
             &format!("Normal force of wheel {index}, {name}: sum over its contacts"),
             real_unset().unit_only("N"),
-            Dependencies::Unknown,
+            depends.normal_force(wheel),
             move |m| m.outputs.wheels.get(wheel).map_or(0.0, |w| w.normal_force),
         );
         table.boolean_output(
             &format!("wheel[{index}].contact"),
             &format!("Whether wheel {index} ({name}) touches the ground"),
-            Dependencies::Unknown,
+            // Carries load = its normal force is positive.
+            depends.normal_force(wheel),
             move |m| m.outputs.wheels.get(wheel).is_some_and(|w| w.contact),
         );
     }
@@ -619,14 +718,14 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
         "rearFrame.vz",
         "Vertical velocity of the rear frame's barycentre (for a leveling controller)",
         real_unset().unit("m/s", "mm/s"),
-        state_only(),
+        depends.pose(),
         |m| m.outputs.rear_frame.vz,
     );
     table.real_output(
         "frontFrame.vz",
         "Vertical velocity of the front frame's barycentre",
         real_unset().unit("m/s", "mm/s"),
-        state_only(),
+        depends.pose(),
         |m| m.outputs.front_frame.vz,
     );
 }

@@ -161,13 +161,17 @@ fn declare_inputs(t: &mut VariableTable<LevelingController>) {
 #[rustfmt::skip]
 fn declare_outputs(t: &mut VariableTable<LevelingController>) {
     type M = LevelingController;
-    // Every output is computed from the current sample: it depends on all inputs.
-    let inputs: Vec<String> = t
-        .iter()
-        .filter(|v| v.decl.causality == modeldescription::Causality::Input)
-        .map(|v| v.decl.name.clone())
-        .collect();
-    let on_inputs = move || modeldescription::Dependencies::On(inputs.clone());
+    // Every output is computed from the current sample: it depends directly on all inputs. At
+    // the end of initialization the law holds its initial commands (at rest, scale 1) whatever
+    // the parameters and inputs: inputs set before fmi2ExitInitializationMode are not sampled
+    // (see `initialize`), so the initial values depend on no initial known.
+    let inputs = t.names_where(|decl| decl.causality == modeldescription::Causality::Input);
+    let on_inputs = move || {
+        crate::fmi2::variables::dependencies(
+            modeldescription::Dependencies::On(inputs.clone()),
+            modeldescription::Dependencies::On(Vec::new()),
+        )
+    };
     for (leg, name) in LEG_NAMES.iter().enumerate() {
         let index = leg + 1;
         t.real_output(&format!("leg[{index}].liftCylinder.velocity"), &format!("ForestryChassis input (legs.mode = 1): rod velocity of the lifting cylinder of leg {index} ({name}), held over the next step"), real_unset().unit("m/s", "mm/s"), on_inputs(), move |m: &M| command(m, leg).lift);

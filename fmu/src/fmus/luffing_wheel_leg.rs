@@ -14,12 +14,12 @@
 
 use std::sync::OnceLock;
 
-use modeldescription::{ModelInfo, RealAttributes, Variability};
+use modeldescription::{Dependencies, ModelInfo, RealAttributes, Variability};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use super::info::{enumeration, project_model_info};
-use crate::fmi2::variables::{depends_on, real, real_unset, RealAttributesExt};
+use crate::fmi2::variables::{dependencies, depends_on, real, real_unset, RealAttributesExt};
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
 use crate::model::leg::{
     advance_force_driven, cylinder_forces, stop_response, LegGeometry, LegInertia, LegJacobian,
@@ -346,6 +346,49 @@ fn angle_attributes(start: f64) -> RealAttributes {
         .range(0.0, std::f64::consts::PI)
 }
 
+// Groups of parameters for the initial dependencies (`<InitialUnknowns>`): the outputs at the end
+// of initialization are the closed forms of MODEL.md §2-§4 at the start lengths, so each names
+// the parameters its formula reads.
+
+/// Where the cylinders are at t0.
+const START_LENGTHS: [&str; 2] = ["liftCylinder.length0", "dropCylinder.length0"];
+/// θ1 (eq 1): the lifting cylinder in the triangle O–D–E.
+const THETA1: [&str; 3] = ["liftCylinder.length0", "geometry.OD", "geometry.DE"];
+/// The fixed triangle (law of sines for OC and CD).
+const FIXED_TRIANGLE: [&str; 3] = ["geometry.OD", "geometry.angleDOC", "geometry.angleODC"];
+/// Everything the leg angles θ2, γ, φ read (all of Table 1 but CF, which only places F).
+const LINKAGE: [&str; 7] = [
+    "geometry.OD",
+    "geometry.DE",
+    "geometry.DB",
+    "geometry.CA",
+    "geometry.angleDOC",
+    "geometry.angleODC",
+    "geometry.angleBDE",
+];
+const WHEEL_ARM: [&str; 1] = ["geometry.CF"];
+/// A cylinder on its stop has no rate (velocity mode) and a stop reaction (force mode).
+const STROKES: [&str; 5] = [
+    "liftCylinder.minLength",
+    "liftCylinder.maxLength",
+    "dropCylinder.minLength",
+    "dropCylinder.maxLength",
+    "actuation",
+];
+const VELOCITY_INPUTS: [&str; 2] = ["liftCylinder.velocity", "dropCylinder.velocity"];
+/// The loads of the inverse (velocity mode) or forward (force mode) dynamics of §4.4.
+const LOADS: [&str; 4] = [
+    "wheel.force.x",
+    "wheel.force.y",
+    "liftCylinder.appliedForce",
+    "dropCylinder.appliedForce",
+];
+
+/// Dependencies on every name of `groups`.
+fn on_groups(groups: &[&[&str]]) -> Dependencies {
+    depends_on(&groups.concat())
+}
+
 /// One line per variable: the table reads as the declaration it is.
 #[rustfmt::skip]
 fn build_table() -> VariableTable<LuffingWheelLeg> {
@@ -369,8 +412,8 @@ fn build_table() -> VariableTable<LuffingWheelLeg> {
     t.real_parameter("geometry.angleDOC", "Angle DOC of the fixed triangle (Table 1)", fixed, angle_attributes(defaults.angle_doc), |m: &M| m.geometry.angle_doc, |m, v| m.geometry.angle_doc = v);
     t.real_parameter("geometry.angleODC", "Angle ODC of the fixed triangle (Table 1)", fixed, angle_attributes(defaults.angle_odc), |m: &M| m.geometry.angle_odc, |m, v| m.geometry.angle_odc = v);
     t.real_parameter("geometry.angleBDE", "Included angle BDE of the rotary structure (Table 1)", fixed, angle_attributes(defaults.angle_bde), |m: &M| m.geometry.angle_bde, |m, v| m.geometry.angle_bde = v);
-    t.real_calculated_parameter("geometry.OC", "Fixed-triangle side O–C, from OD and the angles (law of sines)", real_unset().unit("m", "mm"), |m: &M| m.geometry.side_oc());
-    t.real_calculated_parameter("geometry.CD", "Fixed-triangle side C–D, from OD and the angles (law of sines)", real_unset().unit("m", "mm"), |m: &M| m.geometry.side_cd());
+    t.real_calculated_parameter("geometry.OC", "Fixed-triangle side O–C, from OD and the angles (law of sines)", real_unset().unit("m", "mm"), depends_on(&FIXED_TRIANGLE), |m: &M| m.geometry.side_oc());
+    t.real_calculated_parameter("geometry.CD", "Fixed-triangle side C–D, from OD and the angles (law of sines)", real_unset().unit("m", "mm"), depends_on(&FIXED_TRIANGLE), |m: &M| m.geometry.side_cd());
     t.real_parameter("leg.mass", "Mass of leg + wheel, hub and motor (MODEL.md A3)", fixed, real(inertia.leg_mass).unit_only("kg").min(0.0), |m: &M| m.inertia.leg_mass, |m, v| m.inertia.leg_mass = v);
     t.real_parameter("leg.cgDistance", "Distance of the leg's centre of mass from pivot C, on C→F (A3)", fixed, length_attributes(inertia.leg_cg_from_c), |m: &M| m.inertia.leg_cg_from_c, |m, v| m.inertia.leg_cg_from_c = v);
     t.real_parameter("leg.inertia", "Moment of inertia of leg + wheel about pivot C (A3)", fixed, real(inertia.leg_inertia_about_c).unit_only("kg.m2").min(0.0), |m: &M| m.inertia.leg_inertia_about_c, |m, v| m.inertia.leg_inertia_about_c = v);
@@ -388,37 +431,38 @@ fn build_table() -> VariableTable<LuffingWheelLeg> {
     t.real_input("liftCylinder.appliedForce", "Force of the lifting cylinder, push > 0 (force mode)", real(0.0).unit_only("N"), |m: &M| m.applied_forces.x, |m, v| m.applied_forces.x = v);
     t.real_input("dropCylinder.appliedForce", "Force of the dropping cylinder, push > 0 (force mode)", real(0.0).unit_only("N"), |m: &M| m.applied_forces.y, |m, v| m.applied_forces.y = v);
 
-    let state_only = || depends_on(&[]);
-    let rates = || depends_on(&["liftCylinder.velocity", "dropCylinder.velocity"]);
-    let forces = || {
-        depends_on(&[
-            "liftCylinder.velocity",
-            "dropCylinder.velocity",
-            "wheel.force.x",
-            "wheel.force.y",
-            "liftCylinder.appliedForce",
-            "dropCylinder.appliedForce",
-        ])
-    };
+    // Direct: the pose reads the state (the lengths) only; the wheel velocity the velocity
+    // inputs; the forces every input (velocity mode: rates, wheel force; force mode: applied
+    // and wheel forces through the stop reaction).
+    let state = || depends_on(&[]);
+    let rates = || depends_on(&VELOCITY_INPUTS);
+    let forces = || on_groups(&[&VELOCITY_INPUTS, &LOADS]);
+    let length = |start: &str| dependencies(state(), depends_on(&[start]));
+    let theta1 = || dependencies(state(), depends_on(&THETA1));
+    let angle = || dependencies(state(), on_groups(&[&START_LENGTHS, &LINKAGE]));
+    let wheel = || dependencies(state(), on_groups(&[&START_LENGTHS, &LINKAGE, &WHEEL_ARM]));
+    let velocity = || dependencies(rates(), on_groups(&[&START_LENGTHS, &LINKAGE, &WHEEL_ARM, &STROKES, &VELOCITY_INPUTS]));
+    // Every group above and every input: all initial knowns but the force mode's step.
+    let force = || dependencies(forces(), Dependencies::AllExcept(vec!["solver.maxStep".to_owned()]));
     let metres = || real_unset().unit("m", "mm");
     let radians = || real_unset().unit("rad", "deg");
     let ratio = || real_unset().unit_only("1");
-    t.real_output("liftCylinder.length", "Length of the lifting cylinder O–E (L1)", metres(), state_only(), |m: &M| m.motion.lengths.x);
-    t.real_output("dropCylinder.length", "Length of the dropping cylinder B–A (L2)", metres(), state_only(), |m: &M| m.motion.lengths.y);
-    t.real_output("theta1", "Rotary-structure angle ODE (MODEL.md eq 1)", radians(), state_only(), |m: &M| m.outputs.pose.theta1);
-    t.real_output("theta2", "Angle BCA between C→B and the leg (eq 9)", radians(), state_only(), |m: &M| m.outputs.pose.beta);
-    t.real_output("gamma", "Angle DCA between C→D and the leg (eq 5)", radians(), state_only(), |m: &M| m.outputs.pose.gamma);
-    t.real_output("phi", "Leg angle: polar angle of C→F in the leg frame (MODEL.md §2.2)", radians(), state_only(), |m: &M| m.outputs.pose.phi);
-    t.real_output("wheel.x", "Wheel centre F, X of the leg frame (along O→D)", metres(), state_only(), |m: &M| m.outputs.pose.wheel.x);
-    t.real_output("wheel.y", "Wheel centre F, Y of the leg frame (along O→C, down)", metres(), state_only(), |m: &M| m.outputs.pose.wheel.y);
-    t.real_output("wheel.vx", "Wheel-centre velocity, X of the leg frame", real_unset().unit("m/s", "mm/s"), rates(), |m: &M| m.outputs.wheel_velocity.x);
-    t.real_output("wheel.vy", "Wheel-centre velocity, Y of the leg frame", real_unset().unit("m/s", "mm/s"), rates(), |m: &M| m.outputs.wheel_velocity.y);
-    t.real_output("jacobian.x_lift", "∂F.x/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), state_only(), |m: &M| m.outputs.jacobian.wheel_per_lift.x);
-    t.real_output("jacobian.y_lift", "∂F.y/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), state_only(), |m: &M| m.outputs.jacobian.wheel_per_lift.y);
-    t.real_output("jacobian.x_drop", "∂F.x/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), state_only(), |m: &M| m.outputs.jacobian.wheel_per_drop.x);
-    t.real_output("jacobian.y_drop", "∂F.y/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), state_only(), |m: &M| m.outputs.jacobian.wheel_per_drop.y);
-    t.real_output("liftCylinder.force", "Force in the lifting cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), forces(), |m: &M| m.outputs.forces.x);
-    t.real_output("dropCylinder.force", "Force in the dropping cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), forces(), |m: &M| m.outputs.forces.y);
+    t.real_output("liftCylinder.length", "Length of the lifting cylinder O–E (L1)", metres(), length("liftCylinder.length0"), |m: &M| m.motion.lengths.x);
+    t.real_output("dropCylinder.length", "Length of the dropping cylinder B–A (L2)", metres(), length("dropCylinder.length0"), |m: &M| m.motion.lengths.y);
+    t.real_output("theta1", "Rotary-structure angle ODE (MODEL.md eq 1)", radians(), theta1(), |m: &M| m.outputs.pose.theta1);
+    t.real_output("theta2", "Angle BCA between C→B and the leg (eq 9)", radians(), angle(), |m: &M| m.outputs.pose.beta);
+    t.real_output("gamma", "Angle DCA between C→D and the leg (eq 5)", radians(), angle(), |m: &M| m.outputs.pose.gamma);
+    t.real_output("phi", "Leg angle: polar angle of C→F in the leg frame (MODEL.md §2.2)", radians(), angle(), |m: &M| m.outputs.pose.phi);
+    t.real_output("wheel.x", "Wheel centre F, X of the leg frame (along O→D)", metres(), wheel(), |m: &M| m.outputs.pose.wheel.x);
+    t.real_output("wheel.y", "Wheel centre F, Y of the leg frame (along O→C, down)", metres(), wheel(), |m: &M| m.outputs.pose.wheel.y);
+    t.real_output("wheel.vx", "Wheel-centre velocity, X of the leg frame", real_unset().unit("m/s", "mm/s"), velocity(), |m: &M| m.outputs.wheel_velocity.x);
+    t.real_output("wheel.vy", "Wheel-centre velocity, Y of the leg frame", real_unset().unit("m/s", "mm/s"), velocity(), |m: &M| m.outputs.wheel_velocity.y);
+    t.real_output("jacobian.x_lift", "∂F.x/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_lift.x);
+    t.real_output("jacobian.y_lift", "∂F.y/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_lift.y);
+    t.real_output("jacobian.x_drop", "∂F.x/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_drop.x);
+    t.real_output("jacobian.y_drop", "∂F.y/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_drop.y);
+    t.real_output("liftCylinder.force", "Force in the lifting cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs.forces.x);
+    t.real_output("dropCylinder.force", "Force in the dropping cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs.forces.y);
     t
 }
 
@@ -1051,6 +1095,7 @@ mod tests {
                 {
                     let listed = match &output.decl.dependencies {
                         Dependencies::On(list) => list.iter().any(|n| n == name),
+                        Dependencies::AllExcept(list) => !list.iter().any(|n| n == name),
                         Dependencies::Unknown => true,
                     };
                     let (before, after) = (

@@ -92,6 +92,7 @@ pub fn var(
         variability,
         initial,
         ty,
+        initial_dependencies: dependencies.clone(),
         dependencies,
     }
 }
