@@ -1,8 +1,10 @@
 //! The integration tests' importer: on the shared `fmi2-importer` crate (the C types, the
 //! `dlopen`ed library with every `fmi2*` function, the per-instance log buffer), an FMU opened
 //! from its unpacked tree with its model description, instances driven call by call, the
-//! shared test vectors and the robustness suite's call table.
+//! shared test vectors, the robustness suite's call table, and the declared `<ModelStructure>`
+//! with the algebraic-loop check of coupled FMUs.
 
+pub mod dependencies;
 pub mod description;
 pub mod fmu;
 pub mod instance;
