@@ -8,7 +8,8 @@
 //! then iterate within a communication point (FMI 2.0 section 2.2.8, `<Outputs>`), or at
 //! initialization with the `<InitialUnknowns>` dependencies. [`algebraic_loop`] finds such a
 //! cycle; [`connections_by_name`] wires two FMUs as the project's tools do (an output feeds the
-//! input of the same name: `tools/src/leveling.rs`, `tools/python/closed_loop.py`).
+//! input of the same name: `tools/src/leveling.rs`, `tools/python/closed_loop.py`);
+//! [`check_no_algebraic_loop`] does both for a pair of FMUs in both phases.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -181,6 +182,30 @@ pub fn algebraic_loop(
             .insert(node(&connection.to.0, &connection.to.1));
     }
     Ok(find_cycle(&edges))
+}
+
+/// Two FMUs wired by name both ways (`a`'s outputs to `b`'s inputs of the same name and back):
+/// `Err` naming the cycle when the declared dependencies close an algebraic loop at
+/// communication points or at initialization, or when the two share no connection at all.
+pub fn check_no_algebraic_loop(a: Component<'_>, b: Component<'_>) -> Result<(), String> {
+    let forward = connections_by_name(a, b);
+    let back = connections_by_name(b, a);
+    if forward.is_empty() || back.is_empty() {
+        return Err(format!(
+            "{} and {} are not wired both ways ({} and {} connections)",
+            a.name,
+            b.name,
+            forward.len(),
+            back.len()
+        ));
+    }
+    let connections = [forward, back].concat();
+    for phase in [Phase::CommunicationPoint, Phase::Initialization] {
+        if let Some(cycle) = algebraic_loop(&[a, b], &connections, phase)? {
+            return Err(format!("{phase:?}: algebraic loop {}", cycle.join(" → ")));
+        }
+    }
+    Ok(())
 }
 
 /// Depth-first search with the path on a stack; returns the first cycle met.

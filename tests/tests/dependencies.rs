@@ -19,7 +19,8 @@ use std::collections::BTreeSet;
 use std::sync::Arc;
 
 use fmu_tests::dependencies::{
-    algebraic_loop, connections_by_name, is_known, Component, Phase, Structure,
+    algebraic_loop, check_no_algebraic_loop, connections_by_name, is_known, Component, Connection,
+    Phase, Structure,
 };
 use fmu_tests::description::{ModelVariable, VariableType};
 use fmu_tests::{Fmu, Instance, Status};
@@ -516,24 +517,22 @@ fn the_closed_loop_has_no_algebraic_loop() {
         name: CONTROLLER,
         description: &controller_fmu.description,
     };
-    let mut connections = connections_by_name(chassis, controller);
+    // Every controller input reads a chassis output, every leg command drives a chassis input.
+    let connections = connections_by_name(chassis, controller);
     let back = connections_by_name(controller, chassis);
-    assert_eq!(
-        (connections.len(), back.len()),
-        (15, 8),
-        "{connections:?} {back:?}"
-    );
-    connections.extend(back);
-    for phase in [Phase::CommunicationPoint, Phase::Initialization] {
-        let cycle = algebraic_loop(&[chassis, controller], &connections, phase).expect("structure");
-        assert_eq!(cycle, None, "{phase:?}: algebraic loop");
+    let inputs = controller_fmu.description.of_causality("input").count();
+    assert_eq!(connections.len(), inputs, "{connections:?}");
+    assert_eq!(back.len(), 8, "{back:?}");
+    if let Err(cycle) = check_no_algebraic_loop(chassis, controller) {
+        panic!("{cycle}");
     }
     // The check sees a loop where there is one: the controller's outputs depend on its inputs
     // and the chassis' accelerations on its leg velocities, so feeding rearFrame.az back to a
     // controller input closes one.
     let looped = [
-        connections.clone(),
-        vec![fmu_tests::dependencies::Connection {
+        connections,
+        back,
+        vec![Connection {
             from: (CHASSIS.to_owned(), "rearFrame.az".to_owned()),
             to: (CONTROLLER.to_owned(), "rearFrame.vz".to_owned()),
         }],
@@ -542,4 +541,8 @@ fn the_closed_loop_has_no_algebraic_loop() {
     let cycle = algebraic_loop(&[chassis, controller], &looped, Phase::CommunicationPoint)
         .expect("structure");
     assert!(cycle.is_some_and(|c| c.iter().any(|n| n.ends_with("rearFrame.az"))));
+    // At initialization the controller starts at rest whatever it reads: no loop there.
+    let cycle =
+        algebraic_loop(&[chassis, controller], &looped, Phase::Initialization).expect("structure");
+    assert_eq!(cycle, None);
 }
