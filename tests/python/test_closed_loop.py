@@ -154,7 +154,9 @@ def test_p1_never_pushes_a_stroke_end_and_cuts_75_percent_under_both_master_orde
     # The criterion can fire: the legs reach their stroke ends, and with the stroke ends moved
     # 1 mm inward (the rods then sit 1 mm outside them) the same run counts pushes.
     lengths = result["lengths"]
-    tops = [closed_loop.STROKES[c][1] for _ in closed_loop.LEGS for c in closed_loop.CYLINDERS]
+    strokes = result["strokes"]
+    assert strokes == {"lift": (0.15, 0.25), "drop": (0.32, 0.48)}  # MODEL.md §2.3
+    tops = [strokes[c][1] for _ in closed_loop.LEGS for c in closed_loop.CYLINDERS]
     assert np.any(lengths >= np.array(tops) - closed_loop.AT_STOP)
     shifted = dict(result, lengths=lengths + 1e-3)
     assert closed_loop.stroke_pushes(shifted) > 0

@@ -13,6 +13,7 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
+use fmu_tests::dependencies::{check_no_algebraic_loop, Component};
 use fmu_tests::description::{Element, ModelVariable, VariableType};
 use fmu_tests::robust::open_probe;
 use fmu_tests::{Fmu, Instance, Status};
@@ -246,8 +247,8 @@ fn declared_output_dependencies(fmu: &Fmu) -> BTreeMap<usize, Option<Vec<usize>>
 /// The dependency hook of the strict master: what it reads from `<ModelStructure>` before it
 /// couples anything. Checked here as an importer relies on it: every output is listed exactly
 /// once, and an output's dependencies name inputs of the same FMU (Co-Simulation exposes no
-/// states). Whether the declared dependencies are the *true* ones (derived from the model) is
-/// tests/tests/dependencies.rs (issue 12 point 3); call it from here once it exists.
+/// states). Whether the declared dependencies are the *true* ones (observed ⊆ declared) is
+/// checked by tests/tests/dependencies.rs (issue 12 point 3).
 fn check_declared_dependencies(fmu: &Fmu) {
     let name = &fmu.description.model_identifier;
     let variables = &fmu.description.variables;
@@ -275,35 +276,6 @@ fn check_declared_dependencies(fmu: &Fmu) {
     }
 }
 
-/// Whether the declared dependencies let output `output` of `fmu` (1-based index) depend on the
-/// input named `input`.
-fn may_depend(
-    fmu: &Fmu,
-    declared: &BTreeMap<usize, Option<Vec<usize>>>,
-    output: usize,
-    input: &str,
-) -> bool {
-    match declared.get(&output) {
-        Some(None) => true,
-        Some(Some(list)) => list.iter().any(|&i| {
-            fmu.description
-                .variables
-                .get(i - 1)
-                .is_some_and(|v| v.name == input)
-        }),
-        None => false,
-    }
-}
-
-fn index_of(fmu: &Fmu, name: &str) -> usize {
-    fmu.description
-        .variables
-        .iter()
-        .position(|v| v.name == name)
-        .map(|p| p + 1)
-        .unwrap_or_else(|| panic!("{} has no {name}", fmu.description.model_identifier))
-}
-
 /// The closed loop's wiring by name (as tools/src/leveling.rs): (controller input = chassis
 /// output) and (controller output = chassis input).
 fn wiring(chassis: &Fmu, controller: &Fmu) -> (Vec<String>, Vec<String>) {
@@ -325,31 +297,19 @@ fn wiring(chassis: &Fmu, controller: &Fmu) -> (Vec<String>, Vec<String>) {
 }
 
 /// A strict master orders a coupled system by the declared feedthrough: the loop
-/// chassis → controller → chassis must not be algebraic (no controller output that depends on a
-/// controller input whose chassis output depends on the chassis input that output drives).
+/// chassis → controller → chassis must not be algebraic, neither at communication points
+/// (`<Outputs>`) nor at initialization (`<InitialUnknowns>`, where OMSimulator reported
+/// `Alg. loop (size 23/263)` before issue 12). The check is the one tests/tests/dependencies.rs
+/// also uses, which in addition proves the declared dependencies true to the model's behaviour.
 fn assert_no_algebraic_loop(chassis: &Fmu, controller: &Fmu) {
-    let (into_controller, into_chassis) = wiring(chassis, controller);
-    let chassis_declared = declared_output_dependencies(chassis);
-    let controller_declared = declared_output_dependencies(controller);
-    for command in &into_chassis {
-        for measured in &into_controller {
-            let controller_feeds = may_depend(
-                controller,
-                &controller_declared,
-                index_of(controller, command),
-                measured,
-            );
-            let chassis_feeds = may_depend(
-                chassis,
-                &chassis_declared,
-                index_of(chassis, measured),
-                command,
-            );
-            assert!(
-                !(controller_feeds && chassis_feeds),
-                "algebraic loop: {command} → chassis {measured} → controller {command}"
-            );
+    fn component(fmu: &Fmu) -> Component<'_> {
+        Component {
+            name: fmu.description.model_identifier.as_str(),
+            description: &fmu.description,
         }
+    }
+    if let Err(cycle) = check_no_algebraic_loop(component(chassis), component(controller)) {
+        panic!("{cycle}");
     }
 }
 

@@ -73,8 +73,8 @@ CYLINDERS = ("lift", "drop")
 # Every cylinder, leg by leg: the chassis' length outputs and the controller's velocity outputs.
 LENGTHS = [f"leg[{i}].{c}Cylinder.length" for i in LEGS for c in CYLINDERS]
 VELOCITIES = [f"leg[{i}].{c}Cylinder.velocity" for i in LEGS for c in CYLINDERS]
-# The chassis' strokes (MODEL.md §2.3, the chassis' fixed defaults), in the order of CYLINDERS.
-STROKES = {"lift": (0.15, 0.25), "drop": (0.32, 0.48)}
+# The chassis' stroke ends (MODEL.md §2.3), read from the chassis instance of each run.
+STROKE_ENDS = [f"{c}Cylinder.{end}Length" for c in CYLINDERS for end in ("min", "max")]
 ORDERS = ("gauss-seidel", "jacobi")
 
 
@@ -189,6 +189,8 @@ def run_closed_loop(
             slave.set(values)
             slave.fmu.enterInitializationMode()
             slave.fmu.exitInitializationMode()
+        ends = chassis.fmu.getReal(chassis.references(STROKE_ENDS))
+        strokes = {c: (ends[2 * i], ends[2 * i + 1]) for i, c in enumerate(CYLINDERS)}
         steps = int(round(stop_time / step))
         rows = [chassis.fmu.getReal(recorded_vr)]
         lengths = [chassis.fmu.getReal(lengths_vr)]
@@ -217,6 +219,7 @@ def run_closed_loop(
     result["time"] = np.arange(len(rows)) * step
     result["lengths"] = np.array(lengths)
     result["commands"] = np.array(commands)
+    result["strokes"] = strokes
     return result
 
 
@@ -231,8 +234,9 @@ def stroke_pushes(result: dict) -> int:
     step's start and the command held over the step drives it further out at more than
     PUSH_SPEED (issue 12, point 4)."""
     lengths, commands = result["lengths"][:-1], result["commands"][:-1]
-    low = np.array([STROKES[c][0] for _ in LEGS for c in CYLINDERS])
-    high = np.array([STROKES[c][1] for _ in LEGS for c in CYLINDERS])
+    strokes = result["strokes"]
+    low = np.array([strokes[c][0] for _ in LEGS for c in CYLINDERS])
+    high = np.array([strokes[c][1] for _ in LEGS for c in CYLINDERS])
     pushing = ((lengths <= low + AT_STOP) & (commands < -PUSH_SPEED)) | (
         (lengths >= high - AT_STOP) & (commands > PUSH_SPEED))
     return int(np.count_nonzero(pushing.any(axis=1)))

@@ -13,6 +13,7 @@ use modeldescription::schema::VariableType;
 use modeldescription::FmiModelDescription;
 
 use crate::simulate::{Fmu, StartValue};
+use fmu::model::chassis::substep_count;
 
 /// One row of MODEL.md §11 (pitch-plane Python prototype, RK45 with 1 ms maximum step).
 #[derive(Debug, Clone, Copy)]
@@ -651,14 +652,14 @@ fn integration_sentence(description: &FmiModelDescription, set_by_runs: &[StartV
         );
     let steps = match (default, set_by_runs.is_empty()) {
         (Some(max_step), true) => {
-            let per_step = (OUTPUT_INTERVAL / max_step - 1e-9).ceil().max(1.0);
+            let per_step = substep_count(OUTPUT_INTERVAL, max_step);
             format!(
                 "`{MAX_STEP}` = {:.3} ms in every run (its default; no scenario sets it), so while nothing happens \
                  it takes {} sub-step{} per {:.1} ms communication step, more only where the error control \
                  or an event asks for them",
                 max_step * 1e3,
                 per_step,
-                if per_step > 1.0 { "s" } else { "" },
+                if per_step > 1 { "s" } else { "" },
                 OUTPUT_INTERVAL * 1e3
             )
         }
@@ -737,8 +738,8 @@ fn reasons(fmu: &Fmu, runs: &[Run]) -> String {
   fixed intervals, written for its own (unknown) axle positions and speed. Read as wheel speed it moves each wheel
   100 mm down or 120 mm up at a constant rate, which does not follow the {ramp} ramps, so part of the fold remains.
   Read literally as rod speed (P2, {p2}) it moves the wheels about twice the obstacle height (MODEL.md §7.3: a
-  0.6 s lift at 200 mm/s is longer than the 100 mm stroke, so the cylinder sits on its stop; the FMU warns each
-  time, see P2's messages), lifted wheels lose contact and the free pitch joint folds further: P2 is *worse*
+  0.6 s lift at 200 mm/s is longer than the 100 mm stroke, so the cylinder sits on its stop; the FMU logs a
+  notice each time, see P2's messages), lifted wheels lose contact and the free pitch joint folds further: P2 is *worse*
   than FC-3DOF. Legs that follow the obstacle envelope exactly (P4, a preview controller, MODEL.md §7.4 c) come
   closest to the paper's ratio.
 * **The timeline fits about 0.42 m/s, not the stated 2 m/s (MODEL.md §7.5).** The leg onsets 3.8 / 6.6 /
@@ -901,7 +902,7 @@ mod tests {
     fn the_integration_sentence_is_the_fmus_own_description_of_its_integrator() {
         let sentence = integration_sentence(&chassis_description(), &[]);
         assert!(sentence.contains(&integrator_description()), "{sentence}");
-        assert!(sentence.contains("local tolerance 1e-5"), "{sentence}");
+        assert!(sentence.contains("(1e-5 by default"), "{sentence}");
         assert!(
             sentence.contains("`solver.maxStep` = 7.500 ms in every run"),
             "{sentence}"

@@ -265,13 +265,19 @@ impl<M: FmuModel> Instance<M> {
         // Also without a tolerance: the last call defines the experiment (the standard allows
         // fmi2SetupExperiment until initialization). The model says in a notice what it does
         // with a tolerance; a warning would make strict masters, which always pass one, fail
-        // the run (docs/fmi-shell.md, "Statuses").
+        // the run (docs/fmi-shell.md, "Statuses"), so a model warns only where the user must
+        // look, and then the call says so as every other call does.
         let mut log = CallLog::new(&self.logger, call.name());
         self.simulation.model.use_tolerance(tolerance, &mut log);
+        let warnings = log.warnings;
         self.simulation.time = start_time;
         self.simulation.last_successful_time = start_time;
         self.simulation.stop_time = stop_time;
-        fmi2Status::OK
+        if warnings > 0 {
+            fmi2Status::Warning
+        } else {
+            fmi2Status::OK
+        }
     }
 
     pub fn enter_initialization_mode(&mut self) -> fmi2Status {

@@ -36,7 +36,8 @@ pub use parameters::{
 };
 pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
 pub use step::{
-    integrator_description, max_attempts, StepReport, DEFAULT_TOLERANCE, TOLERANCE_FLOOR,
+    integrator_description, max_attempts, substep_count, StepReport, DEFAULT_TOLERANCE,
+    TOLERANCE_FLOOR,
 };
 
 /// Default `solver.maxStep` (s), from the convergence study in docs/chassis-model.md: one

@@ -54,6 +54,12 @@ pub fn integrator_description() -> String {
     )
 }
 
+/// The sub-steps a quiet `interval` takes with sub-steps of at most `max_step`: ⌈interval /
+/// max_step⌉, with a relative 10⁻¹² shrink so that 7.5 ms / 2.5 ms is 3, not 4.
+pub fn substep_count(interval: f64, max_step: f64) -> u64 {
+    (interval / max_step * (1.0 - 1e-12)).ceil().max(1.0) as u64
+}
+
 /// A sub-step that contains a touchdown (a segment gap turning negative; a lift-off too for an
 /// undamped tyre, see `integrate`) or a leg
 /// schedule boundary (the commanded cylinder rates jump; located so that a stroke that ends on
@@ -573,9 +579,7 @@ impl Chassis {
 
     /// Number of sub-steps `advance` uses for `interval`.
     pub fn substeps(&self, interval: f64) -> u64 {
-        (interval / self.parameters.max_step * (1.0 - 1e-12))
-            .ceil()
-            .max(1.0) as u64
+        substep_count(interval, self.parameters.max_step)
     }
 }
 

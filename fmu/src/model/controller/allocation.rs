@@ -42,6 +42,9 @@ pub const STROKE_APPROACH: f64 = 1.25;
 /// and for how long: the controller's previous commands over the last interval seen. Under a
 /// Gauss–Seidel master they are already in the sample (the reserve is then only a margin); under
 /// a Jacobi master they move the rods on while the new command waits for the next exchange.
+/// The reserve is exact only while the communication step is constant: a next interval more
+/// than [`STROKE_APPROACH`] times the last one can still carry a rod onto its stop, where the
+/// chassis holds it and logs a notice (docs/controller.md).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct InFlight {
     pub velocities: [Cylinders; LEG_COUNT],

@@ -112,7 +112,9 @@ impl Trail {
     /// points it filled. That is at most the ring's capacity + 1, whatever the distance: only the
     /// last `capacity` grid points passed since the previous sample can survive in the ring, so
     /// the older ones are skipped rather than written and overwritten (issue 12: the cost of a
-    /// step must not grow with an input value such as a distance of 1e6 m).
+    /// step must not grow with an input value such as a distance of 1e6 m). The grid index is a
+    /// `u64`: beyond 2⁶⁴·`SPACING` ≈ 3.7·10¹⁷ m it saturates, so the profile stays finite but no
+    /// longer follows the ground (a distance no vehicle drives; the cost stays bounded).
     pub fn record(&mut self, sample: &TrailSample, step: f64) -> usize {
         if let Some(previous) = &self.previous {
             self.rear_cg_height += 0.5 * (previous.rear_vz + sample.rear_vz) * step;

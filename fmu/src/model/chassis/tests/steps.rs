@@ -192,8 +192,11 @@ fn hard_steps_stay_within_the_attempt_bound() {
             let report = chassis
                 .step(&mut state, &inputs, h)
                 .unwrap_or_else(|e| panic!("{name}, step {k}: {e}"));
+            // `step` refuses a step past `bound` itself, so what is checked here is how far
+            // below it hard steps stay: a step that needed hundreds of attempts would mean the
+            // error control fights itself long before the bound is reached.
             let attempts = u64::from(report.substeps) + u64::from(report.rejected);
-            assert!(attempts <= bound, "{name}, step {k}: {attempts} > {bound}");
+            assert!(attempts < 100, "{name}, step {k}: {attempts} attempts");
             hardest = hardest.max(attempts);
         }
     }
