@@ -72,11 +72,13 @@ system_packages() {
     command -v ldd >/dev/null || missing+=(libc-bin)
     command -v python3 >/dev/null || missing+=(python3)
     if ! python3 -m venv --help >/dev/null 2>&1; then missing+=(python3-venv); fi
+    # xmllint validates the generated modelDescription.xml against the vendored FMI 2.0 XSD.
+    command -v xmllint >/dev/null || missing+=(libxml2-utils)
     if [ "${#missing[@]}" -gt 0 ]; then
         echo "installing Debian packages: ${missing[*]}"
         apt_install "${missing[@]}" || return
     else
-        echo "binutils, ldd and python3 with venv are present"
+        echo "binutils, ldd, xmllint and python3 with venv are present"
     fi
 }
 

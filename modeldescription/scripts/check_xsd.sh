@@ -8,7 +8,7 @@ xsd_dir="$(python3 -c 'import fmpy, os; print(os.path.join(os.path.dirname(fmpy.
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-/work/target-md}"
 cd "$here"
 FMI2_XSD_DIR="$xsd_dir" cargo test -p modeldescription --test round_trip -- --exact \
-    example_xml_is_printed_and_optionally_schema_checked
+    example_xml_is_printed_and_schema_checked
 xml="$CARGO_TARGET_DIR/tmp/example_modelDescription.xml"
 work="$(mktemp -d)"
 cp "$xml" "$work/modelDescription.xml"

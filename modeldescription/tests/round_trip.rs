@@ -119,28 +119,35 @@ fn reader_applies_xsd_defaults() {
     assert_eq!(read.model_structure.outputs, None);
 }
 
-/// Writes the example to the test tmp dir; with `FMI2_XSD_DIR` set (see
-/// scripts/check_xsd.sh) validates it against fmi2ModelDescription.xsd with xmllint.
+/// Writes the example to the test tmp dir and validates it against the FMI 2.0.4
+/// fmi2ModelDescription.xsd vendored in tests/data/fmi2-xsd (or `FMI2_XSD_DIR`) with xmllint
+/// (Debian `libxml2-utils`, installed by scripts/test.sh). A missing validator fails the test.
 #[test]
-fn example_xml_is_printed_and_optionally_schema_checked() {
+fn example_xml_is_printed_and_schema_checked() {
     let xml = to_xml(&example()).expect("writes");
     println!("{xml}");
     let path =
         std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("example_modelDescription.xml");
     std::fs::write(&path, &xml).expect("writes the file");
-    if let Ok(xsd_dir) = std::env::var("FMI2_XSD_DIR") {
-        let schema = std::path::Path::new(&xsd_dir).join("fmi2ModelDescription.xsd");
-        let output = std::process::Command::new("xmllint")
-            .arg("--noout")
-            .arg("--schema")
-            .arg(&schema)
-            .arg(&path)
-            .output()
-            .expect("xmllint runs");
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
-    }
+    let xsd_dir = std::env::var_os("FMI2_XSD_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/data/fmi2-xsd")
+        });
+    let schema = xsd_dir.join("fmi2ModelDescription.xsd");
+    assert!(schema.is_file(), "{} is missing", schema.display());
+    let output = std::process::Command::new("xmllint")
+        .arg("--noout")
+        .arg("--schema")
+        .arg(&schema)
+        .arg(&path)
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("xmllint does not run ({e}): install libxml2-utils (scripts/test.sh does)")
+        });
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
 }

@@ -259,6 +259,48 @@ fn main() {
     ));
     instance.free();
 
+    // One 1000 s fmi2DoStep of every FMU of the suite (tests/tests/robust_steps.rs checks its
+    // outcome, not its time), and the probe's refusal of a step over the 1e8 sub-step limit.
+    for subject in fmu_tests::robust::SUBJECTS {
+        let subject_fmu = subject.open();
+        let long_step: Vec<f64> = (0..3)
+            .map(|_| {
+                let mut instance = subject_fmu.instantiate("long step");
+                instance.initialize(None);
+                let start = Instant::now();
+                let status = instance.do_step(0.0, 1000.0);
+                let wall = start.elapsed().as_secs_f64();
+                debug_assert!(status != Status::Fatal);
+                instance.free();
+                wall
+            })
+            .collect();
+        results.push(summary(
+            &format!("do_step_1000_s_{}", subject.name()),
+            "s",
+            long_step,
+        ));
+    }
+    let refusal: Vec<f64> = (0..runs)
+        .map(|_| {
+            let mut instance = probe.instantiate("refusal");
+            let vr = instance.vr("solver.maxStep");
+            instance.set_real(&[vr], &[1e-6]);
+            instance.initialize(None);
+            let start = Instant::now();
+            let status = instance.do_step(0.0, 1000.0);
+            let wall = start.elapsed().as_secs_f64();
+            debug_assert_eq!(status, Status::Error);
+            instance.free();
+            wall
+        })
+        .collect();
+    results.push(summary(
+        "do_step_refused_over_sub_step_limit_probe",
+        "s",
+        refusal,
+    ));
+
     // N instances on N threads, each running P3.
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let one: Vec<f64> = (0..runs / 2 + 1)

@@ -6,6 +6,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from conftest import fmu_dir
+from reference_peaks import TOLERANCE_DEG, peak_deg
 
 STEP = 0.0075  # the paper's 2000 output steps in 15 s
 
@@ -26,8 +27,8 @@ def test_default_scenario_with_start_values_only():
     result = simulate_fmu(fmu_path("ForestryChassis"), output_interval=STEP)
     assert len(result) == 2001
     assert result["time"][-1] == pytest.approx(15.0)
-    # P3: 7.15° in the §11 reference; the 3-D model must be within 1°.
-    assert peak_joint_pitch_deg(result) == pytest.approx(7.15, abs=1.0)
+    # P3 of the §11 reference (tests/data/reference_peaks.json).
+    assert peak_joint_pitch_deg(result) == pytest.approx(peak_deg("P3"), abs=TOLERANCE_DEG)
     assert np.max(np.abs(result["joint.roll"])) < np.radians(0.01)
     # Every output is finite and the vehicle crossed: the front frame ends past the obstacle.
     for name in result.dtype.names:
@@ -42,7 +43,7 @@ def test_locked_legs_reproduce_p1():
         start_values={"legs.mode": 0},
         output=["joint.pitch", "rearFrame.z", "frontFrame.z"],
     )
-    assert peak_joint_pitch_deg(result) == pytest.approx(12.99, abs=1.0)
+    assert peak_joint_pitch_deg(result) == pytest.approx(peak_deg("P1"), abs=TOLERANCE_DEG)
     # §11 P1: the front frame's barycentre rises by about 55 mm over the obstacle.
     rise = 1000.0 * (result["frontFrame.z"] - result["frontFrame.z"][0])
     assert np.max(rise) == pytest.approx(55.0, abs=10.0)

@@ -14,6 +14,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from conftest import REPOSITORY, fmu_dir
+from reference_peaks import TOLERANCE_DEG, peak_deg
 
 sys.path.insert(0, str(REPOSITORY / "tools" / "python"))
 
@@ -79,9 +80,10 @@ def test_container_and_python_master_agree_to_the_bit(closed_loop_chassis, speed
         output=COMPARED,
     )
     assert len(result) == len(reference["time"])
-    np.testing.assert_allclose(result["time"], reference["time"], rtol=0, atol=1e-12)
+    # Bit for bit: the same FMUs, the same communication points, the same exchange order.
+    np.testing.assert_array_equal(result["time"], reference["time"])
     for name in COMPARED:
-        np.testing.assert_allclose(result[name], reference[name], rtol=0, atol=1e-12, err_msg=name)
+        np.testing.assert_array_equal(result[name], reference[name], err_msg=name)
     # The loop is closed in both: the legs moved and the joint pitch is not the locked one.
     stroke = reference["leg[1].liftCylinder.length"]
     assert np.ptp(stroke) > 1e-3
@@ -126,11 +128,14 @@ def reduction(closed, locked_peak):
 
 
 def test_p1_without_preview_cuts_peak_joint_pitch_by_70_percent(locked):
-    assert locked[0.42] == pytest.approx(12.99, abs=1.0)  # MODEL.md §11 P1, the reference is right
+    # The goal's reference is right: MODEL.md §11 P1 (tests/data/reference_peaks.json).
+    assert locked[0.42] == pytest.approx(peak_deg("P1"), abs=TOLERANCE_DEG)
     assert reduction(master(0.42, False), locked[0.42]) >= 70.0
 
 
 def test_v1_with_preview_cuts_peak_joint_pitch_by_40_percent(locked):
+    # The -40 % goal rests on the locked V1 baseline: MODEL.md §11 V1 (reference_peaks.json).
+    assert locked[2.0] == pytest.approx(peak_deg("V1"), abs=TOLERANCE_DEG)
     assert reduction(master(2.0, True), locked[2.0]) >= 40.0
 
 

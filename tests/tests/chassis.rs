@@ -6,6 +6,44 @@ use fmu_tests::{Fmu, Instance, Status};
 
 const CHASSIS: &str = "ForestryChassis";
 
+/// One row of tests/data/reference_peaks.json (MODEL.md §11), the table the unit and the fmpy
+/// tests read too: (run, speed m/s, `legs.mode`, peak joint pitch deg), and the tolerance (deg).
+fn reference_runs() -> (Vec<(String, f64, i32, f64)>, f64) {
+    let table: serde_json::Value =
+        serde_json::from_str(include_str!("../data/reference_peaks.json"))
+            .unwrap_or_else(|e| panic!("tests/data/reference_peaks.json: {e}"));
+    let number = |value: &serde_json::Value, key: &str| {
+        value[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("reference_peaks.json: {key} missing in {value}"))
+    };
+    let runs = table["runs"]
+        .as_array()
+        .unwrap_or_else(|| panic!("reference_peaks.json: no runs"))
+        .iter()
+        .map(|run| {
+            (
+                run["run"].as_str().unwrap_or_default().to_owned(),
+                number(run, "speed"),
+                number(run, "legs_mode") as i32,
+                number(run, "peak_joint_pitch_deg"),
+            )
+        })
+        .collect();
+    (runs, number(&table, "tolerance_deg"))
+}
+
+/// The reference peak (deg) of the §11 run `name`, and the tolerance.
+fn reference_peak(name: &str) -> (f64, f64) {
+    let (runs, tolerance) = reference_runs();
+    let peak = runs
+        .iter()
+        .find(|run| run.0 == name)
+        .unwrap_or_else(|| panic!("{name} is not in reference_peaks.json"))
+        .3;
+    (peak, tolerance)
+}
+
 /// Peak joint pitch (deg, max |ψ(t) − ψ(0)| over the communication points) and peak |joint roll|
 /// (deg) of a 15 s run with communication step `step`; `joint.pitch` is also returned every
 /// `sample` seconds so that runs with different steps can be compared at common instants.
@@ -60,10 +98,11 @@ fn set_integer(instance: &mut Instance, name: &str, value: i32) -> Status {
 #[test]
 fn the_default_scenario_with_start_values_only_is_p3() {
     let result = run(|_| {}, 0.0075, 15.0, 0.0075);
-    // MODEL.md §11, P3 ("wheel" reading, distance clock): 7.15°.
+    // MODEL.md §11, P3 ("wheel" reading, distance clock).
+    let (expected, tolerance) = reference_peak("P3");
     assert!(
-        (result.peak_pitch - 7.15).abs() < 1.0,
-        "peak joint pitch {:.3}°",
+        (result.peak_pitch - expected).abs() < tolerance,
+        "peak joint pitch {:.4}° vs MODEL.md §11 {expected}°",
         result.peak_pitch
     );
     assert!(
@@ -96,10 +135,34 @@ fn results_do_not_depend_on_the_communication_step() {
             largest < 0.1,
             "joint pitch differs by {largest:.4}° between communication steps"
         );
+    }
+    let (expected, tolerance) = reference_peak("P1");
+    assert!(
+        (reference.peak_pitch - expected).abs() < tolerance,
+        "P1 peak {:.4}° vs MODEL.md §11 {expected}°",
+        reference.peak_pitch
+    );
+}
+
+#[test]
+fn every_reference_run_reproduces_its_model_md_11_peak_through_the_c_api() {
+    let (runs, tolerance) = reference_runs();
+    for (name, speed, mode, expected) in runs {
+        let result = run(
+            |instance| {
+                assert_eq!(set_integer(instance, "legs.mode", mode), Status::Ok);
+                assert_eq!(instance.set("drive.speed", speed), Status::Ok);
+                // MODEL.md §7.6: the front wheels reach the ramp at 3.8 s.
+                assert_eq!(instance.set("obstacle.x", speed * 3.8 + 0.0478), Status::Ok);
+            },
+            0.0075,
+            15.0,
+            0.0075,
+        );
         assert!(
-            (reference.peak_pitch - 12.99).abs() < 1.0,
-            "P1 peak {:.3}°",
-            reference.peak_pitch
+            (result.peak_pitch - expected).abs() < tolerance,
+            "{name}: peak joint pitch {:.4}° vs MODEL.md §11 {expected}° (tolerance {tolerance}°)",
+            result.peak_pitch
         );
     }
 }

@@ -485,6 +485,7 @@ fn check_against(table: &str, expected: impl Fn(Call, State) -> bool) {
                         legal,
                         "{what}: fmi2FreeInstance is legal in every reachable state"
                     );
+                    checked += 1;
                     continue;
                 };
                 let refusal = instance
@@ -496,6 +497,15 @@ fn check_against(table: &str, expected: impl Fn(Call, State) -> bool) {
                         refusal.is_none(),
                         "{what}: a legal call was refused: {:?}",
                         refusal.map(|m| m.text)
+                    );
+                    // Legal, with valid arguments: answered, not failed for another reason.
+                    assert!(
+                        matches!(
+                            status,
+                            Status::Ok | Status::Warning | Status::Discard | Status::Pending
+                        ),
+                        "{what}: a legal call with valid arguments answered {status:?}: {}",
+                        instance.log().dump()
                     );
                 } else {
                     let message = instance.assert_error(status, &[]);
@@ -531,8 +541,10 @@ fn check_against(table: &str, expected: impl Fn(Call, State) -> bool) {
             }
         }
     }
-    // 5 states × 31 calls for each packaged FMU, 7 × 31 for the probe.
-    assert!(checked >= 7 * 31, "only {checked} cells checked");
+    // Every cell: 5 reachable states × 31 calls for each of the three packaged FMUs, 7 × 31 for
+    // the probe (which can also be made to fail a step and to panic).
+    assert_eq!(LEGALITY.len(), 31);
+    assert_eq!(checked, (3 * 5 + 7) * 31, "cells checked");
 }
 
 #[test]

@@ -6,8 +6,9 @@
 //! refused"). Every refusal is `fmi2Error` with a message naming the function, and leaves the
 //! instance's time where it was.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use fmu_tests::fmi2;
 use fmu_tests::robust::{self, SUBJECTS};
@@ -203,6 +204,41 @@ fn experiments_ending_before_they_start_or_at_non_finite_times_are_refused() {
     }
 }
 
+/// Aborts the test process if it is still alive after `limit` (a hang guard, not a speed check:
+/// the speed of these calls is measured by `cargo bench -p fmu-tests --bench capi`). Disarmed
+/// when dropped.
+struct HangGuard(Arc<AtomicBool>);
+
+impl HangGuard {
+    fn arm(what: &'static str, limit: Duration) -> Self {
+        let done = Arc::new(AtomicBool::new(false));
+        let watched = Arc::clone(&done);
+        std::thread::spawn(move || {
+            let tick = Duration::from_millis(100);
+            let mut waited = Duration::ZERO;
+            while waited < limit {
+                if watched.load(Ordering::Relaxed) {
+                    return;
+                }
+                std::thread::sleep(tick);
+                waited += tick;
+            }
+            eprintln!("{what} hangs: still running after {limit:?}");
+            std::process::abort();
+        });
+        Self(done)
+    }
+}
+
+impl Drop for HangGuard {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Far above any machine's time for these calls (a 1000 s chassis step takes seconds).
+const HANG_LIMIT: Duration = Duration::from_secs(600);
+
 /// The `solver.maxStep` the instance uses (its start value unless `set`).
 fn max_step(fmu: &Fmu) -> Option<f64> {
     fmu.description
@@ -211,13 +247,13 @@ fn max_step(fmu: &Fmu) -> Option<f64> {
 }
 
 #[test]
-fn a_1000_s_step_is_completed_or_refused_with_a_message_in_good_time() {
+fn a_1000_s_step_is_completed_or_refused_with_a_message() {
     for subject in SUBJECTS {
         let fmu = subject.open();
         let mut instance = initialized(&fmu, 0.0, None);
-        let started = Instant::now();
+        let guard = HangGuard::arm("a 1000 s step", HANG_LIMIT);
         let status = instance.do_step(0.0, 1000.0);
-        let took = started.elapsed();
+        drop(guard);
         match status {
             Status::Ok | Status::Warning => {
                 assert_eq!(last_successful_time(&mut instance), 1000.0);
@@ -246,11 +282,6 @@ fn a_1000_s_step_is_completed_or_refused_with_a_message_in_good_time() {
                 instance.assert_error(status, &["fmi2DoStep"]);
             }
         }
-        assert!(
-            took < Duration::from_secs(20),
-            "{}: a 1000 s step took {took:?}",
-            subject.name()
-        );
     }
 }
 
@@ -264,14 +295,10 @@ fn the_sub_step_limit_refuses_steps_that_would_run_for_hours_as_documented() {
     let mut instance = probe.instantiate("sub-step limit");
     assert_eq!(instance.set("solver.maxStep", 1e-6), Status::Ok);
     instance.initialize(None);
-    let started = Instant::now();
+    let guard = HangGuard::arm("the refusal of a step over the sub-step limit", HANG_LIMIT);
     let status = instance.do_step(0.0, 1000.0);
+    drop(guard);
     instance.assert_error(status, &["fmi2DoStep", "sub-step"]);
-    assert!(
-        started.elapsed() < Duration::from_secs(1),
-        "the refusal itself took {:?}",
-        started.elapsed()
-    );
     // At the default maxStep a 1000 s step needs 1000 / maxStep ≤ 1e8 sub-steps: it runs.
     assert!(1000.0 / max <= limit);
     let mut instance = initialized(&probe, 0.0, None);

@@ -238,5 +238,25 @@ mod tests {
             (numeric - analytic).norm() < 1e-6,
             "{numeric} vs {analytic}"
         );
+        // The linear part: the world velocity of a front-frame-fixed point r (front coordinates),
+        // R_F·(v + ω × r), changes at R_F·(a + α × r + ω × (v + ω × r)) with (α, a) the bias
+        // acceleration in the body's own coordinates (Featherstone 2008, §2.11).
+        let point = Vector3::new(0.7, -0.4, 0.3);
+        let world_point_velocity = |f: &Frames| {
+            f.front_rotation * (f.front_velocity.linear + f.front_velocity.angular.cross(&point))
+        };
+        let numeric = (world_point_velocity(&plus) - world_point_velocity(&minus)) / (2.0 * h);
+        let (omega, v) = (f0.front_velocity.angular, f0.front_velocity.linear);
+        let bias = f0.front_bias_acceleration;
+        let analytic = f0.front_rotation
+            * (bias.linear + bias.angular.cross(&point) + omega.cross(&(v + omega.cross(&point))));
+        assert!(
+            (numeric - analytic).norm() < 1e-6,
+            "point acceleration {numeric} vs {analytic}"
+        );
+        assert!(
+            analytic.norm() > 0.1,
+            "a test of the linear part needs a non-trivial acceleration"
+        );
     }
 }

@@ -260,14 +260,15 @@ mod tests {
 
     #[test]
     fn pack_round_trips() {
+        // Every number distinct, so that two fields swapped in pack or from_packed show.
         let state = Configuration {
             time: 1.5,
             joint_position: Vector3::new(1.0, 2.0, 3.0),
             rear_orientation: UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
             joint_yaw: 0.05,
-            joint_pitch: 0.2,
-            joint_roll: -0.1,
-            rear_angular_velocity: Vector3::new(0.1, 0.2, 0.3),
+            joint_pitch: 0.21,
+            joint_roll: -0.11,
+            rear_angular_velocity: Vector3::new(0.12, 0.22, 0.32),
             joint_velocity: Vector3::new(0.4, 0.5, 0.6),
             joint_pitch_rate: 0.7,
             joint_roll_rate: 0.8,
@@ -278,7 +279,7 @@ mod tests {
                 },
                 Cylinders {
                     lift: 0.2,
-                    drop: 0.4,
+                    drop: 0.41,
                 },
                 Cylinders {
                     lift: 0.18,
@@ -291,11 +292,32 @@ mod tests {
             ],
             distance: 4.2,
         };
-        let back = Configuration::from_packed(&state.pack(), state.time, state.joint_yaw);
-        assert_eq!(back.cylinders, state.cylinders);
-        assert!((back.rear_orientation.angle_to(&state.rear_orientation)).abs() < 1e-12);
+        let packed = state.pack();
+        let back = Configuration::from_packed(&packed, state.time, state.joint_yaw);
+        // Every field: the quaternion is renormalized, hence the angle, the rest is copied.
+        assert_eq!(back.time, state.time);
+        assert_eq!(back.joint_position, state.joint_position);
+        assert!(back.rear_orientation.angle_to(&state.rear_orientation) < 1e-12);
+        assert_eq!(back.joint_yaw, state.joint_yaw);
+        assert_eq!(back.joint_pitch, state.joint_pitch);
+        assert_eq!(back.joint_roll, state.joint_roll);
+        assert_eq!(back.rear_angular_velocity, state.rear_angular_velocity);
         assert_eq!(back.joint_velocity, state.joint_velocity);
-        assert_eq!(back.distance, 4.2);
-        assert_eq!(back.joint_roll_rate, 0.8);
+        assert_eq!(back.joint_pitch_rate, state.joint_pitch_rate);
+        assert_eq!(back.joint_roll_rate, state.joint_roll_rate);
+        assert_eq!(back.cylinders, state.cylinders);
+        assert_eq!(back.distance, state.distance);
+        // And the whole packed vector, component by component.
+        let repacked = back.pack();
+        for (index, (a, b)) in packed.iter().zip(repacked.iter()).enumerate() {
+            assert!((a - b).abs() < 1e-15, "component {index}: {a} vs {b}");
+        }
+        let distinct = packed.iter().enumerate().all(|(i, a)| {
+            packed
+                .iter()
+                .enumerate()
+                .all(|(j, b)| i == j || (a - b).abs() > 1e-3)
+        });
+        assert!(distinct, "the packed components must differ: {packed:?}");
     }
 }

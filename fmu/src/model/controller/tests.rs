@@ -68,7 +68,23 @@ fn fixed_targets_are_used_when_not_latched() {
     // Rear pitch +0.001 (nose down) against a zero target: the frame is pitched nose up, and
     // joint pitch −0.0064 against zero: J is raised. Both show in the heave and pitch rates.
     assert!(commands.pitch_rate < 0.0);
-    assert!(commands.heave_rate > 0.0 || commands.heave_rate.abs() < 1e-3);
+    // At rest the rates are the proportional terms (law.rs): heave = L_f·(joint rate + pitch
+    // rate), times (1 + c_z) with the J velocity at zero, times the feedback schedule.
+    let p = LevelingParameters::default();
+    let schedule = law::feedback_schedule(&p, at_rest().speed);
+    let joint_rate = -p.joint_pitch.gain * at_rest().joint_pitch;
+    let pitch_rate = -p.pitch.gain * at_rest().rear_pitch;
+    let expected = schedule
+        * (1.0 + p.heave_velocity_gain)
+        * p.layout.front_axle_x
+        * (joint_rate + pitch_rate);
+    assert!(expected > 1e-3, "the case needs a clear heave: {expected}");
+    assert!(
+        (commands.heave_rate - expected).abs() < 1e-9,
+        "heave rate {} vs {expected}",
+        commands.heave_rate
+    );
+    assert!((commands.pitch_rate - schedule * pitch_rate).abs() < 1e-9);
 }
 
 #[test]

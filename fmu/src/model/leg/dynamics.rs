@@ -566,7 +566,9 @@ mod tests {
                 wheel_force,
                 gravity,
             );
-            let back = dynamics.accelerations_for(forces).unwrap_or_default();
+            let back = dynamics
+                .accelerations_for(forces)
+                .unwrap_or_else(|| panic!("singular at {lengths}"));
             assert!((back - accelerations).norm() < 1e-9 * (1.0 + accelerations.norm()));
             // The same in q: forward dynamics in (θ1, φ) against q̈ of the prescribed motion.
             let map = LengthMap::new(&geometry, &pose, lengths);
@@ -580,7 +582,7 @@ mod tests {
                 wheel_force,
                 gravity,
             )
-            .unwrap_or_default();
+            .unwrap_or_else(|| panic!("singular leg"));
             assert!((q_acc - expected).norm() < 1e-9 * (1.0 + expected.norm()));
             // Mixed problems: block one cylinder at the prescribed acceleration, drive the other.
             for blocked in 0..2 {
@@ -597,7 +599,7 @@ mod tests {
                 };
                 let response = dynamics.respond(drives);
                 let response = response.map(|r| (r.accelerations, r.forces));
-                let (acc, frc) = response.unwrap_or_default();
+                let (acc, frc) = response.unwrap_or_else(|| panic!("no response for {drives:?}"));
                 assert!((acc - accelerations).norm() < 1e-9 * (1.0 + accelerations.norm()));
                 assert!((frc - forces).norm() < 1e-9 * forces.norm());
             }
@@ -648,7 +650,7 @@ mod tests {
             Vector2::zeros(),
             upright(),
         )
-        .unwrap_or_default();
+        .unwrap_or_else(|| panic!("singular leg"));
         let expected = 45.0 * 9.81 * 0.583 * pose.phi.cos() / 18.2;
         assert!((q.y - expected).abs() < 1e-12);
         let (_, f2) = cylinder_forces(

@@ -483,10 +483,7 @@ mod tests {
         let (mut drift, mut kinetic_max) = (0.0f64, 0.0f64);
         for _ in 0..steps {
             let step = advance_force_driven(geometry, inertia, &motion, &loads, dt);
-            let step = step.unwrap_or(ForceStep {
-                motion: LegMotion::default(),
-                stops: [None, None],
-            });
+            let step = step.unwrap_or_else(|e| panic!("the sub-step failed: {e}"));
             assert_eq!(
                 step.stops,
                 [None, None],
@@ -587,7 +584,7 @@ mod tests {
             for _ in 0..steps {
                 motion = advance_force_driven(&geometry, &inertia, &motion, &loads, dt)
                     .map(|s| s.motion)
-                    .unwrap_or_default();
+                    .unwrap_or_else(|e| panic!("the sub-step failed: {e}"));
             }
             motion.lengths
         };
@@ -632,10 +629,7 @@ mod tests {
         let mut arrived = None;
         for step in 0..400 {
             let result = advance_force_driven(&geometry, &inertia, &motion, &loads, 1e-3);
-            let result = result.unwrap_or(ForceStep {
-                motion,
-                stops: [None, None],
-            });
+            let result = result.unwrap_or_else(|e| panic!("the sub-step failed: {e}"));
             if arrived.is_none() && result.stops[0].is_some() {
                 arrived = Some(step);
             }
@@ -646,13 +640,7 @@ mod tests {
         assert_eq!(motion.rates.x, 0.0);
         assert!(geometry.drop_stroke.contains(motion.lengths.y));
         let response = stop_response(&geometry, &inertia, &motion, &loads);
-        let (response, stops) = response.unwrap_or((
-            CylinderResponse {
-                accelerations: Vector2::zeros(),
-                forces: Vector2::zeros(),
-            },
-            [None, None],
-        ));
+        let (response, stops) = response.unwrap_or_else(|| panic!("no response at the stops"));
         assert_eq!(stops, [Some(StrokeEnd::Max), None]);
         assert!(
             response.forces.x < 2000.0,
@@ -665,10 +653,7 @@ mod tests {
             ..loads
         };
         let next = advance_force_driven(&geometry, &inertia, &motion, &pull, 1e-3);
-        let next = next.unwrap_or(ForceStep {
-            motion,
-            stops: [Some(StrokeEnd::Max), None],
-        });
+        let next = next.unwrap_or_else(|e| panic!("the sub-step failed: {e}"));
         assert_eq!(next.stops[0], None);
         assert!(next.motion.lengths.x < geometry.lift_stroke.max);
     }
@@ -700,13 +685,8 @@ mod tests {
             wheel_force,
             gravity,
         );
-        let (response, stops) = stop_response(&geometry, &inertia, &motion, &loads).unwrap_or((
-            CylinderResponse {
-                accelerations: Vector2::repeat(f64::NAN),
-                forces: Vector2::repeat(f64::NAN),
-            },
-            [None, None],
-        ));
+        let (response, stops) = stop_response(&geometry, &inertia, &motion, &loads)
+            .unwrap_or_else(|| panic!("no response at the stops"));
         assert_eq!(stops, [Some(StrokeEnd::Max), Some(StrokeEnd::Max)]);
         assert!((response.forces - Vector2::new(f1, f2)).norm() < 1e-9 * (f1.abs() + f2.abs()));
         assert_eq!(response.accelerations, Vector2::zeros());
@@ -729,10 +709,7 @@ mod tests {
         };
         let before = energy(&geometry, &inertia, &motion, loads.gravity);
         let step = advance_force_driven(&geometry, &inertia, &motion, &loads, 1e-3);
-        let step = step.unwrap_or(ForceStep {
-            motion,
-            stops: [None, None],
-        });
+        let step = step.unwrap_or_else(|e| panic!("the sub-step failed: {e}"));
         assert_eq!(step.stops, [None, Some(StrokeEnd::Max)]);
         assert_eq!(step.motion.lengths.y, geometry.drop_stroke.max);
         assert_eq!(step.motion.rates.y, 0.0);

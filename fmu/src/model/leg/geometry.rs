@@ -296,7 +296,7 @@ mod tests {
         assert!((geometry.direction_cd().to_degrees() + 30.0).abs() < 1e-12);
         let c = geometry.point_c();
         assert!(c.x.abs() < 1e-16 && (c.y - geometry.side_oc()).abs() < 1e-16);
-        assert!((geometry.point_d() - c).norm() - geometry.side_cd() < 1e-15);
+        assert!(((geometry.point_d() - c).norm() - geometry.side_cd()).abs() < 1e-15);
     }
 
     #[test]

@@ -24,7 +24,11 @@ fn energy_is_conserved_after_a_drop_onto_flat_ground() {
     state.configuration.rear_angular_velocity = nalgebra::Vector3::new(0.05, -0.08, 0.0);
     state.configuration.joint_pitch_rate = 0.1;
     state.configuration.joint_roll_rate = -0.05;
-    let energy = |s: &ChassisState| chassis.mechanical_energy(s, &inputs).unwrap_or(f64::NAN);
+    let energy = |s: &ChassisState| {
+        chassis
+            .mechanical_energy(s, &inputs)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
     let initial = energy(&state);
     let mut worst: f64 = 0.0;
     let mut airborne = false;
@@ -61,17 +65,17 @@ fn damping_dissipates() {
     let mut state = settle(&chassis, &inputs);
     let rest = chassis
         .mechanical_energy(&state, &inputs)
-        .unwrap_or(f64::NAN);
+        .unwrap_or_else(|e| panic!("{e}"));
     state.configuration.joint_position.z += 0.05;
     let initial = chassis
         .mechanical_energy(&state, &inputs)
-        .unwrap_or(f64::NAN);
+        .unwrap_or_else(|e| panic!("{e}"));
     chassis
         .advance(&mut state, &inputs, 3.0)
         .unwrap_or_else(|e| panic!("{e}"));
     let later = chassis
         .mechanical_energy(&state, &inputs)
-        .unwrap_or(f64::NAN);
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(
         later < initial - 0.9 * (initial - rest),
         "{rest} {initial} {later}"

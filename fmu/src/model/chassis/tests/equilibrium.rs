@@ -5,6 +5,7 @@ use super::*;
 /// §10.6 axle loads (N, two tyres each): front, rear-frame front pair, rear-frame rear pair.
 const AXLE_LOADS: [f64; 3] = [2475.664, 4816.273, 3597.163];
 
+/// Every §10.6 figure (axle loads within `tolerance` relative, z_J, pitches, wheel centres).
 fn check(rolling_resistance: f64, tolerance: f64) {
     let mut parameters = ChassisParameters {
         obstacle: flat(),
@@ -34,37 +35,35 @@ fn check(rolling_resistance: f64, tolerance: f64) {
     for pair in w.chunks(2) {
         assert!((pair[0].normal_force - pair[1].normal_force).abs() < 1e-6);
     }
-    if tolerance < 1e-3 {
+    assert!(
+        (state.configuration.joint_position.z - 0.541797).abs() < 1e-6,
+        "{}",
+        state.configuration.joint_position.z
+    );
+    // MODEL.md θR (nose up) = −rear pitch; ψ = −joint pitch.
+    assert!(
+        (out.rear_frame.pitch.to_degrees() - 0.065501).abs() < 1e-5,
+        "{}",
+        out.rear_frame.pitch.to_degrees()
+    );
+    assert!(
+        (out.joint_pitch.to_degrees() + 0.366642).abs() < 1e-5,
+        "{}",
+        out.joint_pitch.to_degrees()
+    );
+    assert!((out.front_frame.pitch.to_degrees() + 0.301141).abs() < 1e-5);
+    // Wheel centres (x, z) of §10.6.
+    let centres = [
+        (0.001942, 0.174507),
+        (-1.180424, 0.170732),
+        (-2.900423, 0.172698),
+    ];
+    for (pair, (x, z)) in w.chunks(2).zip(centres) {
         assert!(
-            (state.configuration.joint_position.z - 0.541797).abs() < 1e-6,
-            "{}",
-            state.configuration.joint_position.z
+            (pair[0].centre.x - x).abs() < 2e-6 && (pair[0].centre.z - z).abs() < 2e-6,
+            "{:?}",
+            pair[0].centre
         );
-        // MODEL.md θR (nose up) = −rear pitch; ψ = −joint pitch.
-        assert!(
-            (out.rear_frame.pitch.to_degrees() - 0.065501).abs() < 1e-5,
-            "{}",
-            out.rear_frame.pitch.to_degrees()
-        );
-        assert!(
-            (out.joint_pitch.to_degrees() + 0.366642).abs() < 1e-5,
-            "{}",
-            out.joint_pitch.to_degrees()
-        );
-        assert!((out.front_frame.pitch.to_degrees() + 0.301141).abs() < 1e-5);
-        // Wheel centres (x, z) of §10.6.
-        let centres = [
-            (0.001942, 0.174507),
-            (-1.180424, 0.170732),
-            (-2.900423, 0.172698),
-        ];
-        for (pair, (x, z)) in w.chunks(2).zip(centres) {
-            assert!(
-                (pair[0].centre.x - x).abs() < 2e-6 && (pair[0].centre.z - z).abs() < 2e-6,
-                "{:?}",
-                pair[0].centre
-            );
-        }
     }
     assert!(out.joint_roll.abs() < 1e-12 && out.rear_frame.roll.abs() < 1e-12);
     assert_eq!(state.configuration.joint_position.x, -0.80);
@@ -78,6 +77,8 @@ fn static_equilibrium_matches_model_md_10_6() {
 }
 
 #[test]
-fn static_equilibrium_with_rolling_resistance_within_half_percent() {
-    check(0.0009, 5e-3);
+fn static_equilibrium_with_rolling_resistance_matches_model_md_10_6_as_closely() {
+    // The 0.9 mm rolling-resistance moment only changes the drive torque (docs/chassis-model.md,
+    // A17), so every §10.6 figure holds as tightly as without it.
+    check(0.0009, 1e-5);
 }

@@ -46,19 +46,36 @@ fn left_only_obstacle_rolls_the_joint_and_transfers_load() {
         .to_degrees();
     println!("heading change {yaw:.2}°");
     println!("roll with front-left up {front_up_roll:?}, middle-left up {middle_up_roll:?}, transfer {middle_transfer:?}, peak {peak_roll}");
+    // Regression values, not an independent reference: the figures docs/chassis-model.md
+    // quotes for this run (test table), pinned within ±10 % so that a change of the contact,
+    // tyre or joint model that moves them shows; the signs are the physics.
+    let within = |value: f64, documented: f64| (value - documented).abs() <= 0.1 * documented.abs();
+    let front_up = front_up_roll
+        .unwrap_or_else(|| panic!("the front-left wheel never reached the plateau"))
+        .to_degrees();
+    let middle_up = middle_up_roll
+        .unwrap_or_else(|| panic!("the middle-left wheel never reached the plateau"))
+        .to_degrees();
+    let (middle, rear) = middle_transfer.unwrap_or_else(|| panic!("no load transfer recorded"));
     // Front-left wheel up: the front frame's left side rises relative to the rear (+roll).
     assert!(
-        front_up_roll.unwrap_or(0.0).to_degrees() > 1.0,
-        "{front_up_roll:?}"
+        within(front_up, 4.0),
+        "front-left up: {front_up}° (documented +4.0°)"
     );
     // Middle-left wheel up: the rear frame's left side rises, the front stays level (−roll).
     assert!(
-        middle_up_roll.unwrap_or(0.0).to_degrees() < -1.0,
-        "{middle_up_roll:?}"
+        within(middle_up, -3.8),
+        "middle-left up: {middle_up}° (documented −3.8°)"
     );
     // The raised corner and its diagonal (rear-right) carry more than their partners.
-    let (middle, rear) = middle_transfer.unwrap_or((0.0, 0.0));
-    assert!(middle > 100.0 && rear > 100.0, "{middle_transfer:?}");
+    assert!(
+        within(middle, 2346.0),
+        "middle-left transfer {middle} N (documented 2346 N)"
+    );
+    assert!(
+        within(rear, 3667.0),
+        "rear-right transfer {rear} N (documented 3667 N)"
+    );
     assert!(
         state.configuration.joint_position.x > parameters.obstacle.start_x,
         "did not cross"

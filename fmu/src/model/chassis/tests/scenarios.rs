@@ -45,10 +45,13 @@ pub(super) fn scenario(speed: f64, mode: LegMode, height: f64, max_step: f64) ->
 }
 
 pub(super) fn run(parameters: &ChassisParameters, speed: f64, end: f64) -> Summary {
-    let chassis = build(parameters);
+    run_chassis(&build(parameters), speed, end)
+}
+
+pub(super) fn run_chassis(chassis: &Chassis, speed: f64, end: f64) -> Summary {
     let inputs = ChassisInputs::driving(speed);
-    let mut state = settle(&chassis, &inputs);
-    let first = outputs(&chassis, &state, &inputs);
+    let mut state = settle(chassis, &inputs);
+    let first = outputs(chassis, &state, &inputs);
     let mut summary = Summary {
         front_rise: (0.0, 0.0),
         rear_rise: (0.0, 0.0),
@@ -61,7 +64,7 @@ pub(super) fn run(parameters: &ChassisParameters, speed: f64, end: f64) -> Summa
             .unwrap_or_else(|e| panic!("{e}"));
         summary.substeps += report.substeps;
         summary.rejected += report.rejected;
-        let out = outputs(&chassis, &state, &inputs);
+        let out = outputs(chassis, &state, &inputs);
         summary.peak_pitch = summary
             .peak_pitch
             .max((out.joint_pitch - first.joint_pitch).abs());
@@ -93,24 +96,61 @@ pub(super) fn run(parameters: &ChassisParameters, speed: f64, end: f64) -> Summa
     summary
 }
 
-/// The §11 reference runs: (name, speed, legs, peak joint pitch in degrees).
-pub(super) const REFERENCE: [(&str, f64, LegMode, f64); 4] = [
-    ("P1", 0.42, LegMode::Locked, 12.99),
-    ("P3", 0.42, LegMode::ScheduleWheel, 7.15),
-    ("P4", 0.42, LegMode::TerrainFollowing, 1.85),
-    ("V1", 2.0, LegMode::Locked, 27.95),
-];
+/// One §11 reference run of tests/data/reference_peaks.json (the table every peak test reads).
+#[derive(Debug, Clone)]
+pub(super) struct ReferenceRun {
+    pub name: String,
+    pub speed: f64,
+    pub mode: LegMode,
+    /// MODEL.md §11's max |ψ(t) − ψ(0)| (deg).
+    pub peak_deg: f64,
+}
+
+/// The shared table of MODEL.md §11 peaks and its tolerance (deg): the C-ABI and the fmpy tests
+/// read the same file.
+pub(super) fn reference_runs() -> (Vec<ReferenceRun>, f64) {
+    let table: serde_json::Value = serde_json::from_str(include_str!(
+        "../../../../../tests/data/reference_peaks.json"
+    ))
+    .unwrap_or_else(|e| panic!("tests/data/reference_peaks.json: {e}"));
+    let number = |value: &serde_json::Value, key: &str| {
+        value[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("reference_peaks.json: {key} missing in {value}"))
+    };
+    let runs = table["runs"]
+        .as_array()
+        .unwrap_or_else(|| panic!("reference_peaks.json: no runs"))
+        .iter()
+        .map(|run| ReferenceRun {
+            name: run["run"].as_str().unwrap_or_default().to_owned(),
+            speed: number(run, "speed"),
+            mode: LegMode::from_index(number(run, "legs_mode") as i32)
+                .unwrap_or_else(|| panic!("reference_peaks.json: bad legs_mode in {run}")),
+            peak_deg: number(run, "peak_joint_pitch_deg"),
+        })
+        .collect::<Vec<_>>();
+    assert!(runs.len() >= 4, "reference_peaks.json: {runs:?}");
+    (runs, number(&table, "tolerance_deg"))
+}
 
 #[test]
 #[cfg_attr(debug_assertions, ignore = "long run: cargo test --release")]
 fn reproduces_the_planar_reference_peak_joint_pitch() {
-    for (name, speed, mode, expected) in REFERENCE {
+    let (runs, tolerance) = reference_runs();
+    for ReferenceRun {
+        name,
+        speed,
+        mode,
+        peak_deg: expected,
+    } in runs
+    {
         let summary = run(&scenario(speed, mode, 0.1, DEFAULT_MAX_STEP), speed, 15.0);
         let peak = summary.peak_pitch.to_degrees();
-        println!("{name}: peak joint pitch {peak:.3}° (reference {expected}°), roll {:.2e}°, {summary:?}", summary.peak_roll.to_degrees());
+        println!("{name}: peak joint pitch {peak:.4}° (reference {expected}°), roll {:.2e}°, {summary:?}", summary.peak_roll.to_degrees());
         assert!(
-            (peak - expected).abs() < 1.0,
-            "{name}: {peak}° vs {expected}°"
+            (peak - expected).abs() < tolerance,
+            "{name}: {peak}° vs MODEL.md §11 {expected}° (tolerance {tolerance}°)"
         );
         assert!(
             summary.peak_roll.to_degrees() < 0.01,
@@ -125,10 +165,37 @@ fn reproduces_the_planar_reference_peak_joint_pitch() {
     }
 }
 
+/// docs/chassis-model.md: "at the default every peak is within 0.012° of the converged
+/// solution" (tol = 10⁻¹², `solver.maxStep` = 0.5 ms).
+#[test]
+#[cfg_attr(debug_assertions, ignore = "long run: cargo test --release")]
+fn every_default_peak_is_within_0_012_degree_of_the_converged_solution() {
+    let (runs, _) = reference_runs();
+    for ReferenceRun {
+        name, speed, mode, ..
+    } in runs
+    {
+        let parameters = scenario(speed, mode, 0.1, DEFAULT_MAX_STEP);
+        let default = run(&parameters, speed, 15.0).peak_pitch.to_degrees();
+        let converged_parameters = scenario(speed, mode, 0.1, 0.0005);
+        let mut chassis = Chassis::new(&converged_parameters).unwrap_or_else(|e| panic!("{e}"));
+        chassis.tolerance = 1e-12;
+        let converged = run_chassis(&chassis, speed, 15.0).peak_pitch.to_degrees();
+        println!("{name}: default {default:.4}°, converged {converged:.4}°");
+        assert!(
+            (default - converged).abs() < 0.012,
+            "{name}: default {default}° vs converged {converged}°"
+        );
+    }
+}
+
 #[test]
 #[cfg_attr(debug_assertions, ignore = "long run: cargo test --release")]
 fn halving_the_default_sub_step_changes_the_peak_pitch_by_less_than_0_1_degree() {
-    for (name, speed, mode, _) in REFERENCE {
+    for ReferenceRun {
+        name, speed, mode, ..
+    } in reference_runs().0
+    {
         let peak = |step: f64| {
             run(&scenario(speed, mode, 0.1, step), speed, 15.0)
                 .peak_pitch
@@ -157,8 +224,10 @@ fn box_obstacle_is_not_climbed_at_0_42() {
     );
 }
 
-/// The convergence study of docs/chassis-model.md (run with `--ignored --nocapture`, release).
-/// `CHASSIS_STUDY_STEPS` (comma-separated sub-steps in s) overrides the default list.
+/// The convergence tables of docs/chassis-model.md (run with `--ignored --nocapture`, release;
+/// the bound they back is asserted by the test above). `CHASSIS_STUDY_STEPS` (comma-separated
+/// sub-steps in s) overrides the default list, `CHASSIS_STUDY_VORONOI` selects the alternative
+/// contact rule.
 #[test]
 #[ignore]
 fn convergence_study() {
@@ -174,13 +243,18 @@ fn convergence_study() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(0.0009);
-    for (name, speed, mode, expected) in REFERENCE {
+    for ReferenceRun {
+        name,
+        speed,
+        mode,
+        peak_deg: expected,
+    } in reference_runs().0
+    {
         for &step in &steps {
             let mut parameters = scenario(speed, mode, 0.1, step);
             parameters.tyre.rolling_resistance = rolling;
-            if std::env::var("CHASSIS_STUDY_LITERAL").is_ok() {
-                parameters.contact_rule =
-                    crate::model::terrain::ContactRule::ClosestPointPerSegment;
+            if std::env::var("CHASSIS_STUDY_VORONOI").is_ok() {
+                parameters.contact_rule = crate::model::terrain::ContactRule::Voronoi;
             }
             let start = std::time::Instant::now();
             let summary = run(&parameters, speed, 15.0);
