@@ -14,10 +14,11 @@ const STEP: f64 = 0.01;
 const STEPS_BEFORE: usize = 20;
 const STEPS_AFTER: usize = 20;
 
-/// A start value different from the default, inside the declared range: Reals moved by 1 % of
-/// their magnitude (or 1 % of the range next to zero) towards the middle of the range, Integers
-/// and enumerations by one, Booleans flipped. The chosen values must still be a consistent
-/// parameter set; `skip` names the few whose change the FMU refuses by design.
+/// A start value different from the default, inside the declared range: Reals moved by 10⁻⁴ of
+/// their magnitude (or of the range next to zero; a larger change of `joint.designHeight` or
+/// `legs.neutral.liftLength`, 1 %, already makes the initial equilibrium's Newton fail); Integers and
+/// enumerations by one; Booleans flipped. The changed set must still be consistent (the test
+/// fails, naming the variable, if the FMU refuses it).
 fn changed_value(variable: &ModelVariable) -> Option<Changed> {
     let start = variable.start.as_deref()?;
     match variable.ty {
@@ -28,22 +29,23 @@ fn changed_value(variable: &ModelVariable) -> Option<Changed> {
                 variable.max.unwrap_or(f64::INFINITY),
             );
             let step = if start != 0.0 {
-                0.01 * start.abs()
+                1e-4 * start.abs()
             } else if max.is_finite() && min.is_finite() {
-                0.01 * (max - min)
+                1e-4 * (max - min)
             } else {
-                0.01
+                1e-4
             };
             let up = start + step;
             let value = if up <= max { up } else { start - step };
             (value >= min && value != start).then_some(Changed::Real(value))
         }
         VariableType::Integer | VariableType::Enumeration => {
+            // Down by one where that stays in range (an enumeration's items are 0, 1, …).
             let start: i32 = start.parse().ok()?;
             let max = variable.max.map_or(i32::MAX, |m| m as i32);
-            let min = variable.min.map_or(i32::MIN, |m| m as i32);
-            let value = if start < max { start + 1 } else { start - 1 };
-            (value >= min).then_some(Changed::Integer(value))
+            let min = variable.min.map_or(0, |m| m as i32);
+            let value = if start > min { start - 1 } else { start + 1 };
+            (value <= max).then_some(Changed::Integer(value))
         }
         VariableType::Boolean => Some(Changed::Boolean(start != "true" && start != "1")),
         VariableType::String => None,

@@ -468,6 +468,27 @@ fn is_illegal_call_message(text: &str) -> bool {
     plain.contains("illegalcall") || plain.contains("onlyfmi2freeinstanceisallowed")
 }
 
+/// The capability flag (FMI 2.0.4 §4.3.1) that is false in `fmu`'s model description for an
+/// optional function `call`, which the FMU then refuses with a message in every state.
+fn unprovided_capability(fmu: &Fmu, call: Call) -> Option<&'static str> {
+    let flag = match call {
+        Call::SetRealInputDerivatives => "canInterpolateInputs",
+        Call::GetDirectionalDerivative => "providesDirectionalDerivative",
+        Call::CancelStep => "canRunAsynchronuously",
+        Call::GetRealOutputDerivatives => {
+            let order = fmu
+                .description
+                .root
+                .child("CoSimulation")
+                .and_then(|c| c.attribute("maxOutputDerivativeOrder"))
+                .unwrap_or("0");
+            return (order == "0").then_some("maxOutputDerivativeOrder");
+        }
+        _ => return None,
+    };
+    (!fmu.description.capability(flag)).then_some(flag)
+}
+
 /// Check every call in every reachable state of every FMU against `expected`.
 fn check_against(table: &str, expected: impl Fn(Call, State) -> bool) {
     let mut checked = 0;
@@ -498,15 +519,21 @@ fn check_against(table: &str, expected: impl Fn(Call, State) -> bool) {
                         "{what}: a legal call was refused: {:?}",
                         refusal.map(|m| m.text)
                     );
-                    // Legal, with valid arguments: answered, not failed for another reason.
-                    assert!(
-                        matches!(
-                            status,
-                            Status::Ok | Status::Warning | Status::Discard | Status::Pending
-                        ),
-                        "{what}: a legal call with valid arguments answered {status:?}: {}",
-                        instance.log().dump()
-                    );
+                    if let Some(flag) = unprovided_capability(&fmu, *call) {
+                        // An optional function the FMU declares it does not provide: refused
+                        // as such, never as illegal.
+                        instance.assert_error(status, &["not provided", flag]);
+                    } else {
+                        // Legal, with valid arguments: answered, not failed for another reason.
+                        assert!(
+                            matches!(
+                                status,
+                                Status::Ok | Status::Warning | Status::Discard | Status::Pending
+                            ),
+                            "{what}: a legal call with valid arguments answered {status:?}: {}",
+                            instance.log().dump()
+                        );
+                    }
                 } else {
                     let message = instance.assert_error(status, &[]);
                     assert!(
