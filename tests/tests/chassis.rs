@@ -7,8 +7,11 @@ use fmu_tests::{Fmu, Instance, Status};
 const CHASSIS: &str = "ForestryChassis";
 
 /// One row of tests/data/reference_peaks.json (MODEL.md §11), the table the unit and the fmpy
-/// tests read too: (run, speed m/s, `legs.mode`, peak joint pitch deg), and the tolerance (deg).
-fn reference_runs() -> (Vec<(String, f64, i32, f64)>, f64) {
+/// tests read too: (run, speed m/s, `legs.mode`, obstacle height m, peak joint pitch deg), and
+/// the tolerance (deg).
+type ReferenceRun = (String, f64, i32, f64, f64);
+
+fn reference_runs() -> (Vec<ReferenceRun>, f64) {
     let table: serde_json::Value =
         serde_json::from_str(include_str!("../data/reference_peaks.json"))
             .unwrap_or_else(|e| panic!("tests/data/reference_peaks.json: {e}"));
@@ -26,6 +29,7 @@ fn reference_runs() -> (Vec<(String, f64, i32, f64)>, f64) {
                 run["run"].as_str().unwrap_or_default().to_owned(),
                 number(run, "speed"),
                 number(run, "legs_mode") as i32,
+                number(run, "obstacle_height"),
                 number(run, "peak_joint_pitch_deg"),
             )
         })
@@ -40,7 +44,7 @@ fn reference_peak(name: &str) -> (f64, f64) {
         .iter()
         .find(|run| run.0 == name)
         .unwrap_or_else(|| panic!("{name} is not in reference_peaks.json"))
-        .3;
+        .4;
     (peak, tolerance)
 }
 
@@ -147,11 +151,12 @@ fn results_do_not_depend_on_the_communication_step() {
 #[test]
 fn every_reference_run_reproduces_its_model_md_11_peak_through_the_c_api() {
     let (runs, tolerance) = reference_runs();
-    for (name, speed, mode, expected) in runs {
+    for (name, speed, mode, height, expected) in runs {
         let result = run(
             |instance| {
                 assert_eq!(set_integer(instance, "legs.mode", mode), Status::Ok);
                 assert_eq!(instance.set("drive.speed", speed), Status::Ok);
+                assert_eq!(instance.set("obstacle.height", height), Status::Ok);
                 // MODEL.md §7.6: the front wheels reach the ramp at 3.8 s.
                 assert_eq!(instance.set("obstacle.x", speed * 3.8 + 0.0478), Status::Ok);
             },

@@ -102,6 +102,8 @@ pub(super) struct ReferenceRun {
     pub name: String,
     pub speed: f64,
     pub mode: LegMode,
+    /// Obstacle height (m).
+    pub height: f64,
     /// MODEL.md §11's max |ψ(t) − ψ(0)| (deg).
     pub peak_deg: f64,
 }
@@ -127,10 +129,11 @@ pub(super) fn reference_runs() -> (Vec<ReferenceRun>, f64) {
             speed: number(run, "speed"),
             mode: LegMode::from_index(number(run, "legs_mode") as i32)
                 .unwrap_or_else(|| panic!("reference_peaks.json: bad legs_mode in {run}")),
+            height: number(run, "obstacle_height"),
             peak_deg: number(run, "peak_joint_pitch_deg"),
         })
         .collect::<Vec<_>>();
-    assert!(runs.len() >= 4, "reference_peaks.json: {runs:?}");
+    assert!(runs.len() >= 7, "reference_peaks.json: {runs:?}");
     (runs, number(&table, "tolerance_deg"))
 }
 
@@ -142,10 +145,15 @@ fn reproduces_the_planar_reference_peak_joint_pitch() {
         name,
         speed,
         mode,
+        height,
         peak_deg: expected,
     } in runs
     {
-        let summary = run(&scenario(speed, mode, 0.1, DEFAULT_MAX_STEP), speed, 15.0);
+        let summary = run(
+            &scenario(speed, mode, height, DEFAULT_MAX_STEP),
+            speed,
+            15.0,
+        );
         let peak = summary.peak_pitch.to_degrees();
         println!("{name}: peak joint pitch {peak:.4}° (reference {expected}°), roll {:.2e}°, {summary:?}", summary.peak_roll.to_degrees());
         assert!(
@@ -172,12 +180,16 @@ fn reproduces_the_planar_reference_peak_joint_pitch() {
 fn every_default_peak_is_within_0_012_degree_of_the_converged_solution() {
     let (runs, _) = reference_runs();
     for ReferenceRun {
-        name, speed, mode, ..
+        name,
+        speed,
+        mode,
+        height,
+        ..
     } in runs
     {
-        let parameters = scenario(speed, mode, 0.1, DEFAULT_MAX_STEP);
+        let parameters = scenario(speed, mode, height, DEFAULT_MAX_STEP);
         let default = run(&parameters, speed, 15.0).peak_pitch.to_degrees();
-        let converged_parameters = scenario(speed, mode, 0.1, 0.0005);
+        let converged_parameters = scenario(speed, mode, height, 0.0005);
         let mut chassis = Chassis::new(&converged_parameters).unwrap_or_else(|e| panic!("{e}"));
         chassis.tolerance = 1e-12;
         let converged = run_chassis(&chassis, speed, 15.0).peak_pitch.to_degrees();
@@ -193,11 +205,15 @@ fn every_default_peak_is_within_0_012_degree_of_the_converged_solution() {
 #[cfg_attr(debug_assertions, ignore = "long run: cargo test --release")]
 fn halving_the_default_sub_step_changes_the_peak_pitch_by_less_than_0_1_degree() {
     for ReferenceRun {
-        name, speed, mode, ..
+        name,
+        speed,
+        mode,
+        height,
+        ..
     } in reference_runs().0
     {
         let peak = |step: f64| {
-            run(&scenario(speed, mode, 0.1, step), speed, 15.0)
+            run(&scenario(speed, mode, height, step), speed, 15.0)
                 .peak_pitch
                 .to_degrees()
         };
@@ -247,11 +263,12 @@ fn convergence_study() {
         name,
         speed,
         mode,
+        height,
         peak_deg: expected,
     } in reference_runs().0
     {
         for &step in &steps {
-            let mut parameters = scenario(speed, mode, 0.1, step);
+            let mut parameters = scenario(speed, mode, height, step);
             parameters.tyre.rolling_resistance = rolling;
             if std::env::var("CHASSIS_STUDY_VORONOI").is_ok() {
                 parameters.contact_rule = crate::model::terrain::ContactRule::Voronoi;
