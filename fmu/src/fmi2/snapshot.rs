@@ -115,6 +115,17 @@ mod tests {
     }
 
     #[test]
+    fn an_empty_payload_round_trips() {
+        // The header then ends exactly at the end of the bytes: reading the last field must not
+        // count as a truncation (a mutant `<=` in `Reader::take` survived without this case).
+        let bytes = encode(GUID, &()).unwrap();
+        assert!(decode::<()>(GUID, &bytes).is_ok());
+        let mut reader = Reader { bytes: &bytes };
+        assert_eq!(reader.take(bytes.len(), "all").unwrap().len(), bytes.len());
+        assert!(reader.take(1, "more").is_err());
+    }
+
+    #[test]
     fn refuses_bad_bytes() {
         let bytes = encode(GUID, &(1.0_f64, 2.0_f64)).unwrap();
         for cut in 0..bytes.len() {
