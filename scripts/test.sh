@@ -72,7 +72,7 @@ system_packages() {
     command -v ldd >/dev/null || missing+=(libc-bin)
     command -v python3 >/dev/null || missing+=(python3)
     if ! python3 -m venv --help >/dev/null 2>&1; then missing+=(python3-venv); fi
-    # xmllint validates the generated modelDescription.xml against the vendored FMI 2.0 XSD.
+    # xmllint: the model descriptions are validated against the vendored FMI 2.0 XSD (tests/data).
     command -v xmllint >/dev/null || missing+=(libxml2-utils)
     if [ "${#missing[@]}" -gt 0 ]; then
         echo "installing Debian packages: ${missing[*]}"
