@@ -73,7 +73,8 @@ CYLINDERS = ("lift", "drop")
 # Every cylinder, leg by leg: the chassis' length outputs and the controller's velocity outputs.
 LENGTHS = [f"leg[{i}].{c}Cylinder.length" for i in LEGS for c in CYLINDERS]
 VELOCITIES = [f"leg[{i}].{c}Cylinder.velocity" for i in LEGS for c in CYLINDERS]
-# The chassis' stroke ends (MODEL.md §2.3), read from the chassis instance of each run.
+# The stroke ends (MODEL.md §2.3): fixed in the chassis, stated to the controller by its
+# parameters of these names; read from the controller instance of each run.
 STROKE_ENDS = [f"{c}Cylinder.{end}Length" for c in CYLINDERS for end in ("min", "max")]
 ORDERS = ("gauss-seidel", "jacobi")
 
@@ -189,7 +190,7 @@ def run_closed_loop(
             slave.set(values)
             slave.fmu.enterInitializationMode()
             slave.fmu.exitInitializationMode()
-        ends = chassis.fmu.getReal(chassis.references(STROKE_ENDS))
+        ends = controller.fmu.getReal(controller.references(STROKE_ENDS))
         strokes = {c: (ends[2 * i], ends[2 * i + 1]) for i, c in enumerate(CYLINDERS)}
         steps = int(round(stop_time / step))
         rows = [chassis.fmu.getReal(recorded_vr)]
