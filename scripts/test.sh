@@ -3,8 +3,10 @@
 #
 #     bash scripts/test.sh
 #
-# Installs what it needs (Debian packages only if missing, a Python virtualenv in .venv), then
-# runs formatting, lints, the FMU build, the Rust unit and integration tests and the fmpy tests.
+# Installs what it needs (Debian packages only if missing, a Python virtualenv in .venv, the
+# build toolchains of scripts/toolchains.sh), then runs formatting, lints, the FMU build (linux64
+# for glibc 2.17 and win64), the Rust unit and integration tests (the win64 DLLs under Wine
+# among them) and the fmpy tests.
 # Stops at the first failing step with a clear message; always ends with a summary.
 set -euo pipefail
 
@@ -141,8 +143,16 @@ target_directory() {
 
 run_step "Debian packages (binutils, python3-venv)" system_packages
 run_step "Python virtualenv .venv (fmpy, pytest, numpy, matplotlib)" python_environment
+run_step "build toolchains: cargo-zigbuild, zig, Debian Rust + mingw-w64, Wine (scripts/toolchains.sh)" \
+    bash scripts/toolchains.sh
 TARGET_DIR="$(target_directory)" || { echo "FAILED: cargo metadata" >&2; exit 1; }
 echo "cargo target directory: $TARGET_DIR"
+# In CI (a fresh clone each run) the win64 build, std included, goes to a cache outside the
+# clone, so that it is compiled once per machine and rebuilt only where sources changed.
+if [ -n "${CI:-}" ] && [ -z "${FMU_CROSS_TARGET_DIR:-}" ]; then
+    export FMU_CROSS_TARGET_DIR="${XDG_CACHE_HOME:-$HOME/.cache}/fcl-fmu/cross-target"
+    echo "win64 build directory (CI cache): $FMU_CROSS_TARGET_DIR"
+fi
 run_step "cargo fmt --all -- --check" cargo fmt --all -- --check
 run_step "cargo clippy --workspace --all-targets -- -D warnings" \
     cargo clippy --workspace --all-targets -- -D warnings

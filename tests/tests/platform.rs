@@ -100,6 +100,70 @@ fn needed_libraries_are_only_system_libraries() {
     }
 }
 
+/// Every FMU of the project.
+const ALL_FMUS: [&str; 3] = ["LuffingWheelLeg", "ForestryChassis", "LevelingController"];
+
+/// The newest glibc a released `.so` may need: 2.17, the manylinux2014 baseline (RHEL/CentOS 7,
+/// Ubuntu 14.04, most HPC clusters), which `tools build` links against with cargo-zigbuild.
+const GLIBC_BASELINE: (u32, u32, u32) = (2, 17, 0);
+
+/// The `GLIBC_x.y[.z]` symbol versions an `objdump -T` listing references.
+fn glibc_versions(listing: &str) -> Vec<(u32, u32, u32)> {
+    listing
+        .split(|c: char| c.is_whitespace() || c == '(' || c == ')')
+        .filter_map(|word| word.strip_prefix("GLIBC_"))
+        .filter_map(|version| {
+            let mut parts = version.split('.').map(|p| p.parse::<u32>().ok());
+            match (parts.next(), parts.next(), parts.next().unwrap_or(Some(0))) {
+                (Some(Some(major)), Some(Some(minor)), Some(patch)) => Some((major, minor, patch)),
+                _ => None,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn glibc_versions_are_read_from_objdump_lines() {
+    let listing =
+        "0000000000000000      DF *UND*  0000000000000000 (GLIBC_2.34) pthread_key_create\n\
+                   0000000000000000      DF *UND*  0000000000000000  GLIBC_2.2.5 memcpy\n\
+                   0000000000000000  w   D  *UND*  0000000000000000  GLIBC_PRIVATE _x\n";
+    assert_eq!(glibc_versions(listing), [(2, 34, 0), (2, 2, 5)]);
+}
+
+#[test]
+fn every_library_needs_no_glibc_newer_than_2_17() {
+    for id in ALL_FMUS {
+        let fmu = Fmu::open(id);
+        let path = fmu.library_path().to_string_lossy().into_owned();
+        let listing = tool_output("objdump", &["-T", &path]);
+        let versions = glibc_versions(&listing);
+        let newest = versions
+            .iter()
+            .max()
+            .unwrap_or_else(|| panic!("{id}: objdump -T lists no GLIBC_ symbol versions"));
+        let too_new: Vec<&str> = listing
+            .lines()
+            .filter(|line| glibc_versions(line).iter().any(|v| *v > GLIBC_BASELINE))
+            .collect();
+        println!(
+            "{id}.so needs glibc {}.{}{}",
+            newest.0,
+            newest.1,
+            if newest.2 > 0 {
+                format!(".{}", newest.2)
+            } else {
+                String::new()
+            }
+        );
+        assert!(
+            too_new.is_empty(),
+            "{id}.so needs symbols newer than glibc 2.17 (built without cargo-zigbuild?):\n{}",
+            too_new.join("\n")
+        );
+    }
+}
+
 #[test]
 fn the_library_carries_the_guid_of_its_model_description() {
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);

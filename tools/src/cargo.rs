@@ -1,5 +1,5 @@
-//! Running cargo: where the workspace and its target directory are, and the release build of
-//! the FMU cdylibs.
+//! Running cargo: where the workspace and its target directory are (the builds of the FMU
+//! libraries are in `toolchain`).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -22,13 +22,6 @@ impl Workspace {
     /// `target/fmu`: the unpacked FMU trees and the `.fmu` archives.
     pub fn fmu_dir(&self) -> PathBuf {
         self.target_dir.join("fmu")
-    }
-
-    /// The release cdylib of crate `crate_name`.
-    pub fn release_cdylib(&self, crate_name: &str) -> PathBuf {
-        self.target_dir
-            .join("release")
-            .join(format!("lib{crate_name}.so"))
     }
 }
 
@@ -74,27 +67,4 @@ pub fn workspace() -> Result<Workspace, String> {
         target_dir: path_field("target_directory")?,
         members,
     })
-}
-
-/// `cargo build --release -p <package> ...`; the compiler's messages go to the terminal.
-pub fn build_release(workspace: &Workspace, packages: &[&str]) -> Result<(), String> {
-    let mut command = cargo();
-    command
-        .current_dir(&workspace.root)
-        .args(["build", "--release"]);
-    for package in packages {
-        command.args(["-p", package]);
-    }
-    let shown = format!("cargo build --release -p {}", packages.join(" -p "));
-    eprintln!("running `{shown}`");
-    let status = command
-        .status()
-        .map_err(|e| format!("cannot run `{shown}`: {e}"))?;
-    if status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "`{shown}` failed ({status}); the compiler's messages are above"
-        ))
-    }
 }

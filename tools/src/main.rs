@@ -11,10 +11,12 @@ use tools::describe::FmuDescription;
 use tools::docs::{html, markdown};
 use tools::fmus::{self, FmuEntry, FMUS};
 use tools::package;
+use tools::platforms::{self, Platform};
 use tools::readme;
 use tools::reproduce;
 use tools::scenarios;
 use tools::simulate::{self, Experiment, Fmu, Hooks, StartValue};
+use tools::toolchain::{self, LinuxBuild};
 
 #[derive(Parser)]
 #[command(about = "Build, package and document the FMUs of this project; reproduce the paper")]
@@ -27,7 +29,13 @@ struct Cli {
 enum Command {
     /// Build the FMU libraries in release mode and write target/fmu/<modelIdentifier>.fmu
     /// (plus the unpacked tree target/fmu/<modelIdentifier>/).
-    Build,
+    Build {
+        /// The binaries/ folders to build, comma separated [default: linux64,win64]. linux64 is
+        /// built with cargo-zigbuild for glibc 2.17 (plain cargo if it is missing, with a
+        /// warning); win64 and aarch64-linux need Debian's Rust and a cross linker.
+        #[arg(long, value_delimiter = ',', value_parser = Platform::parse, value_name = "A,B")]
+        platforms: Vec<Platform>,
+    },
     /// Write target/fmu/ClosedLoopChassis.ssp (SSP 1.0: ForestryChassis + LevelingController
     /// wired by name) from the packaged FMUs, read it back and check it.
     Ssp,
@@ -92,7 +100,11 @@ enum Command {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Build => build(),
+        Command::Build { platforms } => build(if platforms.is_empty() {
+            Platforms::Default
+        } else {
+            Platforms::Exactly(platforms)
+        }),
         Command::Ssp => tools::cargo::workspace()
             .and_then(|w| tools::ssp::write_closed_loop(&w.fmu_dir()))
             .map(|summary| println!("{summary}")),
@@ -156,8 +168,46 @@ fn describe(entry: &FmuEntry) -> Option<Result<FmuDescription, String>> {
     }))
 }
 
-fn build() -> Result<(), String> {
+/// Which platforms a build is for.
+enum Platforms {
+    /// `tools build` without `--platforms`: [`Platform::DEFAULT`], every toolchain required.
+    Default,
+    /// `--platforms`: these, every toolchain required.
+    Exactly(Vec<Platform>),
+    /// The build that `reproduce` and `simulate` start: they load linux64 only, so the other
+    /// default platforms are built where their toolchain is present and skipped with a note
+    /// where it is not.
+    Available,
+}
+
+fn build(platforms: Platforms) -> Result<(), String> {
     let workspace = cargo::workspace()?;
+    let (requested, required) = match platforms {
+        Platforms::Default => (Platform::DEFAULT.to_vec(), true),
+        Platforms::Exactly(list) => (list, true),
+        Platforms::Available => (Platform::DEFAULT.to_vec(), false),
+    };
+    let mut chosen: Vec<Platform> = Vec::new();
+    for platform in requested {
+        if !chosen.contains(&platform) {
+            chosen.push(platform);
+        }
+    }
+    chosen.sort();
+    // Check every toolchain before building anything.
+    let mut cross = Vec::new();
+    for &platform in chosen.iter().filter(|p| **p != Platform::Linux64) {
+        match toolchain::build_std_toolchain(platform) {
+            Ok(found) => cross.push((platform, found)),
+            Err(missing) if required => return Err(missing),
+            Err(missing) => eprintln!("note: {platform} not built: {missing}"),
+        }
+    }
+    let built_platforms: Vec<Platform> = chosen
+        .iter()
+        .copied()
+        .filter(|p| *p == Platform::Linux64 || cross.iter().any(|c| c.0 == *p))
+        .collect();
     let (members, pending): (Vec<&FmuEntry>, Vec<&FmuEntry>) =
         FMUS.iter().partition(|e| workspace.has_member(e.package));
     for entry in pending {
@@ -170,7 +220,31 @@ fn build() -> Result<(), String> {
     if packages.is_empty() {
         return Err("none of the FMU packages is a workspace member".to_owned());
     }
-    cargo::build_release(&workspace, &packages)?;
+    let mut outputs: Vec<(Platform, std::path::PathBuf)> = Vec::new();
+    if built_platforms.contains(&Platform::Linux64) {
+        let how = toolchain::linux_build(&workspace);
+        if let LinuxBuild::PlainCargo(why) = &how {
+            eprintln!(
+                "WARNING: {why}.\nBuilding linux64 with plain cargo instead: those .so files need \
+                 this host's glibc (or newer), not glibc {}, and the glibc test fails on them.",
+                toolchain::GLIBC_BASELINE
+            );
+        }
+        let started = std::time::Instant::now();
+        let built = toolchain::build_linux64(&workspace, &packages, &how)?;
+        eprintln!("linux64 built in {:.0} s", started.elapsed().as_secs_f64());
+        outputs.push((Platform::Linux64, built.dir));
+    }
+    for (platform, found) in &cross {
+        let started = std::time::Instant::now();
+        let built = toolchain::build_with_std(&workspace, &packages, *platform, found)?;
+        eprintln!(
+            "{platform} built in {:.0} s",
+            started.elapsed().as_secs_f64()
+        );
+        outputs.push((*platform, built.dir));
+    }
+    outputs.sort();
     let fmu_dir = workspace.fmu_dir();
     let mut built = 0;
     for entry in members {
@@ -182,8 +256,16 @@ fn build() -> Result<(), String> {
             continue;
         };
         let description = description?;
-        let library = workspace.release_cdylib(&entry.crate_name());
-        let packaged = package::package(&fmu_dir, &description, &library)?;
+        let libraries: Vec<(Platform, std::path::PathBuf)> = outputs
+            .iter()
+            .map(|(platform, dir)| {
+                (
+                    *platform,
+                    dir.join(platform.cdylib_file(&entry.crate_name())),
+                )
+            })
+            .collect();
+        let packaged = package::package(&fmu_dir, &description, &libraries)?;
         let shown = |p: &std::path::Path| {
             p.strip_prefix(&workspace.root)
                 .unwrap_or(p)
@@ -191,12 +273,13 @@ fn build() -> Result<(), String> {
                 .to_string()
         };
         println!(
-            "{}: {} ({} bytes)\n  GUID {}\n  {} variables\n  unpacked in {}/",
+            "{}: {} ({} bytes)\n  GUID {}\n  {} variables\n  binaries: {}\n  unpacked in {}/",
             entry.model_identifier,
             shown(&packaged.archive),
             packaged.archive_size,
             description.guid,
             description.variables.len(),
+            platforms::list(&built_platforms),
             shown(&packaged.tree),
         );
         built += 1;
@@ -244,7 +327,7 @@ fn docs(fmu: Option<&str>, as_markdown: bool) -> Result<(), String> {
         if as_markdown {
             print!("{}", markdown::variable_table(&description));
         } else {
-            print!("{}", html::page(&description));
+            print!("{}", html::page(&description, &Platform::DEFAULT));
         }
     }
     Ok(())
@@ -256,7 +339,7 @@ fn run_reproduce(
     no_build: bool,
 ) -> Result<(), String> {
     if !no_build {
-        build()?;
+        build(Platforms::Available)?;
     }
     let workspace = cargo::workspace()?;
     let out = out.unwrap_or_else(|| workspace.target_dir.join("reproduce"));
@@ -325,7 +408,7 @@ fn fmu_folder(fmu: &str) -> Result<PathBuf, String> {
     let folder = cargo::workspace()?.fmu_dir().join(fmu);
     if !folder.join("modelDescription.xml").is_file() {
         eprintln!("{} is not built yet: building the FMUs", folder.display());
-        build()?;
+        build(Platforms::Available)?;
     }
     Ok(folder)
 }

@@ -9,25 +9,66 @@ use zip::{CompressionMethod, DateTime};
 
 use crate::describe::FmuDescription;
 use crate::docs::html;
+use crate::platforms::Platform;
+
+/// One platform's shared library of an FMU.
+#[derive(Debug, Clone)]
+pub struct Library {
+    pub platform: Platform,
+    pub bytes: Vec<u8>,
+}
+
+/// The model description with a comment naming the platforms inside, after the XML declaration.
+///
+/// FMI 2.0 has no element for the platforms an FMU carries; a comment tells a reader of the file
+/// without changing the model description: the GUID (a hash of the description's content), the
+/// one compiled into every binary, stays the same whichever platforms are packaged.
+pub fn model_description_with_platforms(xml: &str, platforms: &[Platform]) -> String {
+    let comment = format!(
+        "<!-- Binaries inside this FMU: {}. -->\n",
+        platforms
+            .iter()
+            .map(|p| format!("binaries/{}/ for {}", p.folder(), p.baseline()))
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
+    let split = if xml.starts_with("<?xml") {
+        xml.find("?>").map(|end| end + 2)
+    } else {
+        None
+    };
+    match split {
+        Some(end) => {
+            let (declaration, rest) = xml.split_at(end);
+            let rest = rest.strip_prefix('\n').unwrap_or(rest);
+            format!("{declaration}\n{comment}{rest}")
+        }
+        None => format!("{comment}{xml}"),
+    }
+}
 
 /// The files of an FMU archive: path inside the archive and contents, sorted by path so that
 /// identical inputs give byte-identical archives.
 pub fn archive_files(
     description: &FmuDescription,
-    shared_library: Vec<u8>,
+    libraries: Vec<Library>,
 ) -> Vec<(String, Vec<u8>)> {
     let id = &description.info.model_identifier;
+    let platforms: Vec<Platform> = libraries.iter().map(|l| l.platform).collect();
     let mut files = vec![
         (
             "modelDescription.xml".to_owned(),
-            description.model_description_xml.clone().into_bytes(),
+            model_description_with_platforms(&description.model_description_xml, &platforms)
+                .into_bytes(),
         ),
-        (format!("binaries/linux64/{id}.so"), shared_library),
         (
             "documentation/index.html".to_owned(),
-            html::page(description).into_bytes(),
+            html::page(description, &platforms).into_bytes(),
         ),
     ];
+    for library in libraries {
+        files.push((library.platform.archive_path(id), library.bytes));
+    }
     files.sort_by(|a, b| a.0.cmp(&b.0));
     files
 }
@@ -79,19 +120,25 @@ pub struct Packaged {
     pub archive_size: u64,
 }
 
-/// Write the tree and the archive of one FMU into `fmu_dir`.
+/// Write the tree and the archive of one FMU into `fmu_dir`, with the built library of each
+/// platform.
 pub fn package(
     fmu_dir: &Path,
     description: &FmuDescription,
-    shared_library: &Path,
+    shared_libraries: &[(Platform, PathBuf)],
 ) -> Result<Packaged, String> {
-    let library = fs::read(shared_library).map_err(|e| {
-        format!(
-            "cannot read the built library {}: {e}",
-            shared_library.display()
-        )
-    })?;
-    let files = archive_files(description, library);
+    let libraries = shared_libraries
+        .iter()
+        .map(|(platform, path)| {
+            fs::read(path)
+                .map(|bytes| Library {
+                    platform: *platform,
+                    bytes,
+                })
+                .map_err(|e| format!("cannot read the built library {}: {e}", path.display()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let files = archive_files(description, libraries);
     let id = &description.info.model_identifier;
     let tree = fmu_dir.join(id);
     write_tree(&tree, &files)?;
@@ -113,19 +160,32 @@ mod tests {
 
     #[test]
     fn archive_holds_the_three_files_sorted_and_deflated() {
-        let files = archive_files(&sample(), b"\x7fELF fake".to_vec());
+        let files = archive_files(
+            &sample(),
+            vec![
+                Library {
+                    platform: Platform::Win64,
+                    bytes: b"MZ fake".to_vec(),
+                },
+                Library {
+                    platform: Platform::Linux64,
+                    bytes: b"\x7fELF fake".to_vec(),
+                },
+            ],
+        );
         let names: Vec<&str> = files.iter().map(|f| f.0.as_str()).collect();
         assert_eq!(
             names,
             [
                 "binaries/linux64/Sample.so",
+                "binaries/win64/Sample.dll",
                 "documentation/index.html",
                 "modelDescription.xml"
             ]
         );
         let bytes = zip_bytes(&files).unwrap();
         let mut archive = zip::ZipArchive::new(std::io::Cursor::new(bytes)).unwrap();
-        assert_eq!(archive.len(), 3);
+        assert_eq!(archive.len(), 4);
         for (index, (name, contents)) in files.iter().enumerate() {
             let mut entry = archive.by_index(index).unwrap();
             assert_eq!(entry.name(), name);
@@ -138,8 +198,37 @@ mod tests {
 
     #[test]
     fn identical_inputs_give_identical_archives() {
-        let files = archive_files(&sample(), vec![1, 2, 3]);
-        assert_eq!(zip_bytes(&files).unwrap(), zip_bytes(&files).unwrap());
+        let library = || {
+            vec![Library {
+                platform: Platform::Linux64,
+                bytes: vec![1, 2, 3],
+            }]
+        };
+        assert_eq!(
+            zip_bytes(&archive_files(&sample(), library())).unwrap(),
+            zip_bytes(&archive_files(&sample(), library())).unwrap()
+        );
+    }
+
+    #[test]
+    fn the_platforms_comment_follows_the_declaration_and_keeps_the_guid() {
+        let xml = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription/>\n";
+        let with = model_description_with_platforms(xml, &[Platform::Linux64, Platform::Win64]);
+        assert!(with.starts_with("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<!-- Binaries inside this FMU: binaries/linux64/ for x86-64 Linux with glibc 2.17"), "{with}");
+        assert!(
+            with.contains("; binaries/win64/ for x86-64 Windows"),
+            "{with}"
+        );
+        assert!(with.ends_with("-->\n<fmiModelDescription/>\n"), "{with}");
+        let description = sample();
+        let packaged = model_description_with_platforms(
+            &description.model_description_xml,
+            &[Platform::Linux64],
+        );
+        assert_eq!(
+            crate::describe::guid_of(&packaged).unwrap(),
+            crate::describe::guid_of(&description.model_description_xml).unwrap()
+        );
     }
 
     #[test]
@@ -150,7 +239,7 @@ mod tests {
         fs::write(dir.join("Sample/stale.txt"), "old").unwrap();
         let library = dir.join("libsample.so");
         fs::write(&library, b"library bytes").unwrap();
-        let packaged = package(&dir, &sample(), &library).unwrap();
+        let packaged = package(&dir, &sample(), &[(Platform::Linux64, library)]).unwrap();
         assert_eq!(packaged.archive, dir.join("Sample.fmu"));
         assert!(!dir.join("Sample/stale.txt").exists());
         assert_eq!(

@@ -8,6 +8,7 @@ use modeldescription::CoSimulationCapabilities;
 
 use crate::describe::FmuDescription;
 use crate::docs::rows::{cells, real, HEADINGS};
+use crate::platforms::Platform;
 
 /// Escape text for HTML element content and attribute values.
 pub fn escape(text: &str) -> String {
@@ -82,8 +83,8 @@ fn key_value_table(out: &mut String, rows: &[(&str, String)]) {
     out.push_str("</table>\n");
 }
 
-/// The whole page.
-pub fn page(description: &FmuDescription) -> String {
+/// The whole page, for an FMU that carries binaries for `platforms`.
+pub fn page(description: &FmuDescription, platforms: &[Platform]) -> String {
     let info = &description.info;
     let mut out = String::new();
     let _ = write!(
@@ -106,6 +107,21 @@ pub fn page(description: &FmuDescription) -> String {
         ("license", info.license.clone()),
         ("generation tool", info.generation_tool.clone()),
         ("variables", description.variables.len().to_string()),
+        (
+            "binaries",
+            platforms
+                .iter()
+                .map(|p| {
+                    format!(
+                        "binaries/{}/{}: {}",
+                        p.folder(),
+                        p.library_file(&info.model_identifier),
+                        p.baseline()
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; "),
+        ),
     ];
     if let Some(experiment) = &info.default_experiment {
         let field = |v: Option<f64>| v.map(real).unwrap_or_else(|| "—".to_owned());
@@ -193,7 +209,7 @@ mod tests {
 
     #[test]
     fn page_escapes_declared_text_and_keeps_the_fragment() {
-        let page = page(&sample());
+        let page = page(&sample(), &[Platform::Linux64, Platform::Win64]);
         assert!(page.contains("<title>Sample &lt;Model&gt; (FMI 2.0 Co-Simulation)</title>"));
         assert!(page.contains("length0 &lt;&amp;&gt; &quot;quoted&quot; | piped"));
         assert!(!page.contains("<Model>"));
@@ -204,6 +220,8 @@ mod tests {
         assert!(page.contains("<tr><th>canSerializeFMUstate</th><td>true</td></tr>"));
         assert!(page.contains("<tr><th>providesDirectionalDerivative</th><td>false</td></tr>"));
         assert!(page.contains("{0000}"));
+        assert!(page.contains("<tr><th>binaries</th><td>binaries/linux64/Sample.so: x86-64 Linux with glibc 2.17 or newer"));
+        assert!(page.contains("; binaries/win64/Sample.dll: x86-64 Windows 10 or newer"));
         assert_eq!(page.matches("<tr><td>").count(), 3 + 2);
     }
 }

@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Installs, only where missing, what `cargo run --release -p tools -- build` needs for every
+# platform, and what the platform tests need (README "Platforms", docs/testing.md "Platforms"):
+#
+#   linux64 (glibc 2.17)  cargo-zigbuild (crates.io, `cargo install --locked`) and zig (the PyPI
+#                         package ziglang, in the project's virtualenv .venv)
+#   win64                 Debian's Rust with std's sources (rustc-web cargo-web rust-web-src) and
+#                         mingw-w64 (gcc-mingw-w64-x86-64); Wine (wine64) runs the Windows tests
+#
+#     bash scripts/toolchains.sh
+#
+# scripts/test.sh calls it after creating .venv. Versions are pinned so that every machine
+# builds with the same linker and glibc stubs.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ROOT="$PWD"
+VENV="$ROOT/.venv"
+CARGO_ZIGBUILD_VERSION=0.25.0
+ZIGLANG_VERSION=0.17.1
+
+say() { echo "toolchains: $*"; }
+
+apt_updated=0
+apt_install() {
+    local as_root=()
+    if [ "$(id -u)" -ne 0 ]; then
+        command -v sudo >/dev/null || { echo "need root (or sudo) to install: $*" >&2; return 1; }
+        as_root=(sudo)
+    fi
+    if [ "$apt_updated" -eq 0 ]; then
+        "${as_root[@]}" apt-get update -qq || return
+        apt_updated=1
+    fi
+    DEBIAN_FRONTEND=noninteractive "${as_root[@]}" apt-get install -y -qq --no-install-recommends "$@"
+}
+
+# ----- linux64: cargo-zigbuild and zig ----------------------------------------------------------
+if cargo zigbuild --help >/dev/null 2>&1; then
+    say "cargo-zigbuild is present ($(cargo-zigbuild --version 2>/dev/null | head -n 1))"
+else
+    say "installing cargo-zigbuild $CARGO_ZIGBUILD_VERSION (cargo install --locked)"
+    cargo install --locked --version "$CARGO_ZIGBUILD_VERSION" cargo-zigbuild
+fi
+if [ ! -x "$VENV/bin/python" ]; then
+    python3 -m venv "$VENV"
+fi
+if "$VENV/bin/python" -m ziglang version >/dev/null 2>&1; then
+    say "zig $("$VENV/bin/python" -m ziglang version) is present in .venv"
+else
+    say "installing zig (PyPI ziglang $ZIGLANG_VERSION) into .venv"
+    "$VENV/bin/python" -m pip install --disable-pip-version-check -q "ziglang==$ZIGLANG_VERSION"
+fi
+
+# ----- win64: Debian's Rust with std's sources, mingw-w64, Wine ---------------------------------
+missing=()
+[ -x /usr/bin/rustc ] || missing+=(rustc-web)
+[ -x /usr/bin/cargo ] || missing+=(cargo-web)
+[ -f /usr/lib/rustlib/src/rust/library/Cargo.lock ] || missing+=(rust-web-src)
+command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
+[ -x /usr/lib/wine/wine64 ] || command -v wine64 >/dev/null || missing+=(wine64)
+if [ "${#missing[@]}" -gt 0 ]; then
+    say "installing Debian packages: ${missing[*]}"
+    apt_install "${missing[@]}"
+else
+    say "the win64 toolchain (Debian rustc $(/usr/bin/rustc --version | cut -d' ' -f2), mingw-w64 gcc, Wine) is present"
+fi
