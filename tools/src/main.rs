@@ -32,7 +32,7 @@ enum Command {
     Build {
         /// The binaries/ folders to build, comma separated [default: linux64,win64]. linux64 is
         /// built with cargo-zigbuild for glibc 2.17 (plain cargo if it is missing, with a
-        /// warning); win64 and aarch64-linux need Debian's Rust and a cross linker.
+        /// warning); win64 needs Debian's Rust with std's sources and mingw-w64.
         #[arg(long, value_delimiter = ',', value_parser = Platform::parse, value_name = "A,B")]
         platforms: Vec<Platform>,
     },

@@ -220,7 +220,12 @@ mod tests {
             "{with}"
         );
         assert!(with.ends_with("-->\n<fmiModelDescription/>\n"), "{with}");
-        let description = sample();
+        // A real FMU's description: the GUID of the packaged file is the one compiled in.
+        let describe = crate::fmus::FMUS
+            .iter()
+            .find_map(|entry| entry.describe)
+            .expect("an FMU with an adapter");
+        let description = describe().expect("its description");
         let packaged = model_description_with_platforms(
             &description.model_description_xml,
             &[Platform::Linux64],

@@ -9,7 +9,6 @@
 //! * win64: Debian's Rust (`/usr/bin/rustc`, `/usr/bin/cargo`, with std's sources) builds std for
 //!   `x86_64-pc-windows-gnu` itself (`-Zbuild-std`), linked by mingw-w64's gcc: rustup cannot
 //!   download other targets' std here, and Debian ships no prebuilt Windows std.
-//! * aarch64-linux: the same build-std recipe, through cargo-zigbuild for the 2.17 baseline.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -112,7 +111,6 @@ pub struct BuildStdToolchain {
 fn linker_name(platform: Platform) -> &'static str {
     match platform {
         Platform::Win64 => "x86_64-w64-mingw32-gcc",
-        Platform::Aarch64Linux => "aarch64-linux-gnu-gcc",
         Platform::Linux64 => "cc",
     }
 }
@@ -121,7 +119,6 @@ fn linker_name(platform: Platform) -> &'static str {
 pub fn packages(platform: Platform) -> &'static str {
     match platform {
         Platform::Win64 => "rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64",
-        Platform::Aarch64Linux => "rustc-web cargo-web rust-web-src gcc-aarch64-linux-gnu",
         Platform::Linux64 => "(none: rustup's stable toolchain, cargo-zigbuild and ziglang)",
     }
 }
