@@ -15,9 +15,8 @@ const STEPS_BEFORE: usize = 20;
 const STEPS_AFTER: usize = 20;
 
 /// A start value different from the default, inside the declared range: Reals moved by 10⁻⁴ of
-/// their magnitude (or of the range next to zero; a larger change of `joint.designHeight` or
-/// `legs.neutral.liftLength`, 1 %, already makes the initial equilibrium's Newton fail); Integers and
-/// enumerations by one; Booleans flipped. The changed set must still be consistent (the test
+/// their magnitude (or of the range next to zero: small, so that the changed set stays a
+/// plausible vehicle near the validated defaults); Integers and enumerations by one; Booleans flipped. The changed set must still be consistent (the test
 /// fails, naming the variable, if the FMU refuses it).
 fn changed_value(variable: &ModelVariable) -> Option<Changed> {
     let start = variable.start.as_deref()?;

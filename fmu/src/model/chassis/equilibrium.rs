@@ -11,9 +11,12 @@ use super::ChassisError;
 
 type Unknowns = SVector<f64, 5>;
 
-const MAX_ITERATIONS: usize = 50;
+const MAX_ITERATIONS: usize = 100;
 /// Convergence: residual forces below this (N, N·m).
 const TOLERANCE: f64 = 1e-8;
+/// The largest change of z_J in one Newton step (m); 50 of them reach 1 m below the first guess.
+/// The default vehicle settles in 5 steps, the shortest neutral cylinders of the strokes in ≈ 10.
+const MAX_HEIGHT_STEP: f64 = 0.02;
 
 impl Chassis {
     /// The state at rest on the terrain for unknowns (z_J, rear roll, rear pitch, joint pitch,
@@ -70,7 +73,18 @@ impl Chassis {
         let p = &self.parameters;
         // Start a little below the design height so that every tyre carries load.
         let mut unknowns = Unknowns::new(p.joint_design_height - 0.005, 0.0, 0.0, 0.0, 0.0);
-        let mut residual = self.residual(inputs, &unknowns)?;
+        // Where the legs reach lower than the design's (a longer dropping cylinder, a lower
+        // design height), that can sink a wheel centre below the ground, where no tyre force is
+        // defined: raise the first guess until every wheel centre is above the ground.
+        let mut first = self.residual(inputs, &unknowns);
+        for _ in 0..MAX_ITERATIONS {
+            if first.is_ok() {
+                break;
+            }
+            unknowns.x += MAX_HEIGHT_STEP;
+            first = self.residual(inputs, &unknowns);
+        }
+        let mut residual = first?;
         for _ in 0..MAX_ITERATIONS {
             if residual.amax() < TOLERANCE {
                 return Ok(self.pose_state(inputs, &unknowns));
@@ -88,15 +102,25 @@ impl Chassis {
                     (self.residual(inputs, &plus)? - self.residual(inputs, &minus)?) / (2.0 * step);
                 jacobian.set_column(column, &derivative);
             }
-            let Some(correction) = jacobian.lu().solve(&residual) else {
-                break;
-            };
-            // Damped update: never move z by more than 2 cm or an angle by more than 0.05 rad.
-            let largest = (correction.x.abs() / 0.02)
-                .max(correction.fixed_rows::<4>(1).amax() / 0.05)
-                .max(1.0);
-            unknowns -= correction / largest;
+            match jacobian.lu().solve(&residual) {
+                Some(correction) if correction.iter().all(|c| c.is_finite()) => {
+                    // Damped update: never move z by more than 2 cm or an angle by more than
+                    // 0.05 rad.
+                    let largest = (correction.x.abs() / MAX_HEIGHT_STEP)
+                        .max(correction.fixed_rows::<4>(1).amax() / 0.05)
+                        .max(1.0);
+                    unknowns -= correction / largest;
+                }
+                // Singular: some wheels carry nothing, so the moments do not change with the
+                // angles they would set (a lifting cylinder shorter than the design's raises its
+                // wheel clear of the ground at the first guess; with no tyre touching, nothing
+                // changes at all). Lower the vehicle by the largest step until they touch.
+                _ => unknowns.x -= MAX_HEIGHT_STEP,
+            }
             residual = self.residual(inputs, &unknowns)?;
+        }
+        if residual.amax() < TOLERANCE {
+            return Ok(self.pose_state(inputs, &unknowns));
         }
         Err(ChassisError::Equilibrium(format!(
             "Newton did not converge: residual {:.3e} N (or N·m)",

@@ -82,3 +82,30 @@ fn static_equilibrium_with_rolling_resistance_matches_model_md_10_6_as_closely()
     // A17), so every §10.6 figure holds as tightly as without it.
     check(0.0009, 1e-5);
 }
+
+/// Every neutral cylinder length inside its stroke, and a design height off by ±20 mm, settles:
+/// a shorter lifting cylinder raises the rear wheels clear of the ground at the first guess.
+#[test]
+fn every_neutral_length_in_the_stroke_settles() {
+    let defaults = ChassisParameters::default();
+    let lifts = [0.15, 0.2, 0.24, 0.2475, 0.249, 0.25];
+    let drops = [0.32, 0.38, 0.48];
+    for lift in lifts {
+        for drop in drops {
+            for height in [-0.02, 0.0, 0.02] {
+                let parameters = ChassisParameters {
+                    obstacle: flat(),
+                    neutral_lift_length: lift,
+                    neutral_drop_length: drop,
+                    joint_design_height: defaults.joint_design_height + height,
+                    ..ChassisParameters::default()
+                };
+                let chassis = build(&parameters);
+                let inputs = ChassisInputs::driving(0.42);
+                if let Err(e) = chassis.equilibrium(&inputs) {
+                    panic!("lift {lift}, drop {drop}, height {height:+}: {e}");
+                }
+            }
+        }
+    }
+}
