@@ -33,10 +33,9 @@ cargo build --release -p probe-fmu
 # ----- 1. valgrind memcheck ---------------------------------------------------------------------
 if ! command -v valgrind >/dev/null 2>&1; then
     say "valgrind is missing: installing it with apt"
-    export DEBIAN_FRONTEND=noninteractive
-    if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
-    $SUDO apt-get update -qq || true
-    $SUDO apt-get install -y -qq valgrind || true
+    # shellcheck source=scripts/apt.sh
+    source "$ROOT/scripts/apt.sh"
+    apt_install valgrind || true
 fi
 command -v valgrind >/dev/null 2>&1 || fail "valgrind is not installed and apt could not install it"
 

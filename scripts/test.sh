@@ -54,19 +54,8 @@ run_step() {
 }
 
 # ---------------------------------------------------------------- set-up
-APT_UPDATED=0
-apt_install() {
-    local as_root=()
-    if [ "$(id -u)" -ne 0 ]; then
-        command -v sudo >/dev/null || { echo "need root (or sudo) to install: $*" >&2; return 1; }
-        as_root=(sudo)
-    fi
-    if [ "$APT_UPDATED" -eq 0 ]; then
-        "${as_root[@]}" apt-get update -qq || return
-        APT_UPDATED=1
-    fi
-    DEBIAN_FRONTEND=noninteractive "${as_root[@]}" apt-get install -y -qq --no-install-recommends "$@"
-}
+# shellcheck source=scripts/apt.sh
+source "$ROOT/scripts/apt.sh"
 
 system_packages() {
     local missing=()

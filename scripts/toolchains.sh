@@ -20,19 +20,8 @@ ZIGLANG_VERSION=0.17.1
 
 say() { echo "toolchains: $*"; }
 
-apt_updated=0
-apt_install() {
-    local as_root=()
-    if [ "$(id -u)" -ne 0 ]; then
-        command -v sudo >/dev/null || { echo "need root (or sudo) to install: $*" >&2; return 1; }
-        as_root=(sudo)
-    fi
-    if [ "$apt_updated" -eq 0 ]; then
-        "${as_root[@]}" apt-get update -qq || return
-        apt_updated=1
-    fi
-    DEBIAN_FRONTEND=noninteractive "${as_root[@]}" apt-get install -y -qq --no-install-recommends "$@"
-}
+# shellcheck source=scripts/apt.sh
+source "$ROOT/scripts/apt.sh"
 
 # ----- linux64: cargo-zigbuild and zig ----------------------------------------------------------
 if cargo zigbuild --help >/dev/null 2>&1; then
