@@ -12,7 +12,7 @@ use modeldescription::ScalarType;
 
 use super::ffi::fmi2Status;
 use super::logging::{CallLog, Logger};
-use super::model::{FmuModel, ModelError};
+use super::model::{Diagnostics, FmuModel, ModelError, Severity};
 use super::simulation::Simulation;
 use super::snapshot;
 use super::state::{is_legal, may_set, Call, State};
@@ -58,6 +58,31 @@ pub struct Instance<M: FmuModel> {
     enumeration_values: Vec<(u32, Vec<i32>)>,
     /// Keeps the strings returned by fmi2GetString alive until the next call.
     returned_strings: Vec<CString>,
+    /// In Initialization Mode, the model as `fmi2ExitInitializationMode` would leave it for the
+    /// values set so far; a cache, not part of the FMU state.
+    provisional: Provisional<M>,
+}
+
+/// FMI 2.0 lets a master read the initial unknowns (outputs, calculated parameters) in
+/// Initialization Mode, computed from the knowns set so far (a strict master orders the coupled
+/// FMUs' initialization by `<InitialUnknowns>` and reads them there). The initial state (the
+/// chassis' static equilibrium) is computed on a copy of the model when a getter first needs it
+/// after a change, and dropped by every change of the knowns.
+enum Provisional<M> {
+    /// Not computed for the current knowns.
+    Stale,
+    Computed(Box<M>),
+    /// The current knowns cannot be initialized (the reason was logged once); getters answer the
+    /// values before initialization until a setter changes them, and `fmi2ExitInitializationMode`
+    /// will refuse them with the same reason.
+    Failed,
+}
+
+/// Discards a provisional initialization's messages: `fmi2ExitInitializationMode` reports them.
+struct Silent;
+
+impl Diagnostics for Silent {
+    fn report(&mut self, _severity: Severity, _message: &str) {}
 }
 
 /// A model with every declared start value applied through the variable table (the table is the
@@ -152,6 +177,7 @@ impl<M: FmuModel> Instance<M> {
             simulation: Simulation::new(fresh_model::<M>()),
             enumeration_values,
             returned_strings: Vec::new(),
+            provisional: Provisional::Stale,
         }
     }
 
@@ -211,6 +237,38 @@ impl<M: FmuModel> Instance<M> {
             self.simulation.model.update_outputs();
             self.simulation.outputs_stale = false;
         }
+        if self.simulation.state == State::InitializationMode
+            && matches!(self.provisional, Provisional::Stale)
+        {
+            let mut model = self.simulation.model.clone();
+            self.provisional = match model.initialize(&mut Silent) {
+                Ok(()) => {
+                    model.update_outputs();
+                    Provisional::Computed(Box::new(model))
+                }
+                Err(ModelError::Invalid(reason) | ModelError::Discard(reason)) => {
+                    self.logger.notice(&format!(
+                        "the initial unknowns cannot be computed from the values set so far \
+                         ({reason}); until a setter changes them, getters answer the values \
+                         before initialization"
+                    ));
+                    Provisional::Failed
+                }
+            };
+        }
+    }
+
+    /// The model getters read: in Initialization Mode the provisionally initialized copy.
+    fn readable_model(&self) -> &M {
+        match (&self.provisional, self.simulation.state) {
+            (Provisional::Computed(model), State::InitializationMode) => model,
+            _ => &self.simulation.model,
+        }
+    }
+
+    /// The knowns (parameters, inputs, the experiment, the whole state) may have changed.
+    fn knowns_changed(&mut self) {
+        self.provisional = Provisional::Stale;
     }
 
     // ----- common functions -------------------------------------------------------------------
@@ -270,6 +328,7 @@ impl<M: FmuModel> Instance<M> {
         let mut log = CallLog::new(&self.logger, call.name());
         self.simulation.model.use_tolerance(tolerance, &mut log);
         let warnings = log.warnings;
+        self.knowns_changed();
         self.simulation.time = start_time;
         self.simulation.last_successful_time = start_time;
         self.simulation.stop_time = stop_time;
@@ -282,10 +341,13 @@ impl<M: FmuModel> Instance<M> {
 
     pub fn enter_initialization_mode(&mut self) -> fmi2Status {
         self.simulation.state = State::InitializationMode;
+        self.knowns_changed();
         fmi2Status::OK
     }
 
     pub fn exit_initialization_mode(&mut self) -> fmi2Status {
+        // The model is initialized itself now (with its messages logged); the copy is dropped.
+        self.knowns_changed();
         let mut log = CallLog::new(&self.logger, Call::ExitInitializationMode.name());
         let result = self.simulation.model.initialize(&mut log);
         let warnings = log.warnings;
@@ -314,6 +376,7 @@ impl<M: FmuModel> Instance<M> {
     pub fn reset(&mut self) -> fmi2Status {
         self.simulation = Simulation::new(fresh_model::<M>());
         self.returned_strings.clear();
+        self.knowns_changed();
         fmi2Status::OK
     }
 
@@ -331,23 +394,29 @@ impl<M: FmuModel> Instance<M> {
         self.refresh_outputs();
         // One table lookup for the whole call (the table is a `OnceLock`), not one per value.
         let table = M::variables();
+        let model = self.readable_model();
+        let mut refusal = None;
         for (vr, slot) in vrs.iter().zip(values.iter_mut()) {
             let Some(variable) = table.get(*vr) else {
-                return self.fail(call, &format!("unknown value reference {vr}"));
+                refusal = Some(format!("unknown value reference {vr}"));
+                break;
             };
-            match read(&variable.access, &self.simulation.model) {
+            match read(&variable.access, model) {
                 Some(value) => *slot = value,
                 None => {
-                    let message = format!(
+                    refusal = Some(format!(
                         "{} is a {} variable, not {wanted}",
                         describe(variable),
                         type_name(&variable.decl.ty)
-                    );
-                    return self.fail(call, &message);
+                    ));
+                    break;
                 }
             }
         }
-        fmi2Status::OK
+        match refusal {
+            Some(message) => self.fail(call, &message),
+            None => fmi2Status::OK,
+        }
     }
 
     pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> fmi2Status {
@@ -402,7 +471,7 @@ impl<M: FmuModel> Instance<M> {
             };
             match &variable.access {
                 Access::String(get, _) => {
-                    let text = get(&self.simulation.model).replace('\0', "\\0");
+                    let text = get(self.readable_model()).replace('\0', "\\0");
                     strings.push(CString::new(text).unwrap_or_default());
                 }
                 _ => {
@@ -468,6 +537,7 @@ impl<M: FmuModel> Instance<M> {
         }
         if !vrs.is_empty() {
             self.simulation.outputs_stale = true;
+            self.knowns_changed();
         }
         fmi2Status::OK
     }
@@ -595,6 +665,7 @@ impl<M: FmuModel> Instance<M> {
         }
         if !vrs.is_empty() {
             self.simulation.outputs_stale = true;
+            self.knowns_changed();
         }
         fmi2Status::OK
     }
@@ -607,6 +678,7 @@ impl<M: FmuModel> Instance<M> {
 
     pub fn restore(&mut self, snapshot: &Simulation<M>) {
         self.simulation.clone_from(snapshot);
+        self.knowns_changed();
     }
 
     pub fn serialize(&self, snapshot: &Simulation<M>) -> Result<Vec<u8>, String> {
