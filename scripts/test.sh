@@ -138,11 +138,11 @@ run_step "build toolchains: cargo-zigbuild, zig, Debian Rust + mingw-w64, Wine (
     bash scripts/toolchains.sh
 TARGET_DIR="$(target_directory)" || { echo "FAILED: cargo metadata" >&2; exit 1; }
 echo "cargo target directory: $TARGET_DIR"
-# In CI (a fresh clone each run) the win64 build, std included, goes to a cache outside the
+# In CI (a fresh clone each run) the win64 and aarch64-linux builds, std included, goes to a cache outside the
 # clone, so that it is compiled once per machine and rebuilt only where sources changed.
 if [ -n "${CI:-}" ] && [ -z "${FMU_CROSS_TARGET_DIR:-}" ]; then
     export FMU_CROSS_TARGET_DIR="${XDG_CACHE_HOME:-$HOME/.cache}/fcl-fmu/cross-target"
-    echo "win64 build directory (CI cache): $FMU_CROSS_TARGET_DIR"
+    echo "win64 and aarch64-linux build directory (CI cache): $FMU_CROSS_TARGET_DIR"
 fi
 run_step "cargo fmt --all -- --check" cargo fmt --all -- --check
 run_step "cargo clippy --workspace --all-targets -- -D warnings" \

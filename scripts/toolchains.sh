@@ -6,6 +6,9 @@
 #                         package ziglang, in the project's virtualenv .venv)
 #   win64                 Debian's Rust with std's sources (rustc-web cargo-web rust-web-src) and
 #                         mingw-w64 (gcc-mingw-w64-x86-64); Wine (wine64) runs the Windows tests
+#   aarch64-linux         the same Debian Rust, linked by cargo-zigbuild and zig (glibc 2.17);
+#                         qemu-user (qemu-aarch64) with libc6-arm64-cross (/usr/aarch64-linux-gnu,
+#                         the loader and glibc qemu runs the test master with) runs the Arm tests
 #
 #     bash scripts/toolchains.sh
 #
@@ -40,16 +43,19 @@ else
     "$VENV/bin/python" -m pip install --disable-pip-version-check -q "ziglang==$ZIGLANG_VERSION"
 fi
 
-# ----- win64: Debian's Rust with std's sources, mingw-w64, Wine ---------------------------------
+# ----- win64 and aarch64-linux: Debian's Rust with std's sources, mingw-w64, Wine, qemu-user --
 missing=()
 [ -x /usr/bin/rustc ] || missing+=(rustc-web)
 [ -x /usr/bin/cargo ] || missing+=(cargo-web)
 [ -f /usr/lib/rustlib/src/rust/library/Cargo.lock ] || missing+=(rust-web-src)
 command -v x86_64-w64-mingw32-gcc >/dev/null || missing+=(gcc-mingw-w64-x86-64)
 [ -x /usr/lib/wine/wine64 ] || command -v wine64 >/dev/null || missing+=(wine64)
+# ----- aarch64-linux tests: qemu-user and an aarch64 glibc for it ------------------------------
+command -v qemu-aarch64 >/dev/null || missing+=(qemu-user)
+[ -e /usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1 ] || missing+=(libc6-arm64-cross)
 if [ "${#missing[@]}" -gt 0 ]; then
     say "installing Debian packages: ${missing[*]}"
     apt_install "${missing[@]}"
 else
-    say "the win64 toolchain (Debian rustc $(/usr/bin/rustc --version | cut -d' ' -f2), mingw-w64 gcc, Wine) is present"
+    say "the win64 and aarch64-linux toolchains (Debian rustc $(/usr/bin/rustc --version | cut -d' ' -f2), mingw-w64 gcc, Wine, qemu-aarch64) are present"
 fi

@@ -197,7 +197,7 @@ fn build(platforms: Platforms) -> Result<(), String> {
     // Check every toolchain before building anything.
     let mut cross = Vec::new();
     for &platform in chosen.iter().filter(|p| **p != Platform::Linux64) {
-        match toolchain::build_std_toolchain(platform) {
+        match toolchain::build_std_toolchain(&workspace, platform) {
             Ok(found) => cross.push((platform, found)),
             Err(missing) if required => return Err(missing),
             Err(missing) => eprintln!("note: {platform} not built: {missing}"),

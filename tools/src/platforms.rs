@@ -10,20 +10,24 @@ pub enum Platform {
     Linux64,
     /// x86-64 Windows, `binaries/win64/<id>.dll`.
     Win64,
+    /// 64-bit Arm Linux, `binaries/aarch64-linux/<id>.so`: FMI 2.0.4 §2.4 names no Arm folder;
+    /// `aarch64-linux` is the name FMI 3.0 gives it, the convention of FMI 2.0 FMUs for Arm Linux.
+    Aarch64Linux,
 }
 
 impl Platform {
     /// Every platform, in the order of the `binaries/` folders.
-    pub const ALL: [Platform; 2] = [Platform::Linux64, Platform::Win64];
+    pub const ALL: [Platform; 3] = [Platform::Linux64, Platform::Win64, Platform::Aarch64Linux];
 
     /// What `tools build` builds without `--platforms`.
-    pub const DEFAULT: [Platform; 2] = [Platform::Linux64, Platform::Win64];
+    pub const DEFAULT: [Platform; 3] = [Platform::Linux64, Platform::Win64, Platform::Aarch64Linux];
 
     /// The folder below `binaries/`.
     pub fn folder(self) -> &'static str {
         match self {
             Platform::Linux64 => "linux64",
             Platform::Win64 => "win64",
+            Platform::Aarch64Linux => "aarch64-linux",
         }
     }
 
@@ -31,7 +35,7 @@ impl Platform {
     /// with the platform's extension).
     pub fn library_file(self, model_identifier: &str) -> String {
         match self {
-            Platform::Linux64 => format!("{model_identifier}.so"),
+            Platform::Linux64 | Platform::Aarch64Linux => format!("{model_identifier}.so"),
             Platform::Win64 => format!("{model_identifier}.dll"),
         }
     }
@@ -50,13 +54,14 @@ impl Platform {
         match self {
             Platform::Linux64 => "x86_64-unknown-linux-gnu",
             Platform::Win64 => "x86_64-pc-windows-gnu",
+            Platform::Aarch64Linux => "aarch64-unknown-linux-gnu",
         }
     }
 
     /// The file name cargo gives the cdylib of crate `crate_name` on this target.
     pub fn cdylib_file(self, crate_name: &str) -> String {
         match self {
-            Platform::Linux64 => format!("lib{crate_name}.so"),
+            Platform::Linux64 | Platform::Aarch64Linux => format!("lib{crate_name}.so"),
             Platform::Win64 => format!("{crate_name}.dll"),
         }
     }
@@ -66,6 +71,7 @@ impl Platform {
         match self {
             Platform::Linux64 => "x86-64 Linux with glibc 2.17 or newer (manylinux2014: RHEL/CentOS 7, Ubuntu 14.04 and later)",
             Platform::Win64 => "x86-64 Windows 10 or newer (64-bit masters; imports only system DLLs)",
+            Platform::Aarch64Linux => "64-bit Arm (AArch64) Linux with glibc 2.17 or newer (manylinux2014_aarch64: RHEL/CentOS 7 and later, Ubuntu 14.04 and later, Raspberry Pi OS 64-bit)",
         }
     }
 
@@ -108,6 +114,14 @@ mod tests {
         assert_eq!(
             Platform::Win64.archive_path("Chassis"),
             "binaries/win64/Chassis.dll"
+        );
+        assert_eq!(
+            Platform::Aarch64Linux.archive_path("Chassis"),
+            "binaries/aarch64-linux/Chassis.so"
+        );
+        assert_eq!(
+            Platform::Aarch64Linux.cdylib_file("forestry_chassis"),
+            "libforestry_chassis.so"
         );
         assert_eq!(
             Platform::Win64.cdylib_file("forestry_chassis"),

@@ -9,6 +9,9 @@
 //! * win64: Debian's Rust (`/usr/bin/rustc`, `/usr/bin/cargo`, with std's sources) builds std for
 //!   `x86_64-pc-windows-gnu` itself (`-Zbuild-std`), linked by mingw-w64's gcc: rustup cannot
 //!   download other targets' std here, and Debian ships no prebuilt Windows std.
+//! * aarch64-linux: the same Debian Rust building std for `aarch64-unknown-linux-gnu`, run through
+//!   cargo-zigbuild (`--target aarch64-unknown-linux-gnu.2.17`) so that zig links it against
+//!   glibc 2.17 like linux64.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -103,29 +106,57 @@ pub fn linux_build(workspace: &Workspace) -> LinuxBuild {
 pub struct BuildStdToolchain {
     pub rustc: PathBuf,
     pub cargo: PathBuf,
-    /// The C compiler that links the target's libraries.
-    pub linker: PathBuf,
+    /// What links the target's libraries.
+    pub linker: CrossLinker,
 }
 
-/// The C compiler that links `platform`'s libraries.
-fn linker_name(platform: Platform) -> &'static str {
+/// The linker of a build-std target.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CrossLinker {
+    /// A C compiler that links for the target (mingw-w64's gcc for win64).
+    Gcc(PathBuf),
+    /// cargo-zigbuild with zig, linking against zig's glibc 2.17 stubs (aarch64-linux):
+    /// Debian's `aarch64-linux-gnu-gcc` links against its own glibc 2.36 and would lose the
+    /// manylinux2014 baseline.
+    Zigbuild { cargo_zigbuild: PathBuf, zig: Zig },
+}
+
+/// The C compiler that links `platform`'s libraries, where one does.
+fn gcc_linker_name(platform: Platform) -> Option<&'static str> {
     match platform {
-        Platform::Win64 => "x86_64-w64-mingw32-gcc",
-        Platform::Linux64 => "cc",
+        Platform::Win64 => Some("x86_64-w64-mingw32-gcc"),
+        Platform::Linux64 | Platform::Aarch64Linux => None,
     }
 }
 
-/// The Debian packages of the toolchain of `platform`.
+/// The packages of the toolchain of `platform` (Debian's, unless said otherwise).
 pub fn packages(platform: Platform) -> &'static str {
     match platform {
         Platform::Win64 => "rustc-web cargo-web rust-web-src gcc-mingw-w64-x86-64",
+        Platform::Aarch64Linux => {
+            "rustc-web cargo-web rust-web-src, plus cargo-zigbuild (crates.io) and ziglang (PyPI)"
+        }
         Platform::Linux64 => "(none: rustup's stable toolchain, cargo-zigbuild and ziglang)",
     }
 }
 
+/// The `cargo-zigbuild` executable: on `PATH`, else in `$CARGO_HOME/bin` (`~/.cargo/bin`), where
+/// `cargo install` puts it.
+fn find_cargo_zigbuild() -> Option<PathBuf> {
+    let cargo_home = std::env::var_os("CARGO_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|home| PathBuf::from(home).join(".cargo")));
+    on_path("cargo-zigbuild")
+        .or_else(|| cargo_home.map(|home| home.join("bin").join("cargo-zigbuild")))
+        .filter(|path| runs(path, &["--version"]))
+}
+
 /// Debian's rustc and cargo (`FMU_BUILD_STD_RUSTC` / `FMU_BUILD_STD_CARGO` override them), std's
 /// sources in that rustc's sysroot, and the target's linker; or what is missing.
-pub fn build_std_toolchain(platform: Platform) -> Result<BuildStdToolchain, String> {
+pub fn build_std_toolchain(
+    workspace: &Workspace,
+    platform: Platform,
+) -> Result<BuildStdToolchain, String> {
     let chosen = |variable: &str, default: &str| {
         std::env::var_os(variable)
             .map(PathBuf::from)
@@ -154,10 +185,34 @@ pub fn build_std_toolchain(platform: Platform) -> Result<BuildStdToolchain, Stri
             missing.push("std's sources in rustc's sysroot (rust-web-src)".to_owned());
         }
     }
-    let linker = on_path(linker_name(platform));
-    if linker.is_none() {
-        missing.push(format!("{} on PATH", linker_name(platform)));
-    }
+    let linker = match gcc_linker_name(platform) {
+        Some(name) => {
+            let found = on_path(name).map(CrossLinker::Gcc);
+            if found.is_none() {
+                missing.push(format!("{name} on PATH"));
+            }
+            found
+        }
+        None => {
+            let cargo_zigbuild = find_cargo_zigbuild();
+            if cargo_zigbuild.is_none() {
+                missing.push("cargo-zigbuild (`cargo install --locked cargo-zigbuild`)".to_owned());
+            }
+            let zig = find_zig(workspace);
+            if zig.is_none() {
+                missing.push(
+                    "zig (neither `zig` on PATH nor the PyPI package ziglang in .venv or python3)"
+                        .to_owned(),
+                );
+            }
+            cargo_zigbuild
+                .zip(zig)
+                .map(|(cargo_zigbuild, zig)| CrossLinker::Zigbuild {
+                    cargo_zigbuild,
+                    zig,
+                })
+        }
+    };
     match linker {
         Some(linker) if missing.is_empty() => Ok(BuildStdToolchain {
             rustc,
@@ -165,8 +220,8 @@ pub fn build_std_toolchain(platform: Platform) -> Result<BuildStdToolchain, Stri
             linker,
         }),
         _ => Err(format!(
-            "the {platform} toolchain is missing: {} (Debian: apt-get install {}; {INSTALL_HINT}); \
-             `tools build --platforms linux64` builds the Linux binaries only",
+            "the {platform} toolchain is missing: {} (install: {}; {INSTALL_HINT}); \
+             `tools build --platforms linux64` builds the Linux x86-64 binaries only",
             missing.join(", "),
             packages(platform)
         )),
@@ -262,36 +317,65 @@ pub fn build_with_std(
     toolchain: &BuildStdToolchain,
 ) -> Result<Built, String> {
     let target = platform.rust_target();
-    let mut command = Command::new(&toolchain.cargo);
+    let target_dir = cross_target_dir(workspace);
+    let (mut command, mut args, mut shown) = match &toolchain.linker {
+        CrossLinker::Gcc(linker) => {
+            let mut command = Command::new(&toolchain.cargo);
+            // rustup's proxies must not pick their own toolchain for anything this cargo runs.
+            command.env_remove("CARGO");
+            let linker_variable = format!(
+                "CARGO_TARGET_{}_LINKER",
+                target.to_uppercase().replace('-', "_")
+            );
+            command.env(&linker_variable, linker);
+            let args = vec!["build".to_owned(), "--target".to_owned(), target.to_owned()];
+            let shown = format!(
+                "{linker_variable}={} {}",
+                linker.display(),
+                toolchain.cargo.display()
+            );
+            (command, args, shown)
+        }
+        CrossLinker::Zigbuild {
+            cargo_zigbuild,
+            zig,
+        } => {
+            let mut command = Command::new(cargo_zigbuild);
+            // cargo-zigbuild runs the cargo that `CARGO` names: Debian's, like the rustc.
+            command.env("CARGO", &toolchain.cargo);
+            let mut shown = format!("CARGO={}", toolchain.cargo.display());
+            if let Zig::Python(python) = zig {
+                command.env("CARGO_ZIGBUILD_PYTHON_PATH", python);
+                shown = format!("{shown} CARGO_ZIGBUILD_PYTHON_PATH={}", python.display());
+            }
+            let args = vec![
+                "zigbuild".to_owned(),
+                "--target".to_owned(),
+                format!("{target}.{GLIBC_BASELINE}"),
+            ];
+            (
+                command,
+                args,
+                format!("{shown} {}", cargo_zigbuild.display()),
+            )
+        }
+    };
     command.current_dir(&workspace.root);
     // `-Zbuild-std` is unstable; Debian's stable rustc accepts it with RUSTC_BOOTSTRAP, which
     // is set for this one build only.
     command.env("RUSTC_BOOTSTRAP", "1");
     command.env("RUSTC", &toolchain.rustc);
-    // rustup's proxies must not pick their own toolchain for anything this cargo runs.
     command.env_remove("RUSTUP_TOOLCHAIN");
-    command.env_remove("CARGO");
-    let linker_variable = format!(
-        "CARGO_TARGET_{}_LINKER",
-        target.to_uppercase().replace('-', "_")
-    );
-    command.env(&linker_variable, &toolchain.linker);
-    let target_dir = cross_target_dir(workspace);
     command.env("CARGO_TARGET_DIR", &target_dir);
-    let mut args = vec![
-        "build".to_owned(),
+    args.extend([
         "--release".to_owned(),
-        "--target".to_owned(),
-        target.to_owned(),
         "-Zbuild-std=std,panic_unwind".to_owned(),
-    ];
+    ]);
     args.extend(package_args(packages));
     command.args(&args);
-    let shown = format!(
-        "RUSTC_BOOTSTRAP=1 RUSTC={} {linker_variable}={} {} {}",
+    shown = format!(
+        "RUSTC_BOOTSTRAP=1 RUSTC={} {shown} {}",
         toolchain.rustc.display(),
-        toolchain.linker.display(),
-        toolchain.cargo.display(),
         args.join(" ")
     );
     run(command, shown.clone())?;
@@ -307,11 +391,17 @@ mod tests {
 
     #[test]
     fn a_missing_build_std_toolchain_is_named_with_its_packages_and_the_way_out() {
+        let workspace = crate::cargo::workspace().expect("the workspace");
         std::env::set_var("FMU_BUILD_STD_RUSTC", "/nonexistent/rustc");
-        let error = build_std_toolchain(Platform::Win64).unwrap_err();
+        let win64 = build_std_toolchain(&workspace, Platform::Win64).unwrap_err();
+        let aarch64 = build_std_toolchain(&workspace, Platform::Aarch64Linux).unwrap_err();
         std::env::remove_var("FMU_BUILD_STD_RUSTC");
-        assert!(error.contains("/nonexistent/rustc"), "{error}");
-        assert!(error.contains("gcc-mingw-w64-x86-64"), "{error}");
-        assert!(error.contains("--platforms linux64"), "{error}");
+        for error in [&win64, &aarch64] {
+            assert!(error.contains("/nonexistent/rustc"), "{error}");
+            assert!(error.contains("--platforms linux64"), "{error}");
+        }
+        assert!(win64.contains("gcc-mingw-w64-x86-64"), "{win64}");
+        assert!(aarch64.contains("aarch64-linux"), "{aarch64}");
+        assert!(aarch64.contains("cargo-zigbuild"), "{aarch64}");
     }
 }
