@@ -30,9 +30,10 @@ enum Command {
     /// Build the FMU libraries in release mode and write target/fmu/<modelIdentifier>.fmu
     /// (plus the unpacked tree target/fmu/<modelIdentifier>/).
     Build {
-        /// The binaries/ folders to build, comma separated [default: linux64,win64]. linux64 is
-        /// built with cargo-zigbuild for glibc 2.17 (plain cargo if it is missing, with a
-        /// warning); win64 needs Debian's Rust with std's sources and mingw-w64.
+        /// The binaries/ folders to build, comma separated [default: linux64,win64,aarch64-linux].
+        /// linux64 is built with cargo-zigbuild for glibc 2.17 (plain cargo if it is missing, with
+        /// a warning); win64 needs Debian's Rust with std's sources and mingw-w64; aarch64-linux
+        /// the same Debian Rust with cargo-zigbuild and zig.
         #[arg(long, value_delimiter = ',', value_parser = Platform::parse, value_name = "A,B")]
         platforms: Vec<Platform>,
     },
