@@ -4,6 +4,7 @@
 //! shared test vectors, the robustness suite's call table, and the declared `<ModelStructure>`
 //! with the algebraic-loop check of coupled FMUs.
 
+pub mod cross_platform;
 pub mod dependencies;
 pub mod description;
 pub mod fmu;
