@@ -30,9 +30,10 @@ enum Command {
     /// Build the FMU libraries in release mode and write target/fmu/<modelIdentifier>.fmu
     /// (plus the unpacked tree target/fmu/<modelIdentifier>/).
     Build {
-        /// The binaries/ folders to build, comma separated [default: linux64,win64]. linux64 is
-        /// built with cargo-zigbuild for glibc 2.17 (plain cargo if it is missing, with a
-        /// warning); win64 needs Debian's Rust with std's sources and mingw-w64.
+        /// The binaries/ folders to build, comma separated [default: linux64,win64,aarch64-linux].
+        /// linux64 is built with cargo-zigbuild for glibc 2.17 (plain cargo if it is missing, with
+        /// a warning); win64 needs Debian's Rust with std's sources and mingw-w64; aarch64-linux
+        /// the same Debian Rust with cargo-zigbuild and zig.
         #[arg(long, value_delimiter = ',', value_parser = Platform::parse, value_name = "A,B")]
         platforms: Vec<Platform>,
     },
@@ -197,7 +198,7 @@ fn build(platforms: Platforms) -> Result<(), String> {
     // Check every toolchain before building anything.
     let mut cross = Vec::new();
     for &platform in chosen.iter().filter(|p| **p != Platform::Linux64) {
-        match toolchain::build_std_toolchain(platform) {
+        match toolchain::build_std_toolchain(&workspace, platform) {
             Ok(found) => cross.push((platform, found)),
             Err(missing) if required => return Err(missing),
             Err(missing) => eprintln!("note: {platform} not built: {missing}"),
