@@ -70,6 +70,26 @@ fn linux64_outputs(fmu: &Arc<Fmu>, experiment: &Experiment, vrs: &[u32]) -> Vec<
     values
 }
 
+/// The runner's arguments after the library path (tests/wine/fmu_runner.c's usage): the GUID,
+/// the resource URI `resources` (written as the platform sees the folder), the experiment's
+/// start, stop and step, and the value references to report.
+pub fn runner_arguments(
+    fmu: &Fmu,
+    experiment: &Experiment,
+    vrs: &[u32],
+    resources: String,
+) -> [String; 6] {
+    let references: Vec<String> = vrs.iter().map(u32::to_string).collect();
+    [
+        fmu.description.guid.clone(),
+        resources,
+        format!("{:e}", experiment.start),
+        format!("{:e}", experiment.stop),
+        format!("{:e}", experiment.step),
+        references.join(","),
+    ]
+}
+
 /// What the runner printed.
 pub struct RunnerReport {
     pub version: String,

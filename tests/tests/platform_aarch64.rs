@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use fmu_tests::cross_platform::{
-    check_runner_agrees_with_linux64, run_runner, Experiment, RunnerReport,
+    check_runner_agrees_with_linux64, run_runner, runner_arguments, Experiment, RunnerReport,
 };
 use fmu_tests::{locate, Fmu};
 
@@ -157,17 +157,11 @@ fn library(fmu: &Fmu) -> PathBuf {
 }
 
 fn run_under_qemu(fmu: &Fmu, experiment: &Experiment, vrs: &[u32]) -> RunnerReport {
-    let references: Vec<String> = vrs.iter().map(u32::to_string).collect();
     let resources = format!("file://{}", fmu.tree.join("resources").display());
     let mut command = qemu_command(runner());
-    command.arg(library(fmu)).args([
-        fmu.description.guid.clone(),
-        resources,
-        format!("{:e}", experiment.start),
-        format!("{:e}", experiment.stop),
-        format!("{:e}", experiment.step),
-        references.join(","),
-    ]);
+    command
+        .arg(library(fmu))
+        .args(runner_arguments(fmu, experiment, vrs, resources));
     run_runner(&fmu.description.model_identifier, command, RUNNER_TIMEOUT)
 }
 

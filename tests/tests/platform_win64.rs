@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use fmu_tests::cross_platform::{
-    check_runner_agrees_with_linux64, run_runner, Experiment, RunnerReport,
+    check_runner_agrees_with_linux64, run_runner, runner_arguments, Experiment, RunnerReport,
 };
 use fmu_tests::{locate, Fmu};
 
@@ -148,21 +148,14 @@ fn run_under_wine(fmu: &Fmu, experiment: &Experiment, vrs: &[u32]) -> RunnerRepo
         "{} is missing: build the FMUs with win64 (`cargo run --release -p tools -- build`)",
         dll.display()
     );
-    let references: Vec<String> = vrs.iter().map(u32::to_string).collect();
     let resources = format!(
         "file:///{}",
         windows_path(&fmu.tree.join("resources")).replace('\\', "/")
     );
     let mut command = wine_command(runner());
-    command.args([
-        windows_path(&dll),
-        fmu.description.guid.clone(),
-        resources,
-        format!("{:e}", experiment.start),
-        format!("{:e}", experiment.stop),
-        format!("{:e}", experiment.step),
-        references.join(","),
-    ]);
+    command
+        .arg(windows_path(&dll))
+        .args(runner_arguments(fmu, experiment, vrs, resources));
     run_runner(id, command, RUNNER_TIMEOUT)
 }
 
