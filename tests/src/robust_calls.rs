@@ -642,7 +642,11 @@ impl<M: FmuModel> Driver<M> {
             State::StepComplete => {
                 let step =
                     [1e-3_f64, 0.01, 0.1, 0.25][bytes.below(4)].min(self.limits.longest_step);
-                let past_stop = before.stop.is_some_and(|stop| before.time + step > stop);
+                // The shell's documented margin (docs/fmi-shell.md, "Time checks"), as in
+                // `do_step`: a step may end past the stop time by a relative TIME_MARGIN.
+                let past_stop = before.stop.is_some_and(|stop| {
+                    before.time + step - stop > TIME_MARGIN * stop.abs().max(1.0)
+                });
                 let status = unsafe { capi::do_step::<M>(c, before.time, step, 0) };
                 if self.check(index, Call::DoStep, noted, status, past_stop, false) {
                     let (state, time) = if status == fmi2Status::Discard {
