@@ -6,6 +6,10 @@
 //! centre along its heading; the contact is computed in that plane against the terrain's section
 //! (see docs/chassis-model.md for why camber is neglected).
 
+mod field;
+
+pub use field::{HeightField, SurfaceSample};
+
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
