@@ -106,7 +106,8 @@ def scenario(speed: float, preview: bool) -> tuple[dict, dict]:
 class Slave:
     """One FMU instance with name-based access to its variables."""
 
-    def __init__(self, path: Path, instance_name: str):
+    def __init__(self, path: Path, instance_name: str, callbacks=None):
+        """`callbacks`: fmpy's fmi2CallbackFunctions (default: fmpy's, which print the log)."""
         self.description = read_model_description(str(path))
         self.unzipped = extract(str(path))
         self.variables = {v.name: v for v in self.description.modelVariables}
@@ -116,7 +117,7 @@ class Slave:
             modelIdentifier=self.description.coSimulation.modelIdentifier,
             instanceName=instance_name,
         )
-        self.fmu.instantiate()
+        self.fmu.instantiate(callbacks=callbacks)
 
     def set(self, values: dict) -> None:
         for name, value in values.items():
@@ -162,6 +163,8 @@ def run_closed_loop(
     directory: Path | None = None,
     grid_steps: bool = False,
     order: str = "gauss-seidel",
+    recorded: list | None = None,
+    paths: tuple | None = None,
 ) -> dict:
     """The closed loop of the module docstring (`order` "gauss-seidel" or "jacobi"); returns the
     recorded chassis outputs at every communication point (numpy arrays, key "time" included),
@@ -170,19 +173,26 @@ def run_closed_loop(
 
     Every step is `step` long (as in fmpy's container). With `grid_steps`, step k is instead
     (k+1)·step − k·step, which differs by an ulp now and then: the grid of fmpy's simulate_fmu
-    and of the Rust runner of `tools reproduce`, which then agree with this loop to the bit."""
+    and of the Rust runner of `tools reproduce`, which then agree with this loop to the bit.
+
+    `recorded`: the chassis outputs to record (default RECORDED); `paths`: the chassis and
+    controller FMU files (default ForestryChassis.fmu and LevelingController.fmu in
+    `directory`)."""
     if order not in ORDERS:
         raise ValueError(f"order {order!r} is none of {ORDERS}")
     directory = directory or fmu_dir()
-    chassis = Slave(directory / "ForestryChassis.fmu", "chassis")
-    controller = Slave(directory / "LevelingController.fmu", "controller")
+    recorded = list(RECORDED if recorded is None else recorded)
+    chassis_path, controller_path = paths or (directory / "ForestryChassis.fmu",
+                                              directory / "LevelingController.fmu")
+    chassis = Slave(chassis_path, "chassis")
+    controller = Slave(controller_path, "controller")
     try:
         to_controller, to_chassis = wiring(chassis, controller)
         measured_vr = chassis.references(to_controller)
         measured_in_vr = controller.references(to_controller)
         command_vr = controller.references(to_chassis)
         command_in_vr = chassis.references(to_chassis)
-        recorded_vr = chassis.references(RECORDED)
+        recorded_vr = chassis.references(recorded)
         lengths_vr = chassis.references(LENGTHS)
         held_vr = chassis.references(VELOCITIES)
         for slave, values in ((chassis, chassis_values), (controller, controller_values)):
@@ -216,7 +226,7 @@ def run_closed_loop(
         chassis.close()
         controller.close()
     data = np.array(rows)
-    result = {name: data[:, i] for i, name in enumerate(RECORDED)}
+    result = {name: data[:, i] for i, name in enumerate(recorded)}
     result["time"] = np.arange(len(rows)) * step
     result["lengths"] = np.array(lengths)
     result["commands"] = np.array(commands)

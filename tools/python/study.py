@@ -1,0 +1,630 @@
+#!/usr/bin/env python3
+"""Design studies over the FMUs on Dask: parameter grids, seeded samples and global sensitivity
+analysis, from one laptop's cores to a cluster (issue 17; docs/studies.md).
+
+    study.py run STUDY_FILE --out DIR [--scheduler ADDRESS] [--workers N] [--resume] [--batch N]
+    study.py plot DIR                       # heatmaps (PNG), best/worst runs, Sobol/Morris indices
+    study.py bench [--runs N] [--workers 1 2]   # runs/s of P3-length runs, scaling, time split
+
+`run` expands the study file (study_spec.py) into runs, sends them in batches to Dask workers
+(an embedded LocalCluster with one single-threaded worker process per core, or the scheduler at
+ADDRESS), and writes every batch of finished runs as it arrives into a Parquet dataset in DIR
+(`pyarrow.dataset.dataset(DIR)` reads it): one row per run, keyed by `run_id` (a hash of the
+run's inputs), one column per varied or linked variable named as the variable, `status`
+("ok", "warning", "discard", "error", "fatal"), `message`, one column per metric
+(study_metrics.py), `wall_time` and `worker`. Each run_id is written once, however often Dask
+computes its task (a task of a lost worker is recomputed elsewhere). DIR also holds `_study.toml`
+(the study file as given) and `_study.json` (FMU GUIDs, metric units, absent metrics), which the
+dataset reader skips; `--resume` runs only what DIR lacks and refuses other FMU GUIDs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import closed_loop  # noqa: E402
+import study_metrics  # noqa: E402
+import study_spec  # noqa: E402
+import study_worker  # noqa: E402
+from study_spec import StudyError  # noqa: E402
+
+META = "_study.json"
+WORKER_MODULES = ("closed_loop.py", "study_metrics.py", "study_worker.py")
+FORMAT_VERSION = 1
+
+
+# ------------------------------------------------------------------ single run (the reference)
+def single_run(study: study_spec.Study, run: study_spec.Run) -> dict:
+    """The metrics of one run through the project's own fmpy masters: fmpy's simulate_fmu for
+    the chassis alone, closed_loop.run_closed_loop (grid steps) for the closed loop; the same
+    metric code as the study's workers (the equality test compares the two)."""
+    from fmpy import simulate_fmu
+
+    outputs = study.outputs
+    chassis_path = study.interfaces["chassis"].path
+    if run.coupling == "closed-loop":
+        result = closed_loop.run_closed_loop(
+            run.chassis, run.controller, stop_time=run.stop_time, step=run.step, grid_steps=True,
+            recorded=outputs, paths=(chassis_path, study.interfaces["controller"].path))
+        values = {name: result[name] for name in outputs}
+        values["time"] = result["time"]
+    else:
+        result = simulate_fmu(str(chassis_path), start_time=0.0, stop_time=run.stop_time,
+                              output_interval=run.step, start_values=dict(run.chassis),
+                              output=outputs)
+        values = {name: np.asarray(result[name], dtype=float) for name in outputs}
+        values["time"] = np.asarray(result["time"], dtype=float)
+    return study_metrics.compute(study.metrics, study_metrics.Trajectory(values, run.geometry))
+
+
+# ------------------------------------------------------------------ results
+def _column_type(values: list) -> pa.DataType:
+    if all(isinstance(v, bool) for v in values):
+        return pa.bool_()
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return pa.float64()
+    return pa.string()
+
+
+def result_schema(study: study_spec.Study, runs: list, timed: bool) -> pa.Schema:
+    inputs = {}
+    for run in runs:
+        for name, value in run.columns.items():
+            inputs.setdefault(name, []).append(value)
+    fields = [pa.field("run_id", pa.string()), pa.field("sample_index", pa.int64())]
+    fields += [pa.field(name, _column_type(values)) for name, values in inputs.items()]
+    fields += [pa.field("status", pa.string()), pa.field("message", pa.string())]
+    for name in study.metrics:
+        kind = study_metrics.METRICS[name].kind
+        fields.append(pa.field(name, pa.bool_() if kind == "bool" else pa.float64()))
+    fields += [pa.field("wall_time", pa.float64()), pa.field("worker", pa.string())]
+    if timed:
+        fields.append(pa.field("fmu_time", pa.float64()))
+    metadata = {"study.guids": json.dumps(study.guids()), "study.name": study.name}
+    return pa.schema(fields, metadata=metadata)
+
+
+def _cell(schema_type: pa.DataType, value):
+    if value is None:
+        return None
+    if pa.types.is_string(schema_type):
+        return str(value)
+    if pa.types.is_floating(schema_type):
+        return float(value)
+    return value
+
+
+class Writer:
+    """Writes rows into DIR as they arrive, each run_id once."""
+
+    def __init__(self, out: Path, schema: pa.Schema, runs: dict, written: set):
+        self.out, self.schema, self.runs, self.written = out, schema, runs, written
+        self.files = 0
+        self.session = uuid.uuid4().hex[:8]
+
+    def write(self, rows: list) -> list:
+        fresh = []
+        for row in rows:
+            if row["run_id"] in self.written or row["run_id"] not in self.runs:
+                continue  # a repeat (a recomputed task) or not ours
+            self.written.add(row["run_id"])
+            run = self.runs[row["run_id"]]
+            fresh.append({**run.columns, **row, "sample_index": run.sample_index})
+        if fresh:
+            columns = {f.name: [_cell(f.type, r.get(f.name)) for r in fresh] for f in self.schema}
+            table = pa.table(columns, schema=self.schema)
+            path = self.out / f"part-{self.session}-{self.files:05d}.parquet"
+            pq.write_table(table, path.with_suffix(".tmp"))
+            path.with_suffix(".tmp").replace(path)  # a crash leaves no half-written part
+            self.files += 1
+        return fresh
+
+
+def read_results(out: Path):
+    """The results as a pyarrow Table (every part file of DIR)."""
+    return ds.dataset(str(out), format="parquet").to_table()
+
+
+def _existing(out: Path) -> set:
+    if not any(out.glob("*.parquet")):
+        return set()
+    return set(read_results(out).column("run_id").to_pylist())
+
+
+def prepare_directory(study: study_spec.Study, study_path: Path, out: Path, resume: bool) -> set:
+    """Checks DIR against the study; stores the study file and its metadata; returns the run_ids
+    already present."""
+    out.mkdir(parents=True, exist_ok=True)
+    meta_path = out / META
+    stored_study = out / f"_study{study_path.suffix}"
+    if meta_path.is_file():
+        meta = json.loads(meta_path.read_text())
+        done = _existing(out)
+        if not resume and done:
+            raise StudyError(f"{out} already holds {len(done)} results: give --resume to complete "
+                             f"them, or another --out")
+        if meta["guids"] != study.guids():
+            raise StudyError(f"{out} holds results of FMUs with other GUIDs ({meta['guids']}, now "
+                             f"{study.guids()}): the FMUs changed; use another --out")
+        if stored_study.is_file() and stored_study.read_bytes() != study_path.read_bytes():
+            raise StudyError(f"{out} holds results of another version of {study_path.name} "
+                             f"({stored_study}); use another --out")
+    else:
+        done = set()
+        if any(out.glob("*.parquet")):
+            raise StudyError(f"{out} holds Parquet files but no {META}: not a study directory")
+    shutil.copyfile(study_path, stored_study)
+    interfaces = study.interfaces
+    columns = {}
+    for name in study.varied_names() + list(study.linked):
+        role, variable = (("controller", name[len(study_spec.CONTROLLER_PREFIX):])
+                          if name.startswith(study_spec.CONTROLLER_PREFIX) else ("chassis", name))
+        if role in interfaces and variable in interfaces[role].units:
+            unit, display, factor, offset = interfaces[role].units[variable]
+            columns[name] = {"unit": unit, "display_unit": display, "factor": factor, "offset": offset}
+    meta = {
+        "format": FORMAT_VERSION,
+        "name": study.name,
+        "study_file": stored_study.name,
+        "guids": study.guids(),
+        "fmus": {role: i.path.name for role, i in interfaces.items()},
+        "metrics": {n: {"unit": study_metrics.METRICS[n].unit,
+                        "description": study_metrics.METRICS[n].description} for n in study.metrics},
+        "absent_metrics": study.absent_metrics,
+        "varied": study.varied_names(),
+        "linked": list(study.linked),
+        "columns": columns,
+        "sensitivity": study.sensitivity,
+        "plot": study.data.get("plot", {}),
+    }
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    return done
+
+
+class Progress:
+    """One line on stderr: runs done, failed, remaining, rate."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.enabled = total, enabled
+        self.done = self.failed = 0
+        self.began = time.perf_counter()
+        self.last = 0.0
+
+    def add(self, rows: list) -> None:
+        self.done += len(rows)
+        self.failed += sum(1 for r in rows if r["status"] not in ("ok", "warning"))
+        now = time.perf_counter()
+        if self.enabled and (now - self.last > 0.5 or self.done == self.total):
+            self.last = now
+            rate = self.done / max(now - self.began, 1e-9)
+            print(f"\r{self.done}/{self.total} runs done, {self.failed} failed, "
+                  f"{self.total - self.done} remaining, {rate:.1f} runs/s   ",
+                  end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled:
+            print(file=sys.stderr)
+
+
+def _client(scheduler: str | None, workers: int | None):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        client = Client(scheduler)
+        for module in WORKER_MODULES:  # the workers need neither the repository nor a shared FS
+            client.upload_file(str(HERE / module))
+        return client, None
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def default_batch(runs: int, workers: int) -> int:
+    """About 8 tasks per worker, at most 64 runs per task: the scheduler's few milliseconds per
+    task stay small against the runs' time, and a lost worker loses little."""
+    return max(1, min(64, math.ceil(runs / (8 * max(workers, 1)))))
+
+
+def run_study(study_path: Path, out: Path, scheduler: str | None = None, workers: int | None = None,
+              resume: bool = False, batch: int | None = None, progress: bool = True,
+              on_rows=None, timed: bool = False, client=None) -> dict:
+    """Runs the study; returns {"runs", "written", "skipped", "failed", "seconds"}.
+    `on_rows(rows)` is called after each written batch (the fault test kills a worker there);
+    `client`: an existing dask Client (then `scheduler`/`workers` are not used)."""
+    from dask.distributed import as_completed
+
+    study = study_spec.load(study_path)
+    for name, reason in study.absent_metrics.items():
+        print(f"metric {name} is absent: {reason}", file=sys.stderr)
+    done = prepare_directory(study, study_path, out, resume)
+    runs = {}
+    for run in study.runs():
+        runs.setdefault(run.run_id, run)  # equal inputs are one run
+    todo = [r for r in runs.values() if r.run_id not in done]
+    schema = result_schema(study, list(runs.values()), timed)
+    writer = Writer(out, schema, runs, set(done))
+    summary = {"runs": len(runs), "written": 0, "skipped": len(runs) - len(todo), "failed": 0}
+    began = time.perf_counter()
+    if not todo:
+        summary["seconds"] = 0.0
+        return summary
+    own = client is None
+    cluster = None
+    if own:
+        client, cluster = _client(scheduler, workers)
+    try:
+        worker_count = max(1, len(client.scheduler_info()["workers"]))
+        size = int(batch or study.batch or default_batch(len(todo), worker_count))
+        fmus = {}
+        for role, interface in study.interfaces.items():
+            blob = client.scatter(interface.path.read_bytes(), broadcast=True)
+            fmus[role] = (interface.guid, blob)
+        meter = Progress(len(todo), progress)
+        batches = {}
+        futures = []
+        for start in range(0, len(todo), size):
+            chunk = todo[start:start + size]
+            future = client.submit(study_worker.run_batch, [r.to_task() for r in chunk], fmus,
+                                   study.metrics, study.outputs, timed, pure=False,
+                                   key=f"study-{chunk[0].run_id}-{uuid.uuid4().hex[:6]}")
+            batches[future.key] = chunk
+            futures.append(future)
+        for future in as_completed(futures):
+            try:
+                rows = future.result()
+            except Exception as error:  # noqa: BLE001 - the task itself failed (e.g. KilledWorker)
+                rows = [{"run_id": r.run_id, "status": "error",
+                         "message": f"task failed: {type(error).__name__}: {error}"}
+                        for r in batches[future.key]]
+            fresh = writer.write(rows)
+            summary["written"] += len(fresh)
+            summary["failed"] += sum(1 for r in fresh if r["status"] not in ("ok", "warning"))
+            meter.add(fresh)
+            if on_rows is not None:
+                on_rows(fresh)
+        meter.close()
+    finally:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    summary["seconds"] = time.perf_counter() - began
+    return summary
+
+
+# ------------------------------------------------------------------ plots
+def _load(out: Path):
+    meta_path = out / META
+    if not meta_path.is_file():
+        raise StudyError(f"{out} has no {META}: not a study directory")
+    meta = json.loads(meta_path.read_text())
+    table = read_results(out)
+    return meta, table.to_pandas()
+
+
+def _label(meta: dict, name: str) -> tuple[str, float, float]:
+    """Axis label with the display unit, and the conversion to it (FMI: display = factor·v + offset)."""
+    column = meta["columns"].get(name)
+    if column and column["display_unit"]:
+        return f"{name} ({column['display_unit']})", column["factor"], column["offset"]
+    return name, 1.0, 0.0
+
+
+def _metric_label(meta: dict, name: str) -> str:
+    unit = meta["metrics"][name]["unit"]
+    return f"{name} ({unit})" if unit and unit != "1" else name
+
+
+def _axes_names(meta: dict, frame) -> tuple:
+    plot = meta.get("plot", {})
+    varied = [n for n in meta["varied"] if n in frame.columns]
+    numeric = [n for n in varied if frame[n].dtype.kind == "f"]
+    x = plot.get("x", numeric[0] if numeric else None)
+    y = plot.get("y", numeric[1] if len(numeric) > 1 else None)
+    rest = [n for n in varied if n not in (x, y)]
+    panels = plot.get("panels", rest[0] if rest else None)
+    return x, y, panels
+
+
+def heatmaps(meta: dict, frame, out: Path) -> list:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x, y, panels = _axes_names(meta, frame)
+    if x is None or y is None:
+        return []
+    plot = meta.get("plot", {})
+    metrics = plot.get("metrics", list(meta["metrics"]))
+    ok = frame[frame["status"].isin(["ok", "warning"])]
+    panel_values = list(dict.fromkeys(frame[panels])) if panels else [None]
+    xs, ys = sorted(frame[x].unique()), sorted(frame[y].unique())
+    x_label, xf, xo = _label(meta, x)
+    y_label, yf, yo = _label(meta, y)
+    written = []
+    for metric in metrics:
+        if metric not in frame.columns:
+            continue
+        values = ok[metric].astype(float)
+        finite = values[np.isfinite(values)]
+        low, high = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+        figure, axes = plt.subplots(1, len(panel_values), figsize=(4.2 * len(panel_values) + 1.2, 4.4),
+                                    squeeze=False, constrained_layout=True)
+        image = None
+        for axis, panel in zip(axes[0], panel_values):
+            subset = ok if panel is None else ok[ok[panels] == panel]
+            grid = np.full((len(ys), len(xs)), np.nan)
+            cells = subset.groupby([y, x])[metric].mean()  # the mean over samples in a cell
+            for (yv, xv), value in cells.items():
+                grid[ys.index(yv), xs.index(xv)] = float(value)
+            image = axis.imshow(grid, origin="lower", aspect="auto", cmap="viridis",
+                                vmin=low, vmax=high, interpolation="nearest")
+            if grid.size <= 120:
+                for (i, j), value in np.ndenumerate(grid):
+                    if np.isfinite(value):
+                        colour = "white" if value < low + 0.5 * (high - low) else "black"
+                        axis.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=7,
+                                  color=colour)
+            axis.set_xticks(range(len(xs)), [f"{xf * v + xo:.3g}" for v in xs], rotation=45)
+            axis.set_yticks(range(len(ys)), [f"{yf * v + yo:.3g}" for v in ys])
+            axis.set_xlabel(x_label)
+            axis.set_ylabel(y_label)
+            if panel is not None:
+                axis.set_title(f"{panels} = {panel}")
+        figure.colorbar(image, ax=axes[0].tolist(), label=_metric_label(meta, metric))
+        figure.suptitle(f"{meta['name']}: {meta['metrics'][metric]['description']}")
+        path = out / f"heatmap_{metric}.png"
+        figure.savefig(path, dpi=110)
+        plt.close(figure)
+        written.append(path)
+    return written
+
+
+def best_and_worst(meta: dict, frame, count: int = 5) -> str:
+    """A Markdown table per real metric: the `count` lowest (best) and highest (worst) runs."""
+    inputs = [n for n in meta["varied"] + meta["linked"] if n in frame.columns]
+    ok = frame[frame["status"].isin(["ok", "warning"])]
+    lines = [f"# {meta['name']}: best and worst runs", "",
+             f"{len(frame)} runs, {len(frame) - len(ok)} failed."]
+    for name, reason in meta.get("absent_metrics", {}).items():
+        lines.append(f"Metric `{name}` is absent: {reason}.")
+    for metric, info in meta["metrics"].items():
+        if metric not in ok.columns or ok[metric].dtype.kind not in "fi":
+            continue
+        ranked = ok.sort_values(metric)
+        header = ["", "run_id"] + inputs + [_metric_label(meta, metric)]
+        lines += ["", f"## {metric} ({info['description']}; lowest is best)", "",
+                  "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for tag, part in (("best", ranked.head(count)), ("worst", ranked.tail(count)[::-1])):
+            for _, row in part.iterrows():
+                cells = [tag, row["run_id"]] + [_fmt(row[n]) for n in inputs] + [_fmt(row[metric])]
+                lines.append("| " + " | ".join(cells) + " |")
+    failed = frame[~frame["status"].isin(["ok", "warning"])]
+    if len(failed):
+        lines += ["", "## failed runs", "", "| run_id | status | message |", "|---|---|---|"]
+        for _, row in failed.head(20).iterrows():
+            lines.append(f"| {row['run_id']} | {row['status']} | {str(row['message'])[:200]} |")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def sensitivity(meta: dict, frame, out: Path) -> list:
+    """SALib's Sobol (first-order S1, total ST) or Morris (mu*, sigma) indices per metric, with
+    a bar plot and a Markdown table."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    spec = meta["sensitivity"]
+    names = list(spec["variables"])
+    problem = {"num_vars": len(names), "names": names,
+               "bounds": [[v["min"], v["max"]] for v in spec["variables"].values()]}
+    method = spec.get("method", "sobol")
+    ordered = frame.sort_values("sample_index")
+    expected = int(ordered["sample_index"].max()) + 1 if len(ordered) else 0
+    metrics = [m for m in meta["metrics"] if meta["metrics"][m]["unit"] != "" and m in frame.columns]
+    lines = [f"# {meta['name']}: {method} sensitivity indices", ""]
+    results = {}
+    for metric in metrics:
+        y = ordered[metric].to_numpy(dtype=float)
+        if len(y) != expected or not np.all(np.isfinite(y)):
+            lines.append(f"`{metric}`: not analysed: {expected - np.sum(np.isfinite(y))} of "
+                         f"{expected} runs missing or failed")
+            continue
+        if method == "sobol":
+            from SALib.analyze import sobol
+
+            result = sobol.analyze(problem, y, calc_second_order=False,
+                                   seed=int(spec.get("seed", 1)))
+            results[metric] = (("S1", result["S1"], result["S1_conf"]),
+                               ("ST", result["ST"], result["ST_conf"]))
+        else:
+            from SALib.analyze import morris
+
+            x = ordered[names].to_numpy(dtype=float)
+            result = morris.analyze(problem, x, y, num_levels=int(spec.get("levels", 4)),
+                                    seed=int(spec.get("seed", 1)))
+            results[metric] = (("mu*", result["mu_star"], result["mu_star_conf"]),
+                               ("sigma", result["sigma"], np.zeros(len(names))))
+    for name, reason in meta.get("absent_metrics", {}).items():
+        lines.append(f"`{name}`: absent: {reason}")
+    if not results:
+        (out / "sensitivity.md").write_text("\n".join(lines) + "\n")
+        return [out / "sensitivity.md"]
+    figure, axes = plt.subplots(1, len(results), figsize=(4.5 * len(results) + 1, 4.2),
+                                squeeze=False, constrained_layout=True)
+    for axis, (metric, indices) in zip(axes[0], results.items()):
+        positions = np.arange(len(names))
+        width = 0.38
+        lines += ["", f"## {_metric_label(meta, metric)}", "",
+                  "| variable | " + " | ".join(f"{k} (± conf.)" for k, _, _ in indices) + " |",
+                  "|---|" + "---|" * len(indices)]
+        for i, name in enumerate(names):
+            lines.append(f"| {name} | " + " | ".join(f"{v[i]:.3f} ± {c[i]:.3f}" for _, v, c in indices) + " |")
+        for shift, (label, value, conf) in zip((-width / 2, width / 2), indices):
+            axis.bar(positions + shift, value, width, yerr=conf, capsize=3, label=label)
+        axis.set_xticks(positions, names, rotation=40, ha="right")
+        axis.set_title(_metric_label(meta, metric))
+        axis.set_ylabel("index" if method == "sobol" else f"elementary effect ({meta['metrics'][metric]['unit']})")
+        axis.grid(True, axis="y", alpha=0.3)
+        axis.legend()
+    figure.suptitle(f"{meta['name']}: {'Sobol first-order and total' if method == 'sobol' else 'Morris'} "
+                    f"indices, {len(frame)} runs")
+    png = out / "sensitivity.png"
+    figure.savefig(png, dpi=110)
+    plt.close(figure)
+    (out / "sensitivity.md").write_text("\n".join(lines) + "\n")
+    return [png, out / "sensitivity.md"]
+
+
+def plot(out: Path) -> list:
+    meta, frame = _load(out)
+    written = []
+    if meta.get("sensitivity"):
+        written += sensitivity(meta, frame, out)
+    else:
+        written += heatmaps(meta, frame, out)
+    table = best_and_worst(meta, frame)
+    (out / "best_worst.md").write_text(table)
+    written.append(out / "best_worst.md")
+    return written
+
+
+# ------------------------------------------------------------------ benchmark
+BENCH_STUDY = """\
+# P3-length runs (MODEL.md §7.6 P3: 0.42 m/s, 100 mm, schedule as wheel speed, 15 s, 7.5 ms),
+# made distinct by steering.maxRate, which does not act while steering.angle = 0.
+name = "bench-p3"
+stop_time = 15.0
+step = 0.0075
+[fixed]
+"legs.mode" = "scheduleWheel"
+"legs.clock" = "distance"
+[grid]
+"steering.maxRate" = {{ from = 0.5, to = 1.5, num = {runs} }}
+"""
+
+
+def bench(runs: int, worker_counts: list, batch: int | None) -> dict:
+    from dask.distributed import Client, LocalCluster
+
+    work = Path(tempfile.mkdtemp(prefix="study-bench-"))
+    report = {"load_average_before": os.getloadavg(), "runs": runs, "workers": {}}
+    try:
+        study_path = work / "bench.toml"
+        study_path.write_text(BENCH_STUDY.format(runs=runs))
+        for count in worker_counts:
+            cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+            client = Client(cluster)
+            try:
+                # Warm-up: the FMUs reach every worker and are loaded once before timing.
+                warm = work / f"warm-{count}"
+                warm_study = work / "warm.toml"
+                warm_study.write_text(BENCH_STUDY.format(runs=2 * count).replace("0.5", "0.25"))
+                run_study(warm_study, warm, client=client, progress=False, batch=1)
+                for timed in (False, True):
+                    out = work / f"out-{count}-{timed}"
+                    summary = run_study(study_path, out, client=client, progress=False,
+                                        batch=batch, timed=timed)
+                    table = read_results(out)
+                    wall = np.array(table.column("wall_time").to_pylist())
+                    entry = {"seconds": summary["seconds"], "runs_per_s": runs / summary["seconds"],
+                             "mean_run_s": float(wall.mean()), "failed": summary["failed"]}
+                    if timed:
+                        fmu = np.array(table.column("fmu_time").to_pylist())
+                        entry["mean_fmu_s"] = float(fmu.mean())
+                        entry["mean_loop_overhead_s"] = float((wall - fmu).mean())
+                    entry["distribution_overhead_s"] = summary["seconds"] * count / runs - float(wall.mean())
+                    report["workers"].setdefault(count, {})["timed" if timed else "plain"] = entry
+            finally:
+                client.close()
+                cluster.close()
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    report["load_average_after"] = os.getloadavg()
+    return report
+
+
+def print_bench(report: dict) -> None:
+    print(f"{report['runs']} P3-length runs (15 s, 2000 steps of 7.5 ms, chassis alone) per "
+          f"measurement; load average before {report['load_average_before'][0]:.2f}, after "
+          f"{report['load_average_after'][0]:.2f} (2 cores, shared)")
+    base = None
+    for count, entry in report["workers"].items():
+        plain, timed = entry["plain"], entry["timed"]
+        base = base or plain["runs_per_s"]
+        print(f"{count} worker(s): {plain['runs_per_s']:.1f} runs/s ({plain['seconds']:.2f} s), "
+              f"scaling {plain['runs_per_s'] / base:.2f}x; per run in a worker "
+              f"{1000 * plain['mean_run_s']:.2f} ms, of which (timed pass) FMU calls "
+              f"{1000 * timed['mean_fmu_s']:.2f} ms, Python loop and metrics "
+              f"{1000 * timed['mean_loop_overhead_s']:.2f} ms; distribution (Dask, Parquet, "
+              f"client) {1000 * plain['distribution_overhead_s']:.2f} ms per run and worker")
+
+
+# ------------------------------------------------------------------ command line
+def main(argv: list | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="run a study file")
+    run.add_argument("study", type=Path)
+    run.add_argument("--out", type=Path, required=True, help="results directory (Parquet dataset)")
+    run.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT)")
+    run.add_argument("--workers", type=int, help="local worker processes [one per core]")
+    run.add_argument("--resume", action="store_true", help="run only what DIR lacks")
+    run.add_argument("--batch", type=int, help="runs per Dask task [about 8 tasks per worker]")
+    run.add_argument("--no-progress", action="store_true")
+    show = commands.add_parser("plot", help="heatmaps, best/worst table, sensitivity indices")
+    show.add_argument("results", type=Path)
+    measure = commands.add_parser("bench", help="runs/s of P3-length runs with 1 and 2 workers")
+    measure.add_argument("--runs", type=int, default=400)
+    measure.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    measure.add_argument("--batch", type=int)
+    measure.add_argument("--json", type=Path, help="also write the figures as JSON")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            summary = run_study(args.study, args.out, args.scheduler, args.workers, args.resume,
+                                args.batch, progress=not args.no_progress and sys.stderr.isatty())
+            print(f"{summary['written']} runs written, {summary['skipped']} already present, "
+                  f"{summary['failed']} failed, of {summary['runs']}, in {summary['seconds']:.1f} s "
+                  f"-> {args.out}")
+        elif args.command == "plot":
+            for path in plot(args.results):
+                print(f"wrote {path}")
+        else:
+            report = bench(args.runs, args.workers, args.batch)
+            print_bench(report)
+            if args.json:
+                args.json.write_text(json.dumps(report, indent=2) + "\n")
+    except StudyError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
