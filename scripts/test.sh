@@ -13,7 +13,8 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT="$PWD"
 VENV="$ROOT/.venv"
-REQUIREMENTS="$ROOT/tests/python/requirements.txt"
+REQUIREMENTS="$ROOT/tests/python/requirements.txt"   # includes tools/python/requirements.txt
+TOOLS_REQUIREMENTS="$ROOT/tools/python/requirements.txt"
 
 STEPS=()        # "name|status|seconds"
 PASSED=0        # test counts, summed over cargo test and pytest
@@ -78,13 +79,13 @@ python_environment() {
         python3 -m venv "$VENV" || return
     fi
     local wanted
-    wanted="$(sha256sum "$REQUIREMENTS" | cut -d' ' -f1)" || return
+    wanted="$(cat "$REQUIREMENTS" "$TOOLS_REQUIREMENTS" | sha256sum | cut -d' ' -f1)" || return
     if [ "$(cat "$VENV/.requirements.sha256" 2>/dev/null)" != "$wanted" ]; then
         "$VENV/bin/python" -m pip install --disable-pip-version-check -q --upgrade pip || return
         "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REQUIREMENTS" || return
         echo "$wanted" >"$VENV/.requirements.sha256"
     fi
-    "$VENV/bin/python" -c 'import fmpy, pytest, numpy, matplotlib; print("fmpy", fmpy.__version__, "pytest", pytest.__version__, "numpy", numpy.__version__)'
+    "$VENV/bin/python" -c 'import fmpy, pytest, numpy, matplotlib, distributed, pyarrow, SALib; print("fmpy", fmpy.__version__, "pytest", pytest.__version__, "numpy", numpy.__version__, "dask.distributed", distributed.__version__, "pyarrow", pyarrow.__version__, "SALib", SALib.__version__)'
 }
 
 # ---------------------------------------------------------------- tests
@@ -133,7 +134,7 @@ target_directory() {
 }
 
 run_step "Debian packages (binutils, python3-venv)" system_packages
-run_step "Python virtualenv .venv (fmpy, pytest, numpy, matplotlib)" python_environment
+run_step "Python virtualenv .venv (fmpy, pytest, numpy, matplotlib, dask, pyarrow, SALib)" python_environment
 run_step "build toolchains: cargo-zigbuild, zig, Debian Rust + mingw-w64, Wine (scripts/toolchains.sh)" \
     bash scripts/toolchains.sh
 TARGET_DIR="$(target_directory)" || { echo "FAILED: cargo metadata" >&2; exit 1; }
