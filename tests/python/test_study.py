@@ -161,9 +161,10 @@ def test_resume_skips_present_runs_and_refuses_other_guids(small_results, client
 def test_plot_draws_heatmaps_and_the_best_and_worst_table(small_results):
     _, out, _ = small_results
     written = study.plot(out)
-    heatmap = out / "heatmap_joint.peakPitch.png"
+    heatmap = out / "_plots" / "heatmap_joint.peakPitch.png"
     assert heatmap in written and heatmap.stat().st_size > 10_000
-    table = (out / "best_worst.md").read_text()
+    table = (out / "_plots" / "best_worst.md").read_text()
+    assert len(rows_of(out)) == 18  # the plots do not disturb the dataset reader
     assert "joint.peakPitch (deg)" in table and "| best |" in table and "| worst |" in table
     assert "comfort.seat.awz` is absent" in table
     assert "## failed runs" in table and "fmi2Error" in table
@@ -236,8 +237,8 @@ seed = 3
     out = tmp_path / "results"
     study.run_study(path, out, client=client, progress=False)
     written = study.plot(out)
-    assert out / "sensitivity.png" in written
-    table = (out / "sensitivity.md").read_text()
+    assert out / "_plots" / "sensitivity.png" in written
+    table = (out / "_plots" / "sensitivity.md").read_text()
     assert "| obstacle.height |" in table and "S1 (± conf.)" in table
     # The obstacle height drives the joint pitch far more than a ±7 % friction change.
     line = {row.split("|")[1].strip(): row for row in table.splitlines() if row.startswith("| ")}

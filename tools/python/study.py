@@ -47,6 +47,7 @@ import study_worker  # noqa: E402
 from study_spec import StudyError  # noqa: E402
 
 META = "_study.json"
+PLOTS = "_plots"
 WORKER_MODULES = ("closed_loop.py", "study_metrics.py", "study_worker.py")
 FORMAT_VERSION = 1
 
@@ -132,8 +133,9 @@ class Writer:
             columns = {f.name: [_cell(f.type, r.get(f.name)) for r in fresh] for f in self.schema}
             table = pa.table(columns, schema=self.schema)
             path = self.out / f"part-{self.session}-{self.files:05d}.parquet"
-            pq.write_table(table, path.with_suffix(".tmp"))
-            path.with_suffix(".tmp").replace(path)  # a crash leaves no half-written part
+            partial = self.out / f".{path.name}.partial"  # hidden from the dataset reader
+            pq.write_table(table, partial)
+            partial.replace(path)  # a crash leaves no half-written part
             self.files += 1
         return fresh
 
@@ -194,6 +196,7 @@ def prepare_directory(study: study_spec.Study, study_path: Path, out: Path, resu
         "columns": columns,
         "sensitivity": study.sensitivity,
         "plot": study.data.get("plot", {}),
+        "levels": {name: levels for name, levels in study.grid.items()},
     }
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     return done
@@ -321,11 +324,14 @@ def _load(out: Path):
 
 
 def _label(meta: dict, name: str) -> tuple[str, float, float]:
-    """Axis label with the display unit, and the conversion to it (FMI: display = factor·v + offset)."""
+    """Axis label with the FMU's display unit, and the conversion to it (FMI 2.0 §2.2.2:
+    display = factor·value + offset); in the SI unit for the names in [plot] si."""
     column = meta["columns"].get(name)
-    if column and column["display_unit"]:
-        return f"{name} ({column['display_unit']})", column["factor"], column["offset"]
-    return name, 1.0, 0.0
+    if not column:
+        return name, 1.0, 0.0
+    if name in meta.get("plot", {}).get("si", []) or not column["display_unit"]:
+        return (f"{name} ({column['unit']})" if column["unit"] else name), 1.0, 0.0
+    return f"{name} ({column['display_unit']})", column["factor"], column["offset"]
 
 
 def _metric_label(meta: dict, name: str) -> str:
@@ -356,7 +362,12 @@ def heatmaps(meta: dict, frame, out: Path) -> list:
     plot = meta.get("plot", {})
     metrics = plot.get("metrics", list(meta["metrics"]))
     ok = frame[frame["status"].isin(["ok", "warning"])]
-    panel_values = list(dict.fromkeys(frame[panels])) if panels else [None]
+    if panels:
+        present = list(dict.fromkeys(frame[panels]))
+        order = meta.get("levels", {}).get(panels, [])
+        panel_values = [v for v in order if v in present] + [v for v in present if v not in order]
+    else:
+        panel_values = [None]
     xs, ys = sorted(frame[x].unique()), sorted(frame[y].unique())
     x_label, xf, xo = _label(meta, x)
     y_label, yf, yo = _label(meta, y)
@@ -384,15 +395,16 @@ def heatmaps(meta: dict, frame, out: Path) -> list:
                         colour = "white" if value < low + 0.5 * (high - low) else "black"
                         axis.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=7,
                                   color=colour)
-            axis.set_xticks(range(len(xs)), [f"{xf * v + xo:.3g}" for v in xs], rotation=45)
-            axis.set_yticks(range(len(ys)), [f"{yf * v + yo:.3g}" for v in ys])
+            axis.set_xticks(range(len(xs)), [f"{xf * v + xo:.4g}" for v in xs],
+                            rotation=45 if len(xs) > 8 else 0)
+            axis.set_yticks(range(len(ys)), [f"{yf * v + yo:.4g}" for v in ys])
             axis.set_xlabel(x_label)
             axis.set_ylabel(y_label)
             if panel is not None:
                 axis.set_title(f"{panels} = {panel}")
         figure.colorbar(image, ax=axes[0].tolist(), label=_metric_label(meta, metric))
         figure.suptitle(f"{meta['name']}: {meta['metrics'][metric]['description']}")
-        path = out / f"heatmap_{metric}.png"
+        path = out / f"heatmap_{metric}.png"  # out: DIR/_plots
         figure.savefig(path, dpi=110)
         plt.close(figure)
         written.append(path)
@@ -500,8 +512,11 @@ def sensitivity(meta: dict, frame, out: Path) -> list:
     return [png, out / "sensitivity.md"]
 
 
-def plot(out: Path) -> list:
-    meta, frame = _load(out)
+def plot(results: Path) -> list:
+    """Writes the figures and tables into DIR/_plots (which the dataset reader skips)."""
+    meta, frame = _load(results)
+    out = results / PLOTS
+    out.mkdir(exist_ok=True)
     written = []
     if meta.get("sensitivity"):
         written += sensitivity(meta, frame, out)
