@@ -74,7 +74,7 @@ def client(fmus_built):
     from dask.distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     connection = Client(cluster)
     yield connection
     connection.close()
@@ -209,6 +209,19 @@ size = 8
 """)
     runs = study_spec.load(sobol).runs()
     assert len(runs) == 8 * (3 + 2)  # Saltelli without second order: N·(D + 2)
+    morris = tmp_path / "morris.yaml"  # YAML study files take the same keys
+    morris.write_text(f"""
+stop_time: 1.0
+fmus: {{chassis: "{fmu_dir()}/ForestryChassis.fmu"}}
+sensitivity:
+  method: morris
+  size: 4
+  levels: 4
+  variables:
+    tyre.friction: {{min: 0.25, max: 0.35}}
+    rearFrame.mass: {{min: 600.0, max: 720.0}}
+""")
+    assert len(study_spec.load(morris).runs()) == 4 * (2 + 1)  # r trajectories of D + 1 points
     bad = tmp_path / "bad.toml"
     bad.write_text(f'[fmus]\nchassis = "{fmu_dir()}/ForestryChassis.fmu"\n[grid]\n"legs.mode" = ["sideways"]\n')
     with pytest.raises(study_spec.StudyError, match="not one of"):

@@ -98,7 +98,7 @@ def result_schema(study: study_spec.Study, runs: list, timed: bool) -> pa.Schema
         fields.append(pa.field(name, pa.bool_() if kind == "bool" else pa.float64()))
     fields += [pa.field("wall_time", pa.float64()), pa.field("worker", pa.string())]
     if timed:
-        fields.append(pa.field("fmu_time", pa.float64()))
+        fields += [pa.field("fmu_time", pa.float64()), pa.field("cpu_time", pa.float64())]
     metadata = {"study.guids": json.dumps(study.guids()), "study.name": study.name}
     return pa.schema(fields, metadata=metadata)
 
@@ -235,9 +235,30 @@ def _client(scheduler: str | None, workers: int | None):
         for module in WORKER_MODULES:  # the workers need neither the repository nor a shared FS
             client.upload_file(str(HERE / module))
         return client, None
+    # dashboard_address ":0": the scheduler's HTTP server (which runs even without the
+    # dashboard) on a free port, not on 8787, which another cluster on the machine may hold.
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                           processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+                           processes=True, dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
+
+
+def ensure_fmus(study_path: Path) -> None:
+    """A study that names no FMU files uses target/fmu/; on a fresh clone they are built first
+    (`cargo run --release -p tools -- build --platforms linux64`: the platform the local workers
+    load; `tools build` without the option builds win64 and aarch64-linux too)."""
+    import subprocess
+
+    if "fmus" in study_spec.load_file(study_path):
+        return
+    directory = closed_loop.fmu_dir()
+    if all((directory / f).is_file() for f in study_spec.FMU_FILES.values()):
+        return
+    print(f"{directory} lacks the FMUs: building them (cargo run --release -p tools -- build "
+          f"--platforms linux64)", file=sys.stderr)
+    done = subprocess.run([os.environ.get("CARGO", "cargo"), "run", "--release", "-p", "tools", "--",
+                           "build", "--platforms", "linux64"], cwd=closed_loop.REPOSITORY)
+    if done.returncode != 0:
+        raise StudyError("building the FMUs failed (its output is above)")
 
 
 def default_batch(runs: int, workers: int) -> int:
@@ -254,6 +275,7 @@ def run_study(study_path: Path, out: Path, scheduler: str | None = None, workers
     `client`: an existing dask Client (then `scheduler`/`workers` are not used)."""
     from dask.distributed import as_completed
 
+    ensure_fmus(study_path)
     study = study_spec.load(study_path)
     for name, reason in study.absent_metrics.items():
         print(f"metric {name} is absent: {reason}", file=sys.stderr)
@@ -543,42 +565,70 @@ step = 0.0075
 """
 
 
-def bench(runs: int, worker_counts: list, batch: int | None) -> dict:
+def _measure(client, study_path: Path, out: Path, count: int, runs: int, batch, timed: bool) -> dict:
+    client_cpu = time.process_time()  # the client and, in a LocalCluster, the scheduler
+    summary = run_study(study_path, out, client=client, progress=False, batch=batch, timed=timed)
+    client_cpu = time.process_time() - client_cpu
+    table = read_results(out)
+    wall = np.array(table.column("wall_time").to_pylist())
+    entry = {"seconds": summary["seconds"], "runs_per_s": runs / summary["seconds"],
+             "mean_run_s": float(wall.mean()), "failed": summary["failed"],
+             "load_average": os.getloadavg()[0],
+             # the time per run not spent in a worker's run: scheduling, transfer, Parquet, client
+             "distribution_overhead_s": summary["seconds"] * count / runs - float(wall.mean())}
+    if timed:
+        fmu = np.array(table.column("fmu_time").to_pylist())
+        entry["mean_fmu_s"] = float(fmu.mean())
+        entry["mean_loop_overhead_s"] = float((wall - fmu).mean())
+        cpu = np.array(table.column("cpu_time").to_pylist())
+        entry["mean_cpu_s"] = float(cpu.mean())
+        entry["client_cpu_s"] = client_cpu
+        # What the same work gives on `count` otherwise idle cores: all CPU seconds (the runs'
+        # and the client's and scheduler's) spread over the cores, never faster than the
+        # slowest worker's share. An estimate from measured CPU time, not a measured rate.
+        cores = min(count, os.cpu_count() or count)
+        entry["idle_estimate_runs_per_s"] = runs / max((cpu.sum() + client_cpu) / cores,
+                                                        cpu.sum() / count)
+    shutil.rmtree(out, ignore_errors=True)
+    return entry
+
+
+def bench(runs: int, worker_counts: list, batch: int | None, rounds: int = 3) -> dict:
+    """Interleaved rounds (1 worker, 2 workers, 1, 2, ...) on LocalClusters started once, so
+    that a change of the machine's load hits both alike; each round a plain pass (runs/s) and a
+    timed pass (the split)."""
     from dask.distributed import Client, LocalCluster
 
     work = Path(tempfile.mkdtemp(prefix="study-bench-"))
-    report = {"load_average_before": os.getloadavg(), "runs": runs, "workers": {}}
+    report = {"load_average_before": os.getloadavg(), "runs": runs, "rounds": []}
+    clusters = {}
     try:
         study_path = work / "bench.toml"
         study_path.write_text(BENCH_STUDY.format(runs=runs))
+        warm_study = work / "warm.toml"
         for count in worker_counts:
             cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
             client = Client(cluster)
-            try:
-                # Warm-up: the FMUs reach every worker and are loaded once before timing.
-                warm = work / f"warm-{count}"
-                warm_study = work / "warm.toml"
-                warm_study.write_text(BENCH_STUDY.format(runs=2 * count).replace("0.5", "0.25"))
-                run_study(warm_study, warm, client=client, progress=False, batch=1)
-                for timed in (False, True):
-                    out = work / f"out-{count}-{timed}"
-                    summary = run_study(study_path, out, client=client, progress=False,
-                                        batch=batch, timed=timed)
-                    table = read_results(out)
-                    wall = np.array(table.column("wall_time").to_pylist())
-                    entry = {"seconds": summary["seconds"], "runs_per_s": runs / summary["seconds"],
-                             "mean_run_s": float(wall.mean()), "failed": summary["failed"]}
-                    if timed:
-                        fmu = np.array(table.column("fmu_time").to_pylist())
-                        entry["mean_fmu_s"] = float(fmu.mean())
-                        entry["mean_loop_overhead_s"] = float((wall - fmu).mean())
-                    entry["distribution_overhead_s"] = summary["seconds"] * count / runs - float(wall.mean())
-                    report["workers"].setdefault(count, {})["timed" if timed else "plain"] = entry
-            finally:
-                client.close()
-                cluster.close()
+            clusters[count] = (cluster, client)
+            # Warm-up: the FMUs reach every worker and are loaded once before timing.
+            warm_study.write_text(BENCH_STUDY.format(runs=2 * count).replace("0.5", "0.25"))
+            run_study(warm_study, work / f"warm-{count}", client=client, progress=False, batch=1)
+        for index in range(rounds):
+            entry = {}
+            for count in worker_counts:
+                client = clusters[count][1]
+                entry[count] = {
+                    "plain": _measure(client, study_path, work / f"out-{index}-{count}", count,
+                                      runs, batch, False),
+                    "timed": _measure(client, study_path, work / f"timed-{index}-{count}", count,
+                                      runs, batch, True),
+                }
+            report["rounds"].append(entry)
     finally:
+        for cluster, client in clusters.values():
+            client.close()
+            cluster.close()
         shutil.rmtree(work, ignore_errors=True)
     report["load_average_after"] = os.getloadavg()
     return report
@@ -587,17 +637,21 @@ def bench(runs: int, worker_counts: list, batch: int | None) -> dict:
 def print_bench(report: dict) -> None:
     print(f"{report['runs']} P3-length runs (15 s, 2000 steps of 7.5 ms, chassis alone) per "
           f"measurement; load average before {report['load_average_before'][0]:.2f}, after "
-          f"{report['load_average_after'][0]:.2f} (2 cores, shared)")
-    base = None
-    for count, entry in report["workers"].items():
-        plain, timed = entry["plain"], entry["timed"]
-        base = base or plain["runs_per_s"]
-        print(f"{count} worker(s): {plain['runs_per_s']:.1f} runs/s ({plain['seconds']:.2f} s), "
-              f"scaling {plain['runs_per_s'] / base:.2f}x; per run in a worker "
-              f"{1000 * plain['mean_run_s']:.2f} ms, of which (timed pass) FMU calls "
-              f"{1000 * timed['mean_fmu_s']:.2f} ms, Python loop and metrics "
-              f"{1000 * timed['mean_loop_overhead_s']:.2f} ms; distribution (Dask, Parquet, "
-              f"client) {1000 * plain['distribution_overhead_s']:.2f} ms per run and worker")
+          f"{report['load_average_after'][0]:.2f} (the machine's cores are shared)")
+    for index, entry in enumerate(report["rounds"]):
+        base = None
+        for count, measured in entry.items():
+            plain, timed = measured["plain"], measured["timed"]
+            base = base or plain["runs_per_s"]
+            print(f"round {index + 1}, {count} worker(s): {plain['runs_per_s']:.1f} runs/s "
+                  f"({plain['seconds']:.2f} s, load {plain['load_average']:.1f}), scaling "
+                  f"{plain['runs_per_s'] / base:.2f}x; per run in a worker {1000 * plain['mean_run_s']:.2f} ms; "
+                  f"timed pass: FMU calls {1000 * timed['mean_fmu_s']:.2f} ms, loop, reset and "
+                  f"metrics {1000 * timed['mean_loop_overhead_s']:.2f} ms, CPU "
+                  f"{1000 * timed['mean_cpu_s']:.2f} ms per run, client+scheduler CPU "
+                  f"{1000 * timed['client_cpu_s'] / report['runs']:.2f} ms per run, idle-core "
+                  f"estimate {timed['idle_estimate_runs_per_s']:.1f} runs/s; distribution (Dask, "
+                  f"Parquet, client) {1000 * plain['distribution_overhead_s']:.2f} ms per run and worker")
 
 
 # ------------------------------------------------------------------ command line
@@ -618,6 +672,7 @@ def main(argv: list | None = None) -> int:
     measure.add_argument("--runs", type=int, default=400)
     measure.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     measure.add_argument("--batch", type=int)
+    measure.add_argument("--rounds", type=int, default=3, help="interleaved rounds [3]")
     measure.add_argument("--json", type=Path, help="also write the figures as JSON")
     args = parser.parse_args(argv)
     try:
@@ -631,7 +686,7 @@ def main(argv: list | None = None) -> int:
             for path in plot(args.results):
                 print(f"wrote {path}")
         else:
-            report = bench(args.runs, args.workers, args.batch)
+            report = bench(args.runs, args.workers, args.batch, args.rounds)
             print_bench(report)
             if args.json:
                 args.json.write_text(json.dumps(report, indent=2) + "\n")

@@ -234,7 +234,7 @@ def run_batch(tasks: list, fmus: dict, metrics: list, outputs: list, timed: bool
     where = f"{socket.gethostname()}:{os.getpid()}"
     rows = []
     for task in tasks:
-        began = time.perf_counter()
+        began, cpu_began = time.perf_counter(), time.thread_time()
         row = {"run_id": task["run_id"], "status": "ok", "message": "", "worker": where}
         try:
             chassis = instance("chassis", *fmus["chassis"])
@@ -250,6 +250,9 @@ def run_batch(tasks: list, fmus: dict, metrics: list, outputs: list, timed: bool
             row.update(study_metrics.compute(metrics, trajectory))
             if timed:
                 row["fmu_time"] = inside
+                # CPU seconds of this thread: what the run costs whatever share of the cores
+                # the machine's other load leaves it.
+                row["cpu_time"] = time.thread_time() - cpu_began
         except RunFailed as failure:
             row["status"], row["message"] = failure.status, str(failure)
             _drop("chassis", fmus["chassis"][0])
