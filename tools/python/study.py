@@ -281,8 +281,12 @@ def run_study(study_path: Path, out: Path, scheduler: str | None = None, workers
         print(f"metric {name} is absent: {reason}", file=sys.stderr)
     done = prepare_directory(study, study_path, out, resume)
     runs = {}
-    for run in study.runs():
+    expanded = study.runs()
+    for run in expanded:
         runs.setdefault(run.run_id, run)  # equal inputs are one run
+    if len(runs) < len(expanded):
+        print(f"{len(expanded) - len(runs)} runs have the same inputs as another run of the study "
+              f"and are run (and written) once, with the first one's columns", file=sys.stderr)
     todo = [r for r in runs.values() if r.run_id not in done]
     schema = result_schema(study, list(runs.values()), timed)
     writer = Writer(out, schema, runs, set(done))
