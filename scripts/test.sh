@@ -85,7 +85,7 @@ python_environment() {
         "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REQUIREMENTS" || return
         echo "$wanted" >"$VENV/.requirements.sha256"
     fi
-    "$VENV/bin/python" -c 'import fmpy, pytest, numpy, matplotlib, distributed, pyarrow, SALib; print("fmpy", fmpy.__version__, "pytest", pytest.__version__, "numpy", numpy.__version__, "dask.distributed", distributed.__version__, "pyarrow", pyarrow.__version__, "SALib", SALib.__version__)'
+    "$VENV/bin/python" -c 'import fmpy, pytest, numpy, matplotlib, distributed, pyarrow, SALib; from importlib.metadata import version; print("fmpy", fmpy.__version__, "pytest", pytest.__version__, "numpy", numpy.__version__, "dask.distributed", distributed.__version__, "pyarrow", pyarrow.__version__, "SALib", version("SALib"))'
 }
 
 # ---------------------------------------------------------------- tests
