@@ -317,3 +317,42 @@ def test_scheduler_and_two_workers_one_killed_midway(fmus_built, tmp_path):
                 process.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 process.kill()
+
+
+def test_metrics_of_a_hand_made_trajectory():
+    """The metric definitions on numbers worked by hand, including the ones that read outputs
+    of the terrain work (issue 13): present as soon as the chassis has those outputs."""
+    import study_metrics
+
+    time_points = np.array([0.0, 1.0, 2.0, 3.0])
+    values = {
+        "time": time_points,
+        "joint.pitch": np.radians([1.0, -1.0, 2.0, 1.0]),  # |ψ − ψ(0)| peaks at 2°
+        "rearFrame.pitch": np.radians([0.5, 0.0, 0.5, 3.5]),
+        "rearFrame.roll": np.radians([0.0, -4.0, 0.0, 0.0]),
+        "distance": np.array([0.0, 1.0, 2.0, 10.0]),
+        "stability.lateralLoadTransfer": np.array([0.0, 0.3, -0.6, 0.1]),
+        "comfort.seat.awz": np.array([0.0, 0.2, 0.4, 0.35]),
+        "comfort.seat.av": np.array([0.0, 0.3, 0.5, 0.45]),
+    }
+    for wheel in study_metrics.WHEELS:
+        values[f"wheel[{wheel}].normalForce"] = np.array([900.0, 0.0, 0.0, 900.0]) if wheel == 2 \
+            else np.full(4, 900.0)
+    geometry = {"obstacle.x": 1.0, "obstacle.height": 0.1, "obstacle.topLength": 0.15,
+                "obstacle.rampAngle": np.radians(30.0), "obstacle.shape": 0, "tyre.radius": 0.1785}
+    names = list(study_metrics.METRICS)
+    outputs = set(study_metrics.outputs_for(names))
+    present, absent = study_metrics.available(names, outputs)
+    assert present == names and absent == {}
+    result = study_metrics.compute(names, study_metrics.Trajectory(values, geometry))
+    assert result["joint.peakPitch"] == pytest.approx(2.0)
+    assert result["rearFrame.peakPitch"] == pytest.approx(3.0)
+    assert result["rearFrame.peakRoll"] == pytest.approx(4.0)
+    assert result["wheels.offTime"] == 2.0  # wheel 2 off over [0, 1] and [1, 2]
+    # far contact: 1 + 2·0.1/tan 30° + 0.15 + r(1 − cos 30°)/sin 30° = 1.5442 m; 10 − 2.9 ≥ it
+    assert study_metrics.obstacle_far_contact(geometry) == pytest.approx(1.5442, abs=1e-4)
+    assert result["crossed"] is True
+    assert result["stability.maxLateralLoadTransfer"] == 0.6
+    assert result["comfort.seat.awz"] == 0.35 and result["comfort.seat.av"] == 0.45
+    _, absent = study_metrics.available(names, outputs - {"comfort.seat.awz"})
+    assert list(absent) == ["comfort.seat.awz"]
