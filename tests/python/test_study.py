@@ -226,6 +226,10 @@ sensitivity:
     bad.write_text(f'[fmus]\nchassis = "{fmu_dir()}/ForestryChassis.fmu"\n[grid]\n"legs.mode" = ["sideways"]\n')
     with pytest.raises(study_spec.StudyError, match="not one of"):
         study_spec.load(bad).runs()
+    typo = tmp_path / "typo.toml"
+    typo.write_text(f'[fmus]\nchassis = "{fmu_dir()}/ForestryChassis.fmu"\n[grdi]\n"drive.speed" = [1.0]\n')
+    with pytest.raises(study_spec.StudyError, match="unknown key.*grdi"):
+        study_spec.load(typo)
 
 
 def test_sobol_indices_are_analysed_and_plotted(client, tmp_path):

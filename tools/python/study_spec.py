@@ -293,8 +293,38 @@ def _map_unit(kind, data, u: float):
     return data[min(int(u * len(data)), len(data) - 1)]
 
 
+# The keys a study file may have (a misspelt one is refused, not ignored).
+KEYS = {
+    "": {"name", "description", "step", "stop_time", "metrics", "coupling", "batch", "fmus",
+         "fixed", "linked", "configurations", "grid", "sample", "sensitivity", "plot"},
+    "fmus": {"chassis", "controller"},
+    "sample": {"method", "size", "seed", "variables"},
+    "sensitivity": {"method", "size", "seed", "levels", "variables"},
+    "plot": {"x", "y", "panels", "metrics", "si"},
+    "configuration": {"coupling", "values"},
+}
+
+
+def _check_keys(data: dict) -> None:
+    def check(table, allowed, where):
+        if not isinstance(table, dict):
+            raise StudyError(f"{where or 'the study'} must be a table")
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise StudyError(f"{where or 'the study file'}: unknown key(s) {', '.join(unknown)} "
+                             f"(known: {', '.join(sorted(allowed))})")
+
+    check(data, KEYS[""], "")
+    for section in ("fmus", "sample", "sensitivity", "plot"):
+        if section in data:
+            check(data[section], KEYS[section], f"[{section}]")
+    for name, setup in data.get("configurations", {}).items():
+        check(setup, KEYS["configuration"], f"[configurations.{name}]")
+
+
 class Study:
     def __init__(self, data: dict, path: Path | None = None, fmu_directory: Path | None = None):
+        _check_keys(data)
         self.data = data
         self.path = path
         self.name = str(data.get("name", path.stem if path else "study"))
