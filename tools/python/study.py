@@ -21,6 +21,7 @@ dataset reader skips; `--resume` runs only what DIR lacks and refuses other FMU 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import logging
 import math
@@ -165,6 +166,12 @@ def prepare_directory(study: study_spec.Study, study_path: Path, out: Path, resu
         if meta["guids"] != study.guids():
             raise StudyError(f"{out} holds results of FMUs with other GUIDs ({meta['guids']}, now "
                              f"{study.guids()}): the FMUs changed; use another --out")
+        hashes = {role: hashlib.sha256(i.path.read_bytes()).hexdigest() for role, i in study.interfaces.items()}
+        if done and meta.get("fmu_sha256", hashes) != hashes:
+            # Same GUIDs (same interface), other binaries: a rebuild, perhaps with other physics.
+            print(f"warning: the FMU files differ from those of the results in {out} (same GUIDs, "
+                  f"other SHA-256): if the physics changed, old and new rows do not compare",
+                  file=sys.stderr)
         if stored_study.is_file() and stored_study.read_bytes() != study_path.read_bytes():
             raise StudyError(f"{out} holds results of another version of {study_path.name} "
                              f"({stored_study}); use another --out")
@@ -187,6 +194,8 @@ def prepare_directory(study: study_spec.Study, study_path: Path, out: Path, resu
         "study_file": stored_study.name,
         "guids": study.guids(),
         "fmus": {role: i.path.name for role, i in interfaces.items()},
+        "fmu_sha256": {role: hashlib.sha256(i.path.read_bytes()).hexdigest()
+                       for role, i in interfaces.items()},
         "metrics": {n: {"unit": study_metrics.METRICS[n].unit,
                         "description": study_metrics.METRICS[n].description} for n in study.metrics},
         "absent_metrics": study.absent_metrics,
@@ -260,6 +269,12 @@ def ensure_fmus(study_path: Path) -> None:
         raise StudyError("building the FMUs failed (its output is above)")
 
 
+def fmu_identity(guid: str, data: bytes) -> str:
+    """What a worker keys an FMU by: the GUID names the interface only, so an FMU rebuilt with
+    other physics and the same variables keeps it; the content hash tells the two apart."""
+    return f"{guid.strip('{}')}-{hashlib.sha256(data).hexdigest()[:16]}"
+
+
 def default_batch(runs: int, workers: int) -> int:
     """About 8 tasks per worker, at most 64 runs per task: the scheduler's few milliseconds per
     task stay small against the runs' time, and a lost worker loses little."""
@@ -303,8 +318,8 @@ def run_study(study_path: Path, out: Path, scheduler: str | None = None, workers
         size = int(batch or study.batch or default_batch(len(todo), worker_count))
         fmus = {}
         for role, interface in study.interfaces.items():
-            blob = client.scatter(interface.path.read_bytes(), broadcast=True)
-            fmus[role] = (interface.guid, blob)
+            data = interface.path.read_bytes()
+            fmus[role] = (fmu_identity(interface.guid, data), client.scatter(data, broadcast=True))
         meter = Progress(len(todo), progress)
         batches = {}
         futures = []

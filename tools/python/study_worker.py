@@ -3,7 +3,8 @@ FMUs' C API and returns one row per run.
 
 What makes it fast (docs/studies.md, "Throughput"):
 
-* each worker process (and thread) loads each FMU once, keyed by its GUID, and reuses the
+* each worker process (and thread) loads each FMU once, keyed by its GUID and the file's
+  SHA-256 (a rebuild with the same interface keeps the GUID), and reuses the
   instance: `fmi2Reset` between runs, a fresh instance only after a failed run;
 * the FMU files travel with the tasks (scattered once by the client), so workers need no
   shared file system and no copy of the repository;
@@ -49,8 +50,8 @@ _ARRAY_CALL = ctypes.CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
 _COMPONENT_CALL = ctypes.CFUNCTYPE(c_int, c_void_p)
 _SETUP = ctypes.CFUNCTYPE(c_int, c_void_p, c_int, c_double, c_double, c_int, c_double)
 
-_INSTANCES: dict = {}  # (thread, role, guid) -> Instance
-_FILES: dict = {}  # guid -> path of the FMU file on this worker
+_INSTANCES: dict = {}  # (thread, role, identity) -> Instance
+_FILES: dict = {}  # identity -> path of the FMU file on this worker
 
 
 class RunFailed(Exception):
@@ -141,30 +142,32 @@ class Instance:
             pass
 
 
-def _fmu_file(guid: str, blob: bytes) -> Path:
-    path = _FILES.get(guid)
+def _fmu_file(identity: str, blob: bytes) -> Path:
+    """The FMU file on this worker, written once per identity (GUID and content hash: a rebuilt
+    FMU whose interface, and so GUID, is unchanged is another file)."""
+    path = _FILES.get(identity)
     if path is None or not path.is_file():
         folder = Path(tempfile.gettempdir()) / f"fcl-study-{os.getuid()}"
         folder.mkdir(exist_ok=True)
-        path = folder / f"{guid.strip('{}')}.fmu"
+        path = folder / f"{identity}.fmu"
         if not path.is_file():
             partial = path.with_suffix(f".{os.getpid()}.part")
             partial.write_bytes(blob)
             partial.replace(path)
-        _FILES[guid] = path
+        _FILES[identity] = path
     return path
 
 
-def instance(role: str, guid: str, blob: bytes) -> Instance:
-    key = (threading.get_ident(), role, guid)
+def instance(role: str, identity: str, blob: bytes) -> Instance:
+    key = (threading.get_ident(), role, identity)
     found = _INSTANCES.get(key)
     if found is None:
-        found = _INSTANCES[key] = Instance(_fmu_file(guid, blob), role)
+        found = _INSTANCES[key] = Instance(_fmu_file(identity, blob), role)
     return found
 
 
-def _drop(role: str, guid: str) -> None:
-    found = _INSTANCES.pop((threading.get_ident(), role, guid), None)
+def _drop(role: str, identity: str) -> None:
+    found = _INSTANCES.pop((threading.get_ident(), role, identity), None)
     if found is not None:
         found.close()
 
@@ -230,7 +233,8 @@ def simulate(task: dict, chassis: Instance, controller: Instance | None, outputs
 
 
 def run_batch(tasks: list, fmus: dict, metrics: list, outputs: list, timed: bool = False) -> list:
-    """The rows of a batch of runs. `fmus`: role -> (GUID, the FMU file's bytes)."""
+    """The rows of a batch of runs. `fmus`: role -> (identity, the FMU file's bytes); the
+    identity (study.fmu_identity: GUID and SHA-256 of the file) keys the file and instances."""
     where = f"{socket.gethostname()}:{os.getpid()}"
     rows = []
     for task in tasks:
