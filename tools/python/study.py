@@ -172,7 +172,7 @@ def prepare_directory(study: study_spec.Study, study_path: Path, out: Path, resu
             print(f"warning: the FMU files differ from those of the results in {out} (same GUIDs, "
                   f"other SHA-256): if the physics changed, old and new rows do not compare",
                   file=sys.stderr)
-        if stored_study.is_file() and stored_study.read_bytes() != study_path.read_bytes():
+        if done and stored_study.is_file() and stored_study.read_bytes() != study_path.read_bytes():
             raise StudyError(f"{out} holds results of another version of {study_path.name} "
                              f"({stored_study}); use another --out")
     else:
@@ -293,9 +293,9 @@ def run_study(study_path: Path, out: Path, scheduler: str | None = None, workers
     study = study_spec.load(study_path)
     for name, reason in study.absent_metrics.items():
         print(f"metric {name} is absent: {reason}", file=sys.stderr)
+    expanded = study.runs()  # every run checked before DIR is touched
     done = prepare_directory(study, study_path, out, resume)
     runs = {}
-    expanded = study.runs()
     for run in expanded:
         runs.setdefault(run.run_id, run)  # equal inputs are one run
     if len(runs) < len(expanded):
@@ -398,7 +398,7 @@ def main(argv: list | None = None) -> int:
             study_bench.print_bench(report)
             if args.json:
                 args.json.write_text(json.dumps(report, indent=2) + "\n")
-    except StudyError as error:
+    except (StudyError, OSError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     return 0
