@@ -219,14 +219,16 @@ def simulate(task: dict, chassis: Instance, controller: Instance | None, outputs
                 warned |= controller.check(status, f"fmi2DoStep at t = {t:.4f} s")
             # closed_loop.py's exchange; the metrics' outputs are read after it, as the master
             # records them (some, like the tyre forces, feel the new cylinder velocities at once).
-            status = get_real(component, measured_address, measured_count, sample_address)
-            status |= controller.set_real(controller.component, measured_in_address, measured_count,
-                                          sample_address)
-            status |= controller.get_real(controller.component, command_address, command_count, held_address)
-            status |= set_real(component, command_in_address, command_count, held_address)
-            status |= get_real(component, references_address, count, row)
+            status = max(  # the worst status of the exchange (fmi2OK = 0 < Warning < Discard ...)
+                get_real(component, measured_address, measured_count, sample_address),
+                controller.set_real(controller.component, measured_in_address, measured_count,
+                                    sample_address),
+                controller.get_real(controller.component, command_address, command_count,
+                                    held_address),
+                set_real(component, command_in_address, command_count, held_address),
+                get_real(component, references_address, count, row))
         if status:
-            warned |= chassis.check(status, f"exchanging values at t = {t + h:.4f} s")
+            warned |= chassis.check(status, f"reading or exchanging values at t = {t + h:.4f} s")
         if timed:
             inside += clock() - began
     return rows, warned, inside
