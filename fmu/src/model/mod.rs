@@ -1,6 +1,7 @@
 //! The physics, as plain Rust: no FMI, no FFI.
 
 pub mod chassis;
+pub mod comfort;
 pub mod controller;
 pub mod leg;
 pub mod spatial;
