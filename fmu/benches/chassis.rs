@@ -5,7 +5,8 @@
 //! * `evaluation`: one model evaluation (the integrator's unit of cost), on flat ground and on
 //!   the obstacle;
 //! * `step`: one 7.5 ms step (at the default `solver.maxStep`, one controlled sub-step when
-//!   nothing happens) and `outputs` (every output, from the evaluation the step cached).
+//!   nothing happens) and `outputs` (every output, from the evaluation the step cached);
+//! * `comfort_meter_7_5ms`: the whole-body vibration meter's work in one quiet step.
 //!
 //! `cargo bench -p fmu --bench chassis` prints the median, minimum and maximum of at least ten
 //! runs of each and writes them to `<target>/bench/chassis.json` (an own harness, like the C-API
@@ -21,6 +22,7 @@ use std::time::Instant;
 use fmu::model::chassis::{
     Chassis, ChassisInputs, ChassisParameters, ChassisState, LegClock, LegMode,
 };
+use fmu::model::comfort::{MeterInput, VibrationMeter};
 use fmu::model::terrain::Obstacle;
 
 const OUTPUT_INTERVAL: f64 = 0.0075;
@@ -165,6 +167,8 @@ fn summary() {
     );
     let flat = state_at(&chassis, &inputs, 2.0);
     let climbing = state_at(&chassis, &inputs, 4.0);
+    let (mut meter, mut meter_time) = (VibrationMeter::new(), 0.0);
+    meter.restart(0.0, &MeterInput::default());
     let results = [
         summarize("p3_run", 10, 1, || {
             black_box(run_p3(&chassis, &inputs));
@@ -189,6 +193,21 @@ fn summary() {
         }),
         summarize("outputs", 15, 2000, || {
             black_box(chassis.outputs(black_box(&flat), &inputs).ok());
+        }),
+        summarize("comfort_meter_7_5ms", 15, 2000, || {
+            // The vibration meter's share of one quiet step: one piece of 7.5 ms (6 samples of
+            // the 5 weighted channels at 800 Hz); the step adds one `comfort_input` per
+            // sub-step (a few cross products).
+            meter_time += OUTPUT_INTERVAL;
+            let phase = meter_time * 37.0;
+            meter.accept(
+                meter_time,
+                black_box(&MeterInput {
+                    seat: [phase.sin(), phase.cos(), 0.5 * phase.sin()],
+                    vertical: [phase.cos(), 0.3],
+                }),
+            );
+            black_box(&meter);
         }),
     ];
     let mut json = format!(

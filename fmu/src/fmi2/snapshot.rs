@@ -13,8 +13,10 @@ use serde::{de::DeserializeOwned, Serialize};
 const MAGIC: [u8; 8] = *b"FCLWFMU\0";
 /// 2 since session 3: `LegPose` gained `along_leg` and `Chassis` its mass constants, so version-1
 /// payloads would decode at the wrong positions. 3 since issue 12: `ForestryChassis` carries the
-/// step-error tolerance an importer passed to fmi2SetupExperiment.
-const FORMAT_VERSION: u32 = 3;
+/// step-error tolerance an importer passed to fmi2SetupExperiment. 4 since issue 13: the chassis
+/// state carries the whole-body vibration meter (filter states and measures) and the parameters
+/// the seat point.
+const FORMAT_VERSION: u32 = 4;
 
 /// FNV-1a, 64 bit: a cheap checksum against accidental corruption (not against tampering).
 fn checksum(bytes: &[u8]) -> u64 {

@@ -18,11 +18,13 @@ use crate::fmi2::variables::{
     RealAttributesExt,
 };
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
+use crate::model::chassis::SEAT_REACH;
 use crate::model::chassis::{
     integrator_description, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
-    StopFlags, DEFAULT_TOLERANCE, LEG_COUNT, TOLERANCE_FLOOR, WHEEL_COUNT,
+    StopFlags, DEFAULT_SEAT, DEFAULT_TOLERANCE, LEG_COUNT, TOLERANCE_FLOOR, WHEEL_COUNT,
 };
+use crate::model::comfort::MeterValues;
 use crate::model::terrain::{ContactRule, ObstacleShape};
 use crate::model::tyre::Drive;
 
@@ -494,7 +496,14 @@ fn declare_inputs(table: &mut VariableTable<ForestryChassis>) {
 
 /// Parameters only the time step reads: they do not enter the state or the outputs at the end of
 /// initialization (the outputs are evaluated with the steering joint at rest).
-const STEP_ONLY_PARAMETERS: [&str; 2] = ["steering.maxRate", "solver.maxStep"];
+const STEP_ONLY_PARAMETERS: [&str; 5] = [
+    "steering.maxRate",
+    "solver.maxStep",
+    // The seat is read by the vibration meter, which the steps feed; its outputs are 0 at t0.
+    "seat.x",
+    "seat.y",
+    "seat.z",
+];
 
 fn leg_velocity_inputs(leg: usize) -> [String; 2] {
     let index = leg + 1;
@@ -758,11 +767,63 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
     );
 }
 
+/// The seat and the whole-body vibration outputs of issue 13 (docs/chassis-model.md, "Ride
+/// comfort (ISO 2631-1)"), declared after everything else so that the value references above
+/// keep their numbers.
+fn declare_comfort(table: &mut VariableTable<ForestryChassis>) {
+    let seat: [(&str, f64, usize); 3] = [
+        ("x", DEFAULT_SEAT.x, 0),
+        ("y", DEFAULT_SEAT.y, 1),
+        ("z", DEFAULT_SEAT.z, 2),
+    ];
+    for (axis, start, index) in seat {
+        table.real_parameter(
+            &format!("seat.{axis}"),
+            &format!("Seat reference point of the operator relative to the articulation joint J, {axis} in front-frame axes, where the comfort.seat.* outputs are measured (default: above the front frame's barycentre, 0.8 m above J; docs/chassis-model.md)"),
+            Variability::Fixed,
+            metres(start).range(-SEAT_REACH, SEAT_REACH),
+            move |m| m.parameters.seat.get(index).copied().unwrap_or(0.0),
+            move |m, v| {
+                if let Some(c) = m.parameters.seat.get_mut(index) {
+                    *c = v;
+                }
+            },
+        );
+    }
+    // 0 at t0 whatever the knowns: the measures start with the run.
+    let history = || dependencies(depends_on(&[]), depends_on(&[]));
+    type Reading = fn(&MeterValues) -> f64;
+    let acceleration = || real_unset().unit("m/s2", "mm/s2");
+    let rows: [(&str, String, RealAttributes, Reading); 10] = [
+        ("comfort.seat.awx", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's x axis since the start, Wd (ISO 2631-1 §6.1, §6.4)".to_owned(), acceleration(), |v| v.seat[0].rms),
+        ("comfort.seat.awy", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's y axis since the start, Wd (ISO 2631-1)".to_owned(), acceleration(), |v| v.seat[1].rms),
+        ("comfort.seat.awz", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's z axis since the start, Wk (ISO 2631-1)".to_owned(), acceleration(), |v| v.seat[2].rms),
+        ("comfort.seat.av", "Vibration total value at the seat: sqrt((1.4 awx)^2 + (1.4 awy)^2 + awz^2) (ISO 2631-1 §7.2.3)".to_owned(), acceleration(), |v| v.seat_vector_sum),
+        ("comfort.seat.vdvz", "Vibration dose value at the seat along z since the start, (integral of awz^4 dt)^(1/4), in m/s^1.75 (ISO 2631-1 §6.3.2; no unit attribute: FMI 2.0 base units take integer exponents)".to_owned(), real_unset(), |v| v.seat[2].vdv),
+        ("comfort.seat.mtvvz", running("the seat along the front frame's z axis"), acceleration(), |v| v.seat[2].mtvv),
+        ("comfort.frontFrame.awz", "Overall Wk-weighted r.m.s. acceleration of the front frame's barycentre along the front frame's z axis since the start (ISO 2631-1)".to_owned(), acceleration(), |v| v.vertical[0].rms),
+        ("comfort.rearFrame.awz", "Overall Wk-weighted r.m.s. acceleration of the rear frame's barycentre along the rear frame's z axis since the start (ISO 2631-1)".to_owned(), acceleration(), |v| v.vertical[1].rms),
+        ("comfort.frontFrame.mtvvz", running("the front frame's barycentre along its z axis"), acceleration(), |v| v.vertical[0].mtvv),
+        ("comfort.rearFrame.mtvvz", running("the rear frame's barycentre along its z axis"), acceleration(), |v| v.vertical[1].mtvv),
+    ];
+    for (name, description, attributes, read) in rows {
+        table.real_output(name, &description, attributes, history(), move |m| {
+            read(&m.outputs.comfort)
+        });
+    }
+}
+
+/// The description of an MTVV output at `where_`.
+fn running(where_: &str) -> String {
+    format!("Maximum transient vibration value at {where_}: the largest running r.m.s. of the Wk-weighted acceleration so far, exponential form with tau = 1 s (ISO 2631-1 §6.3.1, eq. 3)")
+}
+
 fn table() -> VariableTable<ForestryChassis> {
     let mut table = VariableTable::new();
     declare_parameters(&mut table);
     declare_inputs(&mut table);
     declare_outputs(&mut table);
+    declare_comfort(&mut table);
     table
 }
 
@@ -955,3 +1016,7 @@ impl FmuModel for ForestryChassis {
         }
     }
 }
+
+#[cfg(test)]
+#[path = "forestry_chassis_comfort_tests.rs"]
+mod comfort_tests;

@@ -14,6 +14,7 @@
 //! frame (MODEL.md A7, A20), two wheels on the front frame, six tyres on a flat-ground-plus-one-
 //! obstacle terrain. See docs/chassis-model.md for every modelling choice.
 
+mod comfort;
 mod dynamics;
 mod equilibrium;
 mod kinematics;
@@ -32,7 +33,8 @@ pub use legs::{schedule_velocity, Channel, FIRST_CONTACT_TIME};
 pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
-    ChassisParameters, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
+    ChassisParameters, EndStop, FrameParameters, LegClock, LegMode, ParameterError, DEFAULT_SEAT,
+    SEAT_REACH,
 };
 pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
 pub use step::{

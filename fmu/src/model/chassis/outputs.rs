@@ -7,6 +7,7 @@ use super::dynamics::Evaluation;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::state::{ChassisInputs, ChassisState};
 use super::ChassisError;
+use crate::model::comfort::MeterValues;
 use crate::model::leg::cylinder_forces;
 use crate::model::spatial::{yaw_pitch_roll, Motion, RigidBodyInertia};
 
@@ -68,6 +69,44 @@ pub struct ChassisOutputs {
     /// Distance travelled by J (m) and the leg schedule's clock (s).
     pub distance: f64,
     pub schedule_time: f64,
+    /// Whole-body vibration since the start (ISO 2631-1): the seat's axes, then the front and
+    /// the rear frame's barycentre along their z axes (see [`Chassis::comfort_input`]).
+    pub comfort: MeterValues,
+}
+
+/// The acceleration of the body point `point` (body axes, from the body origin J) in body axes,
+/// gravity not included: v̇ + ω×v + α×r + ω×(ω×r) from the body's spatial velocity (ω, v) and
+/// acceleration (α, v̇) in body coordinates.
+pub(crate) fn point_acceleration(
+    velocity: &Motion,
+    acceleration: &Motion,
+    point: &Vector3<f64>,
+) -> Vector3<f64> {
+    let omega = &velocity.angular;
+    acceleration.linear
+        + omega.cross(&velocity.linear)
+        + acceleration.angular.cross(point)
+        + omega.cross(&omega.cross(point))
+}
+
+/// The spatial accelerations of the rear and the front frame (each in its own coordinates)
+/// from an evaluation's ν̇.
+pub(crate) fn frame_accelerations(evaluation: &Evaluation) -> (Motion, Motion) {
+    let frames = &evaluation.frames;
+    let nu_dot = &evaluation.accelerations;
+    let rear_acceleration = Motion::new(
+        nu_dot.fixed_rows::<3>(0).into_owned(),
+        nu_dot.fixed_rows::<3>(3).into_owned(),
+    );
+    let [_, _, _, _, _, _, pitch_acceleration, roll_acceleration]: [f64; 8] = (*nu_dot).into();
+    let joint_acceleration = Motion::new(
+        frames.pitch_axis * pitch_acceleration + Vector3::x() * roll_acceleration,
+        Vector3::zeros(),
+    );
+    let front_acceleration = rear_acceleration.in_rotated_frame(&frames.joint_rotation)
+        + joint_acceleration
+        + frames.front_bias_acceleration;
+    (rear_acceleration, front_acceleration)
 }
 
 fn frame_outputs(
@@ -80,10 +119,7 @@ fn frame_outputs(
     let c = &inertia.com;
     let centre = position + rotation * c;
     let omega = &velocity.angular;
-    let local = acceleration.linear
-        + omega.cross(&velocity.linear)
-        + acceleration.angular.cross(c)
-        + omega.cross(&omega.cross(c));
+    let local = point_acceleration(velocity, acceleration, c);
     let (yaw, pitch, roll) = yaw_pitch_roll(rotation);
     FrameOutputs {
         x: centre.x,
@@ -133,19 +169,7 @@ impl Chassis {
         let p = &self.parameters;
         let configuration = &state.configuration;
         let frames = &evaluation.frames;
-        let nu_dot = &evaluation.accelerations;
-        let rear_acceleration = Motion::new(
-            nu_dot.fixed_rows::<3>(0).into_owned(),
-            nu_dot.fixed_rows::<3>(3).into_owned(),
-        );
-        let [_, _, _, _, _, _, pitch_acceleration, roll_acceleration]: [f64; 8] = (*nu_dot).into();
-        let joint_acceleration = Motion::new(
-            frames.pitch_axis * pitch_acceleration + Vector3::x() * roll_acceleration,
-            Vector3::zeros(),
-        );
-        let front_acceleration = rear_acceleration.in_rotated_frame(&frames.joint_rotation)
-            + joint_acceleration
-            + frames.front_bias_acceleration;
+        let (rear_acceleration, front_acceleration) = frame_accelerations(evaluation);
         let rear_frame = frame_outputs(
             &configuration.joint_position,
             &frames.rear_rotation,
@@ -218,6 +242,7 @@ impl Chassis {
             wheels,
             distance: configuration.distance,
             schedule_time,
+            comfort: state.comfort.values(),
         }
     }
 

@@ -138,6 +138,10 @@ pub struct ChassisParameters {
     pub steering_max_rate: f64,
     /// `solver.maxStep`: the longest integration sub-step (s).
     pub max_step: f64,
+    /// `seat.x`, `.y`, `.z`: the operator's seat reference point relative to J, front-frame
+    /// axes (m), where the whole-body vibration outputs are measured (docs/chassis-model.md,
+    /// "Ride comfort"); read by the step only.
+    pub seat: Vector3<f64>,
 }
 
 impl Default for ChassisParameters {
@@ -182,9 +186,20 @@ impl Default for ChassisParameters {
             roll_stop: EndStop::default(),
             steering_max_rate: 1.0,
             max_step: super::DEFAULT_MAX_STEP,
+            seat: DEFAULT_SEAT,
         }
     }
 }
+
+/// The default seat reference point (m, front-frame axes from J): above the front frame's
+/// barycentre (x = 0.45 m, on the centre line) and 0.8 m above J, a seat surface about 1.35 m
+/// above level ground. The paper shows no cab; a forwarder's cab sits on its front frame, and
+/// at this height the frames' pitch and roll make the fore-aft and lateral vibration the issue
+/// asks for (docs/chassis-model.md, "Ride comfort").
+pub const DEFAULT_SEAT: Vector3<f64> = Vector3::new(0.45, 0.0, 0.8);
+
+/// The farthest a seat may be from J along any axis (m): a point on the vehicle, not beyond.
+pub const SEAT_REACH: f64 = 10.0;
 
 /// A parameter outside its admissible range.
 #[derive(Debug, Clone, PartialEq)]
@@ -282,6 +297,15 @@ impl ChassisParameters {
             check(cx, frame.centre_of_mass.x, FINITE, any)?;
             check(cy, frame.centre_of_mass.y, FINITE, any)?;
             check(cz, frame.centre_of_mass.z, FINITE, any)?;
+        }
+        for (name, value) in [
+            ("seat.x", self.seat.x),
+            ("seat.y", self.seat.y),
+            ("seat.z", self.seat.z),
+        ] {
+            check(name, value, "finite, |value| <= 10 m", |v| {
+                v.abs() <= SEAT_REACH
+            })?;
         }
         check("frontAxle.x", self.front_axle_x, POSITIVE, positive)?;
         check("frontAxle.z", self.front_axle_z, FINITE, any)?;

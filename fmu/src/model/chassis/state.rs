@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::dynamics::Evaluation;
 use super::model::{Chassis, LEG_COUNT};
+use crate::model::comfort::VibrationMeter;
 
 /// Lengths (m) or rates (m/s) of one leg's two cylinders.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -40,6 +41,9 @@ pub struct ChassisState {
     /// The sub-step the step-size control proposes next (s; 0 before the first step).
     #[serde(default)]
     pub(crate) suggested_step: f64,
+    /// The whole-body vibration meter (ISO 2631-1), fed at every accepted sub-step: filter
+    /// states and running measures. It reads the dynamics and never acts on them.
+    pub(crate) comfort: VibrationMeter,
     /// The derivative at this state, computed at the end of the last step and reused as the next
     /// step's first stage when nothing changed (never serialized; checked before use).
     #[serde(skip)]
@@ -244,6 +248,7 @@ impl ChassisState {
             configuration,
             stops: StopFlags::default(),
             suggested_step: 0.0,
+            comfort: VibrationMeter::new(),
             cache: None,
         }
     }
@@ -251,6 +256,11 @@ impl ChassisState {
     /// Whether every number is finite.
     pub fn is_finite(&self) -> bool {
         self.configuration.is_finite()
+    }
+
+    /// The whole-body vibration meter.
+    pub fn comfort(&self) -> &VibrationMeter {
+        &self.comfort
     }
 }
 

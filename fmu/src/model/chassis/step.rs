@@ -11,6 +11,7 @@ use super::state::{
     ChassisInputs, ChassisState, Configuration, DerivativeCache, Packed, StopFlags, PACKED,
 };
 use super::ChassisError;
+use crate::model::comfort::VibrationMeter;
 use crate::model::terrain::SEGMENTS;
 
 // The method: classical RK4, k₁…k₄ at the nodes (0, ½, ½, 1) with the couplings
@@ -196,6 +197,7 @@ struct StepStart {
     first: Option<Packed>,
     stops: StopFlags,
     suggested_step: f64,
+    comfort: VibrationMeter,
 }
 
 /// Where a step ends, with the derivative there and the next proposed sub-step.
@@ -205,6 +207,7 @@ struct StepEnd {
     stops: StopFlags,
     suggested_step: f64,
     report: StepReport,
+    comfort: VibrationMeter,
 }
 
 /// One sub-step's result: the new configuration, the derivative there and the error estimate
@@ -279,6 +282,7 @@ impl Chassis {
                 .map(|cache| cache.derivative),
             stops: state.stops,
             suggested_step: state.suggested_step,
+            comfort: state.comfort,
         };
         // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
         // poses seed the pose cache. A failed step drops the cache (see above).
@@ -294,6 +298,7 @@ impl Chassis {
                 state.configuration = end.configuration;
                 state.stops = end.stops;
                 state.suggested_step = end.suggested_step;
+                state.comfort = end.comfort;
                 Ok(end.report)
             }
             Err(error) => {
@@ -318,6 +323,10 @@ impl Chassis {
             Some(derivative) => first = derivative,
             None => self.derivative(&current, yaw_rate, inputs, work, &mut first)?,
         }
+        // The vibration meter reads every accepted sub-step's end (`work` is the evaluation
+        // there), linear in between; this step's first piece starts at the start's evaluation.
+        let mut comfort = start.comfort;
+        comfort.restart(current.time, &self.comfort_input(work));
         let mut candidate = Attempt {
             next: current,
             derivative: first,
@@ -445,6 +454,7 @@ impl Chassis {
                     stops = flags;
                     current = candidate.next;
                     first = candidate.derivative;
+                    comfort.accept(current.time, &self.comfort_input(work));
                     h = this * (SAFETY * error.max(1e-12).powf(ERROR_EXPONENT)).min(growth);
                     if last {
                         break;
@@ -482,6 +492,7 @@ impl Chassis {
             stops,
             suggested_step: h,
             report,
+            comfort,
         })
     }
 

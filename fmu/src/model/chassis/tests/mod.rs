@@ -1,5 +1,6 @@
 //! Scenario tests of the whole chassis.
 
+mod comfort;
 mod energy;
 mod equilibrium;
 mod roll;
