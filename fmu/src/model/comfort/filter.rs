@@ -153,11 +153,9 @@ impl FilterState {
     #[inline]
     pub(crate) fn advance(&mut self, constants: &Discretized, start: f64, end: f64) -> f64 {
         let mut output = 0.0;
-        for (x, m) in self
-            .modes
-            .iter_mut()
-            .zip(constants.modes.iter().take(constants.count))
-        {
+        // Every slot, also Wd's unused fourth (all its coefficients are 0, so it stays 0 and adds
+        // 0): a fixed trip count the compiler unrolls, cheaper than skipping it.
+        for (x, m) in self.modes.iter_mut().zip(&constants.modes) {
             let [re, im] = *x;
             let next_re = m.transition.re * re - m.transition.im * im
                 + m.from_start.re * start

@@ -139,30 +139,36 @@ impl VibrationMeter {
             return;
         }
         // The grid instants in (start, time] only: at most LONGEST_PIECE/Δ + 1 of them.
-        self.next_sample = self.next_sample.max(grid_index_after(start_time));
-        let constants = WEIGHTINGS.map(Discretized::at_sample_rate);
+        let first = self.next_sample.max(grid_index_after(start_time));
+        let Some(count) = grid_index_after(time).checked_sub(first) else {
+            return;
+        };
+        // Only for times beyond 2⁵³·Δ (where k·Δ is no longer exact) can rounding exceed this.
+        let count = count.min((LONGEST_PIECE / SAMPLE_INTERVAL) as u64 + 2);
+        let inverse_length = 1.0 / length;
         let decay = running_decay();
-        // A grid instant within 10⁻⁹·Δ after the end belongs to this piece (rounding of k·Δ).
-        let last = time + 1e-9 * SAMPLE_INTERVAL;
-        loop {
-            let instant = self.next_sample as f64 * SAMPLE_INTERVAL;
-            if instant > last {
-                break;
-            }
-            let fraction = ((instant - start_time) / length).clamp(0.0, 1.0);
-            for (((channel, constants), a), b) in
-                self.channels.iter_mut().zip(&constants).zip(start).zip(end)
-            {
+        // Channel by channel, so that each filter's state stays in registers over the piece.
+        for (((channel, weighting), a), b) in
+            self.channels.iter_mut().zip(WEIGHTINGS).zip(start).zip(end)
+        {
+            let constants = Discretized::at_sample_rate(weighting);
+            let (mut filter, mut measures) = (channel.filter, channel.measures);
+            let mut previous = channel.sampled_input;
+            for index in first..first.saturating_add(count) {
+                let instant = index as f64 * SAMPLE_INTERVAL;
+                let fraction = ((instant - start_time) * inverse_length).clamp(0.0, 1.0);
                 let value = a + (b - a) * fraction;
-                let weighted = channel
-                    .filter
-                    .advance(constants, channel.sampled_input, value);
-                channel.sampled_input = value;
-                channel.measures.add(weighted, decay);
+                measures.add(filter.advance(constants, previous, value), decay);
+                previous = value;
             }
-            self.samples += 1;
-            self.next_sample += 1;
+            *channel = Channel {
+                filter,
+                sampled_input: previous,
+                measures,
+            };
         }
+        self.samples = self.samples.saturating_add(count);
+        self.next_sample = first.saturating_add(count);
     }
 
     /// The values over the samples taken so far.
@@ -184,12 +190,18 @@ impl VibrationMeter {
     }
 }
 
-/// The index of the first grid instant after `time` (0 for negative or non-finite times; the
-/// cast saturates).
-fn grid_index_after(time: f64) -> u64 {
+/// The index of the last grid instant at or before `time`, a grid instant within 10⁻⁹·Δ after
+/// `time` counting as at it (the rounding of k·Δ); 0 for negative or non-finite times (the cast
+/// saturates).
+fn last_grid_index(time: f64) -> u64 {
     if time.is_finite() && time >= 0.0 {
-        (time / SAMPLE_INTERVAL + 1e-9).floor() as u64 + 1
+        (time / SAMPLE_INTERVAL + 1e-9).floor() as u64
     } else {
         0
     }
+}
+
+/// The index of the first grid instant after `time`.
+fn grid_index_after(time: f64) -> u64 {
+    last_grid_index(time).saturating_add(1)
 }
