@@ -9,6 +9,8 @@
 
 use std::sync::OnceLock;
 
+mod ports;
+
 use modeldescription::{Causality, Dependencies, ModelInfo, RealAttributes, Variability};
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +39,9 @@ pub struct ForestryChassis {
     outputs: ChassisOutputs,
     /// Nonzero leg inputs while `legs.mode` ignores them are reported once.
     ignored_leg_inputs_reported: bool,
+    /// Nonzero drive torques while `drive.mode` ignores them are reported once.
+    #[serde(default)]
+    ignored_drive_torques_reported: bool,
     /// The step-size control's tolerance: [`DEFAULT_TOLERANCE`], or the tighter one an importer
     /// passed to fmi2SetupExperiment (see [`step_tolerance_for`]); given to the chassis by
     /// `initialize`.
@@ -242,14 +247,21 @@ fn declare_parameters(table: &mut VariableTable<ForestryChassis>) {
     );
     table.enumeration_parameter(
         "drive.mode",
-        "0 ideal speed control of all six wheels (MODEL.md A13), 1 free rolling with rolling resistance only",
+        "0 ideal speed control of all six wheels (MODEL.md A13), 1 free rolling with rolling resistance only, 2 wheel torques: each wheel spins (wheel.spinInertia) under its wheel[i].driveTorque input",
         "DriveMode",
         0,
         |m| match m.parameters.drive {
             Drive::SpeedControlled => 0,
             Drive::FreeRolling => 1,
+            Drive::Torque => 2,
         },
-        |m, v| m.parameters.drive = if v == 1 { Drive::FreeRolling } else { Drive::SpeedControlled },
+        |m, v| {
+            m.parameters.drive = match v {
+                1 => Drive::FreeRolling,
+                2 => Drive::Torque,
+                _ => Drive::SpeedControlled,
+            }
+        },
     );
 
     let o = &d.obstacle;
@@ -523,17 +535,27 @@ struct ChassisDependencies {
     step_only_and_inputs: Vec<String>,
     drive_speed: Vec<String>,
     all_leg_velocities: Vec<String>,
+    /// The crane wrench and the drive torques: every tyre and port force reaches the
+    /// accelerations.
+    port_inputs: Vec<String>,
 }
 
 impl ChassisDependencies {
     fn of(table: &VariableTable<ForestryChassis>) -> Self {
-        let step_only: Vec<String> = STEP_ONLY_PARAMETERS.map(str::to_owned).to_vec();
+        let step_only: Vec<String> = STEP_ONLY_PARAMETERS
+            .iter()
+            .chain(&ports::STEP_ONLY_PORT_PARAMETERS)
+            .map(|name| (*name).to_owned())
+            .collect();
+        // The port inputs are declared after the outputs (value references), so by name here.
         let inputs = table.names_where(|decl| decl.causality == Causality::Input);
+        let port_inputs = ports::port_inputs();
         Self {
-            step_only_and_inputs: [step_only.as_slice(), inputs.as_slice()].concat(),
+            step_only_and_inputs: [step_only.as_slice(), inputs.as_slice(), &port_inputs].concat(),
             step_only,
             drive_speed: vec!["drive.speed".to_owned()],
             all_leg_velocities: (0..LEG_COUNT).flat_map(leg_velocity_inputs).collect(),
+            port_inputs,
         }
     }
 
@@ -550,7 +572,11 @@ impl ChassisDependencies {
     /// Reads the accelerations: every tyre force.
     fn accelerations(&self) -> OutputDependencies {
         dependencies(
-            depends_on_groups(&[&self.drive_speed, &self.all_leg_velocities]),
+            depends_on_groups(&[
+                &self.drive_speed,
+                &self.all_leg_velocities,
+                &self.port_inputs,
+            ]),
             self.equilibrium(),
         )
     }
@@ -585,7 +611,7 @@ impl ChassisDependencies {
     }
 }
 
-fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
+fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDependencies {
     let depends = ChassisDependencies::of(table);
     type FrameField = (
         &'static str,
@@ -756,13 +782,15 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
         depends.pose(),
         |m| m.outputs.front_frame.vz,
     );
+    depends
 }
 
 fn table() -> VariableTable<ForestryChassis> {
     let mut table = VariableTable::new();
     declare_parameters(&mut table);
     declare_inputs(&mut table);
-    declare_outputs(&mut table);
+    let depends = declare_outputs(&mut table);
+    ports::declare_ports(&mut table, &depends);
     table
 }
 
@@ -828,6 +856,7 @@ impl FmuModel for ForestryChassis {
                 enumeration("DriveMode", "Wheel drive", &[
                     ("speedControlled", "Ideal speed control of all six wheels"),
                     ("freeRolling", "No drive torque; rolling resistance only"),
+                    ("torque", "Each wheel spins under its wheel[i].driveTorque input"),
                 ]),
                 enumeration("ObstacleShape", "Obstacle cross-section", &[
                     ("trapezoid", "Ramps and a plateau"),
@@ -867,6 +896,7 @@ impl FmuModel for ForestryChassis {
             state: None,
             outputs: ChassisOutputs::default(),
             ignored_leg_inputs_reported: false,
+            ignored_drive_torques_reported: false,
             step_tolerance: DEFAULT_TOLERANCE,
         }
     }
@@ -927,6 +957,19 @@ impl FmuModel for ForestryChassis {
             // The chosen mode ignores them by design: a notice (fmi2OK), once per run.
             diagnostics.notice(
                 "nonzero leg[i].*Cylinder.velocity inputs are ignored: legs.mode is not 1 (external)",
+            );
+        }
+        if !self.ignored_drive_torques_reported
+            && self.parameters.drive != Drive::Torque
+            && self
+                .inputs
+                .drive_torques
+                .iter()
+                .any(|&torque| torque != 0.0)
+        {
+            self.ignored_drive_torques_reported = true;
+            diagnostics.notice(
+                "nonzero wheel[i].driveTorque inputs are ignored: drive.mode is not 2 (torque)",
             );
         }
         let (Some(chassis), Some(state)) = (&self.chassis, &mut self.state) else {

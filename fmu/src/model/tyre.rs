@@ -14,6 +14,10 @@ pub enum Drive {
     SpeedControlled,
     /// No drive torque; the only longitudinal force is rolling resistance −f_rr·F_n·sign(v_t).
     FreeRolling,
+    /// Every wheel spins freely on its carrier, driven by an input torque (`drive.mode` =
+    /// torque): the Fiala slip comes from the wheel's own circumferential speed ω·r, passed as
+    /// the drive speed, exactly as under speed control; the chassis integrates ω.
+    Torque,
 }
 
 /// Per-tyre data (SI; defaults of MODEL.md Table 3 and §9).
@@ -83,7 +87,7 @@ pub fn fiala_longitudinal(slip: f64, normal_force: f64, slip_stiffness: f64, fri
 }
 
 /// A sign function that is linear within ±`floor` (avoids chattering at rest).
-fn soft_sign(value: f64, floor: f64) -> f64 {
+pub(crate) fn soft_sign(value: f64, floor: f64) -> f64 {
     (value / floor).clamp(-1.0, 1.0)
 }
 
@@ -128,7 +132,8 @@ pub fn contact_force(
     // Both slips divide by the same speed.
     let per_speed = 1.0 / forward_speed.abs().max(floor);
     let (longitudinal, rolling_moment) = match drive {
-        Drive::SpeedControlled => {
+        // With the torque drive, `drive_speed` is the wheel's own circumferential speed.
+        Drive::SpeedControlled | Drive::Torque => {
             let slip = (drive_speed - forward_speed) * per_speed;
             let force = fiala_longitudinal(slip, normal_force, tyre.slip_stiffness, tyre.friction);
             let arm = tyre.rolling_resistance * soft_sign(drive_speed, floor);

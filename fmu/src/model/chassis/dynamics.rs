@@ -43,6 +43,13 @@ pub(crate) struct Evaluation {
     pub ground_forces: [Vector3<f64>; WHEEL_COUNT],
     /// Torque each wheel's drive applies (N·m).
     pub drive_torques: [f64; WHEEL_COUNT],
+    /// Moment of each wheel's ground forces about its centre (world, N·m): its axial part
+    /// drives the wheel's spin in `drive.mode` = torque.
+    pub tyre_moments: [Vector3<f64>; WHEEL_COUNT],
+    /// Σ k·δ·δ̇ over every contact (W): the rate of the tyre springs' energy (power balance).
+    pub spring_power: f64,
+    /// ω̇ of each wheel's spin (rad/s², `drive.mode` = torque; 0 otherwise).
+    pub spin_accelerations: [f64; WHEEL_COUNT],
     /// Q − C: the generalized forces (external, joint stops, minus velocity terms).
     pub generalized_forces: Velocities,
     /// ν̇.
@@ -64,6 +71,9 @@ impl Evaluation {
             normal_forces: [0.0; WHEEL_COUNT],
             ground_forces: [Vector3::zeros(); WHEEL_COUNT],
             drive_torques: [0.0; WHEEL_COUNT],
+            tyre_moments: [Vector3::zeros(); WHEEL_COUNT],
+            spring_power: 0.0,
+            spin_accelerations: [0.0; WHEEL_COUNT],
             generalized_forces: Velocities::zeros(),
             accelerations: Velocities::zeros(),
             speed: 0.0,
@@ -115,15 +125,22 @@ impl Chassis {
         // body coordinates once.
         let mut world_wrenches = [Force::default(); 2];
         let mut spring_energy = 0.0;
+        let mut spring_power = 0.0;
         let radius = p.tyre.radius;
         let mut too_deep = false;
-        for ((wheel, gaps), ((normal_sum, ground_sum), torque_sum)) in
-            work.wheels.iter().zip(work.gaps.iter_mut()).zip(
-                work.normal_forces
-                    .iter_mut()
-                    .zip(work.ground_forces.iter_mut())
-                    .zip(work.drive_torques.iter_mut()),
-            )
+        // Each wheel's circumferential speed: the drive speed, or its own spin (torque drive).
+        let drive_speeds = self.drive_speeds(state, inputs);
+        for (((wheel, gaps), ((normal_sum, ground_sum), torque_sum)), (moment_sum, drive_speed)) in
+            work.wheels
+                .iter()
+                .zip(work.gaps.iter_mut())
+                .zip(
+                    work.normal_forces
+                        .iter_mut()
+                        .zip(work.ground_forces.iter_mut())
+                        .zip(work.drive_torques.iter_mut()),
+                )
+                .zip(work.tyre_moments.iter_mut().zip(drive_speeds))
         {
             let surface = self.terrain.height(wheel.centre.x, wheel.centre.y);
             let clearance = wheel.centre.z - surface;
@@ -141,6 +158,7 @@ impl Chassis {
             *normal_sum = 0.0;
             *ground_sum = Vector3::zeros();
             *torque_sum = 0.0;
+            *moment_sum = Vector3::zeros();
             self.terrain.for_each_contact_with_gaps(
                 &wheel.centre,
                 &wheel.heading,
@@ -150,16 +168,15 @@ impl Chassis {
                     too_deep |= contact.depth >= radius;
                     spring_energy +=
                         0.5 * p.tyre.vertical_stiffness * contact.depth * contact.depth;
-                    let tyre = contact_force(
-                        &p.tyre,
-                        p.drive,
-                        contact,
-                        &wheel.velocity,
-                        inputs.drive_speed,
-                    );
+                    spring_power -= p.tyre.vertical_stiffness
+                        * contact.depth
+                        * wheel.velocity.dot(&contact.normal);
+                    let tyre =
+                        contact_force(&p.tyre, p.drive, contact, &wheel.velocity, drive_speed);
                     *normal_sum += tyre.normal_force;
                     *ground_sum += tyre.force;
                     *torque_sum += tyre.drive_torque;
+                    *moment_sum += (contact.point - wheel.centre).cross(&tyre.force);
                     wrench.moment += (contact.point - state.joint_position).cross(&tyre.force);
                     wrench.force += tyre.force;
                 },
@@ -171,14 +188,23 @@ impl Chassis {
                 ));
             }
         }
+        // The torque drive: the wheels' spin accelerations and their reactions on the carriers.
+        if let Some((spins, torques)) = self.wheel_drives(state, inputs, work, &mut world_wrenches)
+        {
+            work.spin_accelerations = spins;
+            work.drive_torques = torques;
+        }
         let [front_tyres, rear_tyres] = world_wrenches;
-        let rear_wrench = Force::at_point(
+        let mut rear_wrench = Force::at_point(
             &self.rear_inertia.com,
             &(rear_world_to_body * gravity * self.rear_inertia.mass),
         ) + Force::new(
             rear_world_to_body * rear_tyres.moment,
             rear_world_to_body * rear_tyres.force,
         );
+        if let Some(crane) = self.crane_wrench(frames, inputs) {
+            rear_wrench += crane;
+        }
         let front_wrench = Force::at_point(
             &self.front_inertia.com,
             &(front_world_to_body * gravity * self.front_inertia.mass),
@@ -226,6 +252,7 @@ impl Chassis {
             ));
         }
         work.spring_energy = spring_energy;
+        work.spring_power = spring_power;
         work.generalized_forces = generalized;
         work.accelerations = accelerations;
         work.speed = speed;
@@ -259,6 +286,7 @@ impl Chassis {
             evaluation.accelerations.into(),
             &rates,
             evaluation.speed,
+            &evaluation.spin_accelerations,
         )
     }
 }

@@ -42,6 +42,7 @@ impl Chassis {
                 drop: p.neutral_drop_length,
             }; LEG_COUNT],
             distance: 0.0,
+            wheel_spins: self.initial_wheel_spins(inputs),
         })
     }
 

@@ -214,6 +214,7 @@ mod tests {
             joint_roll_rate: -0.6,
             cylinders: Default::default(),
             distance: 0.0,
+            wheel_spins: Default::default(),
         };
         let yaw_rate = 0.35;
         let advance = |h: f64| {

@@ -206,6 +206,7 @@ impl Chassis {
             joint_roll_rate: 0.0,
             cylinders: *lengths,
             distance,
+            wheel_spins: Default::default(),
         };
         let mut legs = [self.neutral_leg_motion(); LEG_COUNT];
         let mut valid = false;

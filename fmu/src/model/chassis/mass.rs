@@ -243,6 +243,7 @@ mod tests {
             joint_roll_rate: -0.6,
             cylinders: Default::default(),
             distance: 0.0,
+            wheel_spins: Default::default(),
         };
         let frames = frames(&configuration, 0.2);
         let forces = Velocities::from([120.0, -340.0, 55.0, 900.0, -2100.0, 10900.0, 75.0, -30.0]);

@@ -22,6 +22,7 @@ mod mass;
 mod model;
 mod outputs;
 mod parameters;
+mod ports;
 mod state;
 mod step;
 
@@ -32,8 +33,10 @@ pub use legs::{schedule_velocity, Channel, FIRST_CONTACT_TIME};
 pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
-    ChassisParameters, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
+    ChassisParameters, CraneMount, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
+    DEFAULT_WHEEL_SPIN_INERTIA,
 };
+pub use ports::PowerFlows;
 pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
 pub use step::{
     integrator_description, max_attempts, substep_count, StepReport, DEFAULT_TOLERANCE,

@@ -81,6 +81,27 @@ fn inertia(frame: &FrameParameters) -> RigidBodyInertia {
     }
 }
 
+/// `frame` with a point mass `mass` at `point` (frame coordinates) added: the combined mass,
+/// centre and rotational inertia about the new centre (parallel-axis theorem). A zero mass
+/// returns `frame` unchanged, bit for bit.
+fn with_point_mass(frame: RigidBodyInertia, mass: f64, point: &Vector3<f64>) -> RigidBodyInertia {
+    if mass <= 0.0 {
+        return frame;
+    }
+    let total = frame.mass + mass;
+    let com = (frame.com * frame.mass + point * mass) / total;
+    let shift = |offset: Vector3<f64>| {
+        Matrix3::from_diagonal_element(offset.norm_squared()) - offset * offset.transpose()
+    };
+    RigidBodyInertia {
+        mass: total,
+        com,
+        inertia_at_com: frame.inertia_at_com
+            + shift(frame.com - com) * frame.mass
+            + shift(point - com) * mass,
+    }
+}
+
 impl Chassis {
     /// Validates the parameters and derives the constants.
     pub fn new(parameters: &ChassisParameters) -> Result<Self, ParameterError> {
@@ -113,7 +134,12 @@ impl Chassis {
         for (slot, leg) in design_wheel_x.iter_mut().skip(2).zip(&legs) {
             *slot = initial_joint_x + leg.to_frame(&neutral.wheel).x;
         }
-        let rear_inertia = inertia(&p.rear_frame);
+        // The crane's payload is part of the rear frame (its weight and inertia).
+        let rear_inertia = with_point_mass(
+            inertia(&p.rear_frame),
+            p.crane.payload_mass,
+            &p.crane.position,
+        );
         let front_inertia = inertia(&p.front_frame);
         Ok(Self {
             parameters: *parameters,

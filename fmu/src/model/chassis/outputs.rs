@@ -46,8 +46,12 @@ pub struct WheelOutputs {
     pub contact: bool,
     /// World position of the wheel centre (m).
     pub centre: Vector3<f64>,
-    /// Torque the ideal speed-controlled drive applies to the wheel (N·m).
+    /// Torque the drive applies to the wheel (N·m): what the ideal speed control needs, or
+    /// the `wheel[i].driveTorque` input with the torque drive.
     pub drive_torque: f64,
+    /// The wheel's spin relative to its carrier (rad/s; `drive.mode` = torque, else 0).
+    #[serde(default)]
+    pub angular_velocity: f64,
 }
 
 /// Every output of issue 3.
@@ -68,6 +72,11 @@ pub struct ChassisOutputs {
     /// Distance travelled by J (m) and the leg schedule's clock (s).
     pub distance: f64,
     pub schedule_time: f64,
+    /// World position (m) and velocity (m/s) of the crane mount.
+    #[serde(default)]
+    pub crane_mount_position: Vector3<f64>,
+    #[serde(default)]
+    pub crane_mount_velocity: Vector3<f64>,
 }
 
 fn frame_outputs(
@@ -113,7 +122,7 @@ impl Chassis {
 
     /// Runs `use_it` on the evaluation at `state` with the steering joint at rest: the cached
     /// one when it matches, else a new one.
-    fn with_evaluation<T>(
+    pub(super) fn with_evaluation<T>(
         &self,
         state: &ChassisState,
         inputs: &ChassisInputs,
@@ -193,6 +202,7 @@ impl Chassis {
                 drop_force,
             }
         });
+        let spins = self.relative_wheel_spins(configuration, frames, &evaluation.wheels);
         let wheels = std::array::from_fn(|wheel| {
             let normal_force = evaluation.normal_forces.get(wheel).copied().unwrap_or(0.0);
             WheelOutputs {
@@ -203,8 +213,11 @@ impl Chassis {
                     .get(wheel)
                     .map_or_else(Vector3::zeros, |w| w.centre),
                 drive_torque: evaluation.drive_torques.get(wheel).copied().unwrap_or(0.0),
+                angular_velocity: spins.get(wheel).copied().unwrap_or(0.0),
             }
         });
+        let (crane_mount_position, crane_mount_velocity) =
+            self.crane_mount_motion(configuration, frames);
         let (schedule_time, _) =
             self.schedule_clock(configuration.time, configuration.distance, evaluation.speed);
         ChassisOutputs {
@@ -218,11 +231,14 @@ impl Chassis {
             wheels,
             distance: configuration.distance,
             schedule_time,
+            crane_mount_position,
+            crane_mount_velocity,
         }
     }
 
-    /// Total mechanical energy (J): kinetic energy of both frames, gravity (z = 0 reference) and
-    /// the tyre springs ½·k·δ² of every contact. Leg motion is prescribed and massless, so it does
+    /// Total mechanical energy (J): kinetic energy of both frames (and of the wheel spins with
+    /// the torque drive), gravity (z = 0 reference), the tyre springs ½·k·δ² of every contact
+    /// and the springs of engaged joint stops. Leg motion is prescribed and massless, so it does
     /// no work only when the legs are locked.
     pub fn mechanical_energy(
         &self,
@@ -241,7 +257,10 @@ impl Chassis {
                 * (self.rear_inertia.mass * height(&frames.rear_rotation, &self.rear_inertia)
                     + self.front_inertia.mass
                         * height(&frames.front_rotation, &self.front_inertia));
-            kinetic + potential + evaluation.spring_energy
+            kinetic
+                + potential
+                + evaluation.spring_energy
+                + self.port_and_stop_energy(&state.configuration)
         })
     }
 }

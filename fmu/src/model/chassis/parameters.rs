@@ -82,6 +82,34 @@ pub struct FrameParameters {
     pub yaw_inertia: f64,
 }
 
+/// The crane mount on the rear frame (`crane.*`): where an external wrench (a crane model's
+/// slewing base, or the `crane.force` / `crane.torque` inputs) acts, and an optional payload
+/// carried there as a point mass.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CraneMount {
+    /// `crane.mount.x/y/z`: the mount point relative to J, rear-frame axes (m).
+    pub position: Vector3<f64>,
+    /// `crane.payload.mass` (kg): a point mass at the mount, part of the rear frame's mass
+    /// properties (its weight and its inertia); 0 leaves them as given.
+    pub payload_mass: f64,
+}
+
+impl Default for CraneMount {
+    fn default() -> Self {
+        Self {
+            // Above the rear frame's centre of mass (rearFrame.cg.x), 0.3 m above J: where a
+            // forwarder's crane pillar stands on the rear frame, and neutral for the default
+            // (zero) wrench and payload.
+            position: Vector3::new(-1.45, 0.0, 0.30),
+            payload_mass: 0.0,
+        }
+    }
+}
+
+/// Spin inertia of each wheel about its axle for `drive.mode` = torque (kg·m²): tyre and rim of
+/// a 357 mm wheel of about 25 kg, ½·m·r² ≈ 0.40 kg·m² (the paper gives no value).
+pub const DEFAULT_WHEEL_SPIN_INERTIA: f64 = 0.4;
+
 /// All parameters of the chassis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ChassisParameters {
@@ -138,6 +166,17 @@ pub struct ChassisParameters {
     pub steering_max_rate: f64,
     /// `solver.maxStep`: the longest integration sub-step (s).
     pub max_step: f64,
+    /// `crane.*`: the crane mount and its payload.
+    #[serde(default)]
+    pub crane: CraneMount,
+    /// `wheel.spinInertia`: each wheel's spin inertia about its axle (kg·m²), used by
+    /// `drive.mode` = torque only.
+    #[serde(default = "default_wheel_spin_inertia")]
+    pub wheel_spin_inertia: f64,
+}
+
+fn default_wheel_spin_inertia() -> f64 {
+    DEFAULT_WHEEL_SPIN_INERTIA
 }
 
 impl Default for ChassisParameters {
@@ -182,6 +221,8 @@ impl Default for ChassisParameters {
             roll_stop: EndStop::default(),
             steering_max_rate: 1.0,
             max_step: super::DEFAULT_MAX_STEP,
+            crane: CraneMount::default(),
+            wheel_spin_inertia: DEFAULT_WHEEL_SPIN_INERTIA,
         }
     }
 }
@@ -342,7 +383,27 @@ impl ChassisParameters {
         )?;
         check("solver.maxStep", self.max_step, "in (0, 0.1] s", |v| {
             v > 0.0 && v <= 0.1
-        })
+        })?;
+        self.validate_ports()
+    }
+
+    fn validate_ports(&self) -> Result<(), ParameterError> {
+        let mount = &self.crane.position;
+        check("crane.mount.x", mount.x, FINITE, |_| true)?;
+        check("crane.mount.y", mount.y, FINITE, |_| true)?;
+        check("crane.mount.z", mount.z, FINITE, |_| true)?;
+        check(
+            "crane.payload.mass",
+            self.crane.payload_mass,
+            NON_NEGATIVE,
+            |v| v >= 0.0,
+        )?;
+        check(
+            "wheel.spinInertia",
+            self.wheel_spin_inertia,
+            POSITIVE,
+            |v| v > 0.0,
+        )
     }
 
     fn validate_tyre(&self) -> Result<(), ParameterError> {

@@ -4,7 +4,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::dynamics::Evaluation;
-use super::model::{Chassis, LEG_COUNT};
+use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 
 /// Lengths (m) or rates (m/s) of one leg's two cylinders.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -110,6 +110,11 @@ pub struct Configuration {
     pub cylinders: [Cylinders; LEG_COUNT],
     /// Distance s travelled by J along the rear frame's heading since t = 0 (m).
     pub distance: f64,
+    /// Spin rate of each wheel about its axle (the carrier's y axis), absolute (rad/s, + rolls
+    /// forward): the degrees of freedom of `drive.mode` = torque, constant (and unused) in the
+    /// other drive modes.
+    #[serde(default)]
+    pub wheel_spins: [f64; WHEEL_COUNT],
 }
 
 impl Configuration {
@@ -133,12 +138,13 @@ impl Configuration {
             ],
             &self.cylinders,
             self.distance,
+            &self.wheel_spins,
         )
     }
 
     /// The configuration with the integrated part `y` (the quaternion is normalized).
     pub(crate) fn from_packed(y: &Packed, time: f64, joint_yaw: f64) -> Self {
-        let [px, py, pz, qw, qi, qj, qk, pitch, roll, wx, wy, wz, vx, vy, vz, pitch_rate, roll_rate, l1, d1, l2, d2, l3, d3, l4, d4, distance] =
+        let [px, py, pz, qw, qi, qj, qk, pitch, roll, wx, wy, wz, vx, vy, vz, pitch_rate, roll_rate, l1, d1, l2, d2, l3, d3, l4, d4, distance, s1, s2, s3, s4, s5, s6] =
             *y;
         let cylinder = |lift, drop| Cylinders { lift, drop };
         Self {
@@ -159,6 +165,7 @@ impl Configuration {
                 cylinder(l4, d4),
             ],
             distance,
+            wheel_spins: [s1, s2, s3, s4, s5, s6],
         }
     }
 
@@ -179,6 +186,16 @@ pub struct ChassisInputs {
     pub steering_angle: f64,
     /// Cylinder velocities per leg (m/s), used in `LegMode::External`.
     pub cylinder_velocities: [Cylinders; LEG_COUNT],
+    /// Force on the rear frame at the crane mount (world axes, N).
+    #[serde(default)]
+    pub crane_force: Vector3<f64>,
+    /// Torque on the rear frame from the crane (world axes, N·m).
+    #[serde(default)]
+    pub crane_torque: Vector3<f64>,
+    /// Drive torque on each wheel about its axle (N·m, + drives forward), reacting on its
+    /// carrier frame; used in `drive.mode` = torque.
+    #[serde(default)]
+    pub drive_torques: [f64; WHEEL_COUNT],
 }
 
 impl ChassisInputs {
@@ -191,8 +208,12 @@ impl ChassisInputs {
     }
 }
 
-/// Length of the integrated vector: r_J 3, quaternion 4, pitch, roll, ν 8, cylinders 8, s.
-pub(crate) const PACKED: usize = 26;
+/// Length of the integrated vector: r_J 3, quaternion 4, pitch, roll, ν 8, cylinders 8, s, then
+/// the six wheel spins of `drive.mode` = torque.
+pub(crate) const PACKED: usize = BASE_PACKED + WHEEL_COUNT;
+/// The components integrated in every mode; the wheel spins follow them (the error norm counts
+/// them only in `drive.mode` = torque, where they move).
+pub(crate) const BASE_PACKED: usize = 26;
 pub(crate) type Packed = [f64; PACKED];
 
 /// Lays out the integrated quantities (or their rates) in the packed order.
@@ -203,10 +224,12 @@ pub(crate) fn assemble(
     velocities: [f64; 8],
     cylinders: &[Cylinders; LEG_COUNT],
     distance: f64,
+    spins: &[f64; WHEEL_COUNT],
 ) -> Packed {
     let [pitch, roll] = joint_angles;
     let [w0, w1, w2, v0, v1, v2, pitch_rate, roll_rate] = velocities;
     let [c1, c2, c3, c4] = cylinders;
+    let [s1, s2, s3, s4, s5, s6] = *spins;
     [
         position.x,
         position.y,
@@ -234,6 +257,12 @@ pub(crate) fn assemble(
         c4.lift,
         c4.drop,
         distance,
+        s1,
+        s2,
+        s3,
+        s4,
+        s5,
+        s6,
     ]
 }
 
@@ -291,6 +320,7 @@ mod tests {
                 },
             ],
             distance: 4.2,
+            wheel_spins: [2.1, 2.2, 2.3, 2.4, 2.5, 2.6],
         };
         let packed = state.pack();
         let back = Configuration::from_packed(&packed, state.time, state.joint_yaw);
@@ -307,6 +337,7 @@ mod tests {
         assert_eq!(back.joint_roll_rate, state.joint_roll_rate);
         assert_eq!(back.cylinders, state.cylinders);
         assert_eq!(back.distance, state.distance);
+        assert_eq!(back.wheel_spins, state.wheel_spins);
         // And the whole packed vector, component by component.
         let repacked = back.pack();
         for (index, (a, b)) in packed.iter().zip(repacked.iter()).enumerate() {

@@ -8,7 +8,8 @@ use super::legs::first_schedule_boundary;
 use super::model::{Chassis, WHEEL_COUNT};
 use super::parameters::LegMode;
 use super::state::{
-    ChassisInputs, ChassisState, Configuration, DerivativeCache, Packed, StopFlags, PACKED,
+    ChassisInputs, ChassisState, Configuration, DerivativeCache, Packed, StopFlags, BASE_PACKED,
+    PACKED,
 };
 use super::ChassisError;
 use crate::model::terrain::SEGMENTS;
@@ -46,7 +47,8 @@ const MAX_SHRINK: f64 = 0.1;
 pub fn integrator_description() -> String {
     format!(
         "classical RK4 with an embedded third-order error estimate; a sub-step is accepted when \
-         the root mean square of its estimated error over the {PACKED} integrated components, each \
+         the root mean square of its estimated error over the {BASE_PACKED} integrated components \
+         (and the {WHEEL_COUNT} wheel spins with the torque drive), each \
          relative to 1 + |y|, is within the local tolerance ({DEFAULT_TOLERANCE:e} by default; an \
          importer may ask for a tighter one, down to {TOLERANCE_FLOOR:e}), otherwise it is retried \
          shorter; sub-steps run from 1/{MIN_FRACTION} of the maximum sub-step up to the \
@@ -261,7 +263,10 @@ impl Chassis {
             && inputs
                 .cylinder_velocities
                 .iter()
-                .all(|c| c.lift.is_finite() && c.drop.is_finite()))
+                .all(|c| c.lift.is_finite() && c.drop.is_finite())
+            && inputs.crane_force.iter().all(|v| v.is_finite())
+            && inputs.crane_torque.iter().all(|v| v.is_finite())
+            && inputs.drive_torques.iter().all(|v| v.is_finite()))
         {
             return Err(ChassisError::invalid(
                 state.configuration.time,
@@ -539,7 +544,7 @@ impl Chassis {
             let scaled = estimate / (tolerance * (1.0 + a.abs().max(b.abs())));
             squares += scaled * scaled;
         }
-        out.error = (squares / PACKED as f64).sqrt();
+        out.error = (squares / self.integrated_components() as f64).sqrt();
         Ok(())
     }
 
@@ -575,6 +580,15 @@ impl Chassis {
     /// ([`max_attempts`]).
     pub fn attempt_bound(&self, dt: f64) -> u64 {
         max_attempts(dt, self.parameters.max_step.min(dt) / MIN_FRACTION)
+    }
+
+    /// The components the error norm averages over: the 26 of every mode, and the six wheel
+    /// spins with the torque drive (constant otherwise, where they would only dilute it).
+    fn integrated_components(&self) -> usize {
+        match self.parameters.drive {
+            crate::model::tyre::Drive::Torque => PACKED,
+            _ => BASE_PACKED,
+        }
     }
 
     /// Number of sub-steps `advance` uses for `interval`.

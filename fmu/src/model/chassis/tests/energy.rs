@@ -1,6 +1,7 @@
 //! Energy conservation of the undamped, frictionless model.
 
 use super::*;
+use crate::model::chassis::PowerFlows;
 use crate::model::tyre::Drive;
 
 #[test]
@@ -79,5 +80,109 @@ fn damping_dissipates() {
     assert!(
         later < initial - 0.9 * (initial - rest),
         "{rest} {initial} {later}"
+    );
+}
+
+/// The inputs of the power-consistency run at time `t`: every port driven, each by its own
+/// pattern (piecewise constant over a communication step, as a master holds them).
+fn driven_ports(t: f64) -> ChassisInputs {
+    use std::f64::consts::TAU;
+    let wave = |period: f64, phase: f64| (TAU * t / period + phase).sin();
+    ChassisInputs {
+        drive_speed: 0.42,
+        crane_force: nalgebra::Vector3::new(
+            300.0 * wave(1.7, 0.0),
+            400.0 * wave(2.3, 1.0),
+            -500.0 + 800.0 * wave(1.1, 0.5),
+        ),
+        crane_torque: nalgebra::Vector3::new(
+            600.0 * wave(0.9, 0.0),
+            200.0 * wave(1.3, 2.0),
+            80.0 * wave(2.0, 0.3),
+        ),
+        drive_torques: std::array::from_fn(|wheel| {
+            8.0 + 30.0 * wave(3.0 + 0.4 * wheel as f64, 0.7 * wheel as f64)
+        }),
+        ..ChassisInputs::default()
+    }
+}
+
+/// Power consistency (issue 14): over a run with every port driven (crane force and torque at
+/// the mount with a 300 kg payload, six wheel torques), the work of the port inputs equals the
+/// change of the mechanical energy plus what the tyres and the joint stops dissipate.
+#[test]
+fn port_work_balances_energy_and_dissipation() {
+    let mut parameters = ChassisParameters {
+        obstacle: flat(),
+        leg_mode: LegMode::Locked,
+        drive: Drive::Torque,
+        ..ChassisParameters::default()
+    };
+    parameters.crane.payload_mass = 300.0;
+    parameters.crane.position = nalgebra::Vector3::new(-2.2, 0.2, 0.4);
+    // A roll stop that the crane torque engages, so that its spring and damper take part.
+    parameters.roll_stop.enabled = true;
+    parameters.roll_stop.limit = 0.01_f64.to_radians();
+    let chassis = build(&parameters);
+    let mut state = settle(&chassis, &driven_ports(0.0));
+    let energy = |s: &ChassisState, inputs: &ChassisInputs| {
+        chassis
+            .mechanical_energy(s, inputs)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let flows = |s: &ChassisState, inputs: &ChassisInputs| {
+        chassis
+            .power_flows(s, inputs)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let step: f64 = 0.0075;
+    let initial = energy(&state, &driven_ports(0.0));
+    let (mut work, mut gross_work, mut tyres, mut stops) = (0.0, 0.0, 0.0, 0.0);
+    let mut stop_engaged = false;
+    let steps = (6.0 / step).round() as usize;
+    for index in 0..steps {
+        let inputs = driven_ports(index as f64 * step);
+        // Simpson's rule over each communication step (the inputs are held, the power is
+        // smooth within it: every wheel stays on the flat ground).
+        let mut samples = [PowerFlows::default(); 3];
+        if let Some(first) = samples.first_mut() {
+            *first = flows(&state, &inputs);
+        }
+        for sample in samples.iter_mut().skip(1) {
+            chassis
+                .advance(&mut state, &inputs, 0.5 * step)
+                .unwrap_or_else(|e| panic!("{e}"));
+            *sample = flows(&state, &inputs);
+        }
+        let simpson = |get: fn(&PowerFlows) -> f64| {
+            let [a, b, c] = samples.map(|s| get(&s));
+            step / 6.0 * (a + 4.0 * b + c)
+        };
+        work += simpson(|f| f.crane + f.drives + f.legs);
+        gross_work += simpson(|f| (f.crane + f.drives).abs());
+        tyres += simpson(|f| f.tyre_dissipation);
+        stops += simpson(|f| f.stop_dissipation);
+        stop_engaged |= samples.iter().any(|s| s.stop_dissipation > 0.0);
+        let out = outputs(&chassis, &state, &inputs);
+        assert!(
+            out.wheels.iter().all(|w| w.contact),
+            "every wheel stays on the ground at t = {}",
+            state.configuration.time
+        );
+    }
+    let last = driven_ports(steps as f64 * step);
+    let change = energy(&state, &last) - initial;
+    let residual = work - change - tyres - stops;
+    println!(
+        "port work {work:.3} J (gross {gross_work:.1} J), energy change {change:.3} J, tyre \
+         dissipation {tyres:.3} J, stop dissipation {stops:.4} J, residual {residual:.3e} J \
+         ({:.2e} of the port work)",
+        residual / work
+    );
+    assert!(stop_engaged, "the roll stop must engage");
+    assert!(tyres > 0.0 && stops > 0.0, "{tyres} {stops}");
+    assert!(
+        residual.abs() < 1e-3 * work.abs(),
+        "residual {residual} J of {work} J"
     );
 }

@@ -2,6 +2,7 @@
 
 mod energy;
 mod equilibrium;
+mod ports;
 mod roll;
 mod scenarios;
 mod steps;

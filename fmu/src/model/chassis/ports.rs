@@ -1,0 +1,304 @@
+//! The chassis' physical ports (issue 14): the crane mount (an external wrench and a payload on
+//! the rear frame) and the wheel-torque drive (`drive.mode` = torque: a spin degree of freedom
+//! per wheel driven by an input torque that reacts on the carrier frame). Every block here acts
+//! only when its port is used, so the default modes evaluate exactly as before.
+//!
+//! The wheel's spin (docs/chassis-model.md, "Ports"): each wheel is a rotor of spin inertia J_w
+//! about its axle a (the carrier's y axis) whose mass and transverse inertia are part of its
+//! carrier's. The state ω is the absolute spin rate about a (ω·r is the circumferential speed
+//! the Fiala slip compares with the wheel centre's, MODEL.md §6.2). Free body of the rotor: the
+//! ground wrench (the contact forces F at p, the rolling-resistance moment M_rr·a), the bearing
+//! (a force and a moment normal to a from the carrier) and the drive torque T·a from a motor
+//! whose stator sits on the carrier. Its axial equation (Euler's, exact for a rotor symmetric
+//! about a) is J_w·ω̇ = T + ((p − c) × F)·a + M_rr; the carrier then receives F at p minus the
+//! axial part ((p − c) × F)·a·a of the ground moment, the reaction −T·a, and the gyroscopic
+//! moment −J_w·ω·(ω_c × a) of the spin's angular momentum J_w·ω·a turning with the carrier
+//! (normal to ω_c, so it does no work; without it the angular momentum drifts, test
+//! `in_free_flight_the_ports_change_the_momenta_by_their_impulses`). The frame inertias
+//! (MODEL.md A5) hold the wheels as rigid parts; the rotor's axial inertia comes on top of them
+//! (0.4 of the rear frame's 330 kg·m² pitch inertia, 0.1 %).
+
+use nalgebra::Vector3;
+
+use super::dynamics::Evaluation;
+use super::kinematics::{Carrier, Frames, Wheel};
+use super::model::{Chassis, WHEEL_COUNT};
+use super::parameters::EndStop;
+use super::state::{ChassisInputs, ChassisState, Configuration};
+use super::ChassisError;
+use crate::model::spatial::Force;
+use crate::model::tyre::{soft_sign, Drive};
+
+/// The power flows of the model at one instant (W), for the power-consistency test and
+/// diagnostics: what the ports put in, and what the tyres and the joint stops dissipate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PowerFlows {
+    /// F·v of the crane force at the mount plus τ·ω of the crane torque on the rear frame.
+    pub crane: f64,
+    /// Σ T_i·(ω_i − a_i·ω_carrier): the drive torques times the wheels' spin relative to their
+    /// carriers (`drive.mode` = torque).
+    pub drives: f64,
+    /// Power the kinematic legs put in: minus the ground force times the wheel centre's
+    /// velocity relative to the rear frame (zero while the legs rest).
+    pub legs: f64,
+    /// What the tyres dissipate (damping, slip, rolling resistance): minus the power of every
+    /// ground force on the bodies and rotors, minus the rate of the tyre springs' energy.
+    pub tyre_dissipation: f64,
+    /// What the joint end stops' dampers dissipate.
+    pub stop_dissipation: f64,
+}
+
+/// The axle a (world) and angular velocity (world) of a wheel's carrier.
+fn carrier_axis_and_rate(frames: &Frames, carrier: Carrier) -> (Vector3<f64>, Vector3<f64>) {
+    match carrier {
+        Carrier::Front => (
+            frames.front_rotation.column(1).into_owned(),
+            frames.front_rotation * frames.front_velocity.angular,
+        ),
+        Carrier::Rear => (
+            frames.rear_rotation.column(1).into_owned(),
+            frames.rear_rotation * frames.rear_velocity.angular,
+        ),
+    }
+}
+
+/// Spring energy (J) and damper dissipation (W) of an end stop at `angle`, `rate`.
+fn end_stop_energy_and_dissipation(stop: &EndStop, angle: f64, rate: f64) -> (f64, f64) {
+    if !stop.enabled || angle.abs() <= stop.limit {
+        return (0.0, 0.0);
+    }
+    let excess = angle - stop.limit.copysign(angle);
+    (
+        0.5 * stop.stiffness * excess * excess,
+        stop.damping * rate * rate,
+    )
+}
+
+impl Chassis {
+    /// Each wheel's circumferential speed ω·r for the Fiala slip: the `drive.speed` input, or,
+    /// with the torque drive, the wheel's own spin times the unloaded radius.
+    pub(crate) fn drive_speeds(
+        &self,
+        state: &Configuration,
+        inputs: &ChassisInputs,
+    ) -> [f64; WHEEL_COUNT] {
+        match self.parameters.drive {
+            Drive::Torque => state
+                .wheel_spins
+                .map(|spin| spin * self.parameters.tyre.radius),
+            Drive::SpeedControlled | Drive::FreeRolling => [inputs.drive_speed; WHEEL_COUNT],
+        }
+    }
+
+    /// The wheel spins at the start: slip-free rolling at the drive speed with the torque drive
+    /// (the equilibrium moves at `drive.speed`), zero otherwise (unused there).
+    pub(crate) fn initial_wheel_spins(&self, inputs: &ChassisInputs) -> [f64; WHEEL_COUNT] {
+        match self.parameters.drive {
+            Drive::Torque => [inputs.drive_speed / self.parameters.tyre.radius; WHEEL_COUNT],
+            Drive::SpeedControlled | Drive::FreeRolling => [0.0; WHEEL_COUNT],
+        }
+    }
+
+    /// The rolling-resistance moment on a spinning wheel (N·m about its axle, A17): the arm
+    /// times the normal force against the spin (linear within the slip velocity floor).
+    fn rolling_moment(&self, spin: f64, normal_force: f64) -> f64 {
+        let tyre = &self.parameters.tyre;
+        -tyre.rolling_resistance
+            * normal_force
+            * soft_sign(spin * tyre.radius, tyre.slip_velocity_floor)
+    }
+
+    /// With the torque drive: on each carrier's wrench about J (world, `carrier_wrenches` =
+    /// [front, rear]) the reaction −T·a and the removal of the ground moment's axial part, which
+    /// the rotor takes (module docs); returns every wheel's spin acceleration and drive torque.
+    /// `None` (and nothing changed) in the other drive modes.
+    pub(crate) fn wheel_drives(
+        &self,
+        state: &Configuration,
+        inputs: &ChassisInputs,
+        work: &Evaluation,
+        carrier_wrenches: &mut [Force; 2],
+    ) -> Option<([f64; WHEEL_COUNT], [f64; WHEEL_COUNT])> {
+        if self.parameters.drive != Drive::Torque {
+            return None;
+        }
+        let frames = &work.frames;
+        let inertia = self.parameters.wheel_spin_inertia;
+        let mut accelerations = [0.0; WHEEL_COUNT];
+        let mut torques = [0.0; WHEEL_COUNT];
+        for index in 0..WHEEL_COUNT {
+            let (Some(wheel), Some(moment), Some(torque), Some(spin), Some(normal)) = (
+                work.wheels.get(index),
+                work.tyre_moments.get(index),
+                inputs.drive_torques.get(index),
+                state.wheel_spins.get(index),
+                work.normal_forces.get(index),
+            ) else {
+                continue;
+            };
+            let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
+            let axial = moment.dot(&axle);
+            let acceleration = (torque + axial + self.rolling_moment(*spin, *normal)) / inertia;
+            let [front, rear] = carrier_wrenches;
+            let wrench = match wheel.carrier {
+                Carrier::Front => front,
+                Carrier::Rear => rear,
+            };
+            wrench.moment -= axle * (axial + torque) + carrier_rate.cross(&axle) * (inertia * spin);
+            if let (Some(a), Some(t)) = (accelerations.get_mut(index), torques.get_mut(index)) {
+                *a = acceleration;
+                *t = *torque;
+            }
+        }
+        Some((accelerations, torques))
+    }
+
+    /// The crane's wrench on the rear frame about J in rear-frame coordinates, or `None` while
+    /// both inputs are zero (so the default adds nothing, not even a zero).
+    pub(crate) fn crane_wrench(&self, frames: &Frames, inputs: &ChassisInputs) -> Option<Force> {
+        if inputs.crane_force == Vector3::zeros() && inputs.crane_torque == Vector3::zeros() {
+            return None;
+        }
+        let to_body = frames.rear_rotation.transpose();
+        let force = to_body * inputs.crane_force;
+        Some(Force::new(
+            self.parameters.crane.position.cross(&force) + to_body * inputs.crane_torque,
+            force,
+        ))
+    }
+
+    /// World position and velocity of the crane mount.
+    pub(crate) fn crane_mount_motion(
+        &self,
+        configuration: &Configuration,
+        frames: &Frames,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let mount = &self.parameters.crane.position;
+        let velocity = &frames.rear_velocity;
+        (
+            configuration.joint_position + frames.rear_rotation * mount,
+            frames.rear_rotation * (velocity.linear + velocity.angular.cross(mount)),
+        )
+    }
+
+    /// Each wheel's spin relative to its carrier (rad/s): what a hub motor or driveline
+    /// measures, the rate conjugate to `wheel[i].driveTorque` (zero unless the torque drive).
+    pub(crate) fn relative_wheel_spins(
+        &self,
+        configuration: &Configuration,
+        frames: &Frames,
+        wheels: &[Wheel; WHEEL_COUNT],
+    ) -> [f64; WHEEL_COUNT] {
+        if self.parameters.drive != Drive::Torque {
+            return [0.0; WHEEL_COUNT];
+        }
+        std::array::from_fn(|index| {
+            let (Some(wheel), Some(spin)) =
+                (wheels.get(index), configuration.wheel_spins.get(index))
+            else {
+                return 0.0;
+            };
+            let (axle, rate) = carrier_axis_and_rate(frames, wheel.carrier);
+            spin - axle.dot(&rate)
+        })
+    }
+
+    /// Kinetic energy of the wheel spins and spring energy of engaged joint stops (J): the parts
+    /// of the mechanical energy the ports and stops add.
+    pub(crate) fn port_and_stop_energy(&self, configuration: &Configuration) -> f64 {
+        let p = &self.parameters;
+        let spin = if p.drive == Drive::Torque {
+            0.5 * p.wheel_spin_inertia
+                * configuration.wheel_spins.iter().map(|w| w * w).sum::<f64>()
+        } else {
+            0.0
+        };
+        let (pitch, _) = end_stop_energy_and_dissipation(
+            &p.pitch_stop,
+            configuration.joint_pitch,
+            configuration.joint_pitch_rate,
+        );
+        let (roll, _) = end_stop_energy_and_dissipation(
+            &p.roll_stop,
+            configuration.joint_roll,
+            configuration.joint_roll_rate,
+        );
+        spin + pitch + roll
+    }
+
+    /// The power flows at `state` with `inputs` (steering joint at rest), from the evaluation
+    /// the last step cached when it matches. Their integral over a run balances the change of
+    /// [`Chassis::mechanical_energy`]: crane + drives + legs = dE/dt + tyre and stop
+    /// dissipation (test `chassis::tests::energy`).
+    pub fn power_flows(
+        &self,
+        state: &ChassisState,
+        inputs: &ChassisInputs,
+    ) -> Result<PowerFlows, ChassisError> {
+        self.with_evaluation(state, inputs, |evaluation| {
+            self.power_flows_from(&state.configuration, inputs, evaluation)
+        })
+    }
+
+    fn power_flows_from(
+        &self,
+        configuration: &Configuration,
+        inputs: &ChassisInputs,
+        evaluation: &Evaluation,
+    ) -> PowerFlows {
+        let p = &self.parameters;
+        let frames = &evaluation.frames;
+        let (_, mount_velocity) = self.crane_mount_motion(configuration, frames);
+        let rear_rate = frames.rear_rotation * frames.rear_velocity.angular;
+        let crane = inputs.crane_force.dot(&mount_velocity) + inputs.crane_torque.dot(&rear_rate);
+        let torque_drive = p.drive == Drive::Torque;
+        let relative = self.relative_wheel_spins(configuration, frames, &evaluation.wheels);
+        let mut flows = PowerFlows {
+            crane,
+            ..PowerFlows::default()
+        };
+        let mut ground_power = 0.0;
+        for index in 0..WHEEL_COUNT {
+            let (Some(wheel), Some(force), Some(moment), Some(relative), Some(spin), Some(normal)) = (
+                evaluation.wheels.get(index),
+                evaluation.ground_forces.get(index),
+                evaluation.tyre_moments.get(index),
+                relative.get(index),
+                configuration.wheel_spins.get(index),
+                evaluation.normal_forces.get(index),
+            ) else {
+                continue;
+            };
+            let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
+            // The carrier's own velocity at the wheel centre (without the legs' motion).
+            let (rotation, body) = match wheel.carrier {
+                Carrier::Front => (&frames.front_rotation, &frames.front_velocity),
+                Carrier::Rear => (&frames.rear_rotation, &frames.rear_velocity),
+            };
+            let local = rotation.tr_mul(&(wheel.centre - configuration.joint_position));
+            let carrier_velocity = rotation * (body.linear + body.angular.cross(&local));
+            flows.legs -= force.dot(&(wheel.velocity - carrier_velocity));
+            // The ground wrench on the wheel: its force at the centre, its moment on the
+            // carrier's rotation plus, with the torque drive, the rotor's spin about the axle.
+            let wheel_rate = carrier_rate + axle * *relative;
+            ground_power += force.dot(&wheel.velocity) + moment.dot(&wheel_rate);
+            if torque_drive {
+                ground_power += self.rolling_moment(*spin, *normal) * spin;
+                flows.drives += inputs.drive_torques.get(index).copied().unwrap_or(0.0) * relative;
+            }
+        }
+        flows.tyre_dissipation = -ground_power - evaluation.spring_power;
+        let (_, pitch) = end_stop_energy_and_dissipation(
+            &p.pitch_stop,
+            configuration.joint_pitch,
+            configuration.joint_pitch_rate,
+        );
+        let (_, roll) = end_stop_energy_and_dissipation(
+            &p.roll_stop,
+            configuration.joint_roll,
+            configuration.joint_roll_rate,
+        );
+        flows.stop_dissipation = pitch + roll;
+        flows
+    }
+}
