@@ -43,11 +43,9 @@ pub(crate) struct Evaluation {
     pub ground_forces: [Vector3<f64>; WHEEL_COUNT],
     /// Torque each wheel's drive applies (N·m).
     pub drive_torques: [f64; WHEEL_COUNT],
-    /// Moment of each wheel's ground forces about its centre (world, N·m): its axial part
-    /// drives the wheel's spin in `drive.mode` = torque.
+    /// Moment of each wheel's ground forces about its centre (world, N·m; `drive.mode` =
+    /// torque only, zero otherwise): its axial part drives the wheel's spin.
     pub tyre_moments: [Vector3<f64>; WHEEL_COUNT],
-    /// Σ k·δ·δ̇ over every contact (W): the rate of the tyre springs' energy (power balance).
-    pub spring_power: f64,
     /// ω̇ of each wheel's spin (rad/s², `drive.mode` = torque; 0 otherwise).
     pub spin_accelerations: [f64; WHEEL_COUNT],
     /// Q − C: the generalized forces (external, joint stops, minus velocity terms).
@@ -72,7 +70,6 @@ impl Evaluation {
             ground_forces: [Vector3::zeros(); WHEEL_COUNT],
             drive_torques: [0.0; WHEEL_COUNT],
             tyre_moments: [Vector3::zeros(); WHEEL_COUNT],
-            spring_power: 0.0,
             spin_accelerations: [0.0; WHEEL_COUNT],
             generalized_forces: Velocities::zeros(),
             accelerations: Velocities::zeros(),
@@ -125,11 +122,11 @@ impl Chassis {
         // body coordinates once.
         let mut world_wrenches = [Force::default(); 2];
         let mut spring_energy = 0.0;
-        let mut spring_power = 0.0;
         let radius = p.tyre.radius;
         let mut too_deep = false;
         // Each wheel's circumferential speed: the drive speed, or its own spin (torque drive).
         let drive_speeds = self.drive_speeds(state, inputs);
+        let spinning_wheels = p.drive == crate::model::tyre::Drive::Torque;
         for (((wheel, gaps), ((normal_sum, ground_sum), torque_sum)), (moment_sum, drive_speed)) in
             work.wheels
                 .iter()
@@ -168,15 +165,14 @@ impl Chassis {
                     too_deep |= contact.depth >= radius;
                     spring_energy +=
                         0.5 * p.tyre.vertical_stiffness * contact.depth * contact.depth;
-                    spring_power -= p.tyre.vertical_stiffness
-                        * contact.depth
-                        * wheel.velocity.dot(&contact.normal);
                     let tyre =
                         contact_force(&p.tyre, p.drive, contact, &wheel.velocity, drive_speed);
                     *normal_sum += tyre.normal_force;
                     *ground_sum += tyre.force;
                     *torque_sum += tyre.drive_torque;
-                    *moment_sum += (contact.point - wheel.centre).cross(&tyre.force);
+                    if spinning_wheels {
+                        *moment_sum += (contact.point - wheel.centre).cross(&tyre.force);
+                    }
                     wrench.moment += (contact.point - state.joint_position).cross(&tyre.force);
                     wrench.force += tyre.force;
                 },
@@ -252,7 +248,6 @@ impl Chassis {
             ));
         }
         work.spring_energy = spring_energy;
-        work.spring_power = spring_power;
         work.generalized_forces = generalized;
         work.accelerations = accelerations;
         work.speed = speed;

@@ -27,7 +27,7 @@ use super::parameters::EndStop;
 use super::state::{ChassisInputs, ChassisState, Configuration};
 use super::ChassisError;
 use crate::model::spatial::Force;
-use crate::model::tyre::{soft_sign, Drive};
+use crate::model::tyre::{contact_force, soft_sign, Drive};
 
 /// The power flows of the model at one instant (W), for the power-consistency test and
 /// diagnostics: what the ports put in, and what the tyres and the joint stops dissipate.
@@ -257,18 +257,35 @@ impl Chassis {
             crane,
             ..PowerFlows::default()
         };
+        let drive_speeds = self.drive_speeds(configuration, inputs);
         let mut ground_power = 0.0;
+        let mut spring_power = 0.0;
         for index in 0..WHEEL_COUNT {
-            let (Some(wheel), Some(force), Some(moment), Some(relative), Some(spin), Some(normal)) = (
+            let (Some(wheel), Some(force), Some(relative), Some(spin), Some(normal), Some(speed)) = (
                 evaluation.wheels.get(index),
                 evaluation.ground_forces.get(index),
-                evaluation.tyre_moments.get(index),
                 relative.get(index),
                 configuration.wheel_spins.get(index),
                 evaluation.normal_forces.get(index),
+                drive_speeds.get(index),
             ) else {
                 continue;
             };
+            // The contacts again (a diagnostic, off the step path): each one's moment about the
+            // centre and the rate k·δ·δ̇ of its spring's energy, δ̇ = −Ẇ·n (MODEL.md §6.1).
+            let mut moment = Vector3::zeros();
+            self.terrain.for_each_contact(
+                &wheel.centre,
+                &wheel.heading,
+                p.tyre.radius,
+                |contact| {
+                    let tyre = contact_force(&p.tyre, p.drive, contact, &wheel.velocity, *speed);
+                    moment += (contact.point - wheel.centre).cross(&tyre.force);
+                    spring_power -= p.tyre.vertical_stiffness
+                        * contact.depth
+                        * wheel.velocity.dot(&contact.normal);
+                },
+            );
             let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
             // The carrier's own velocity at the wheel centre (without the legs' motion).
             let (rotation, body) = match wheel.carrier {
@@ -287,7 +304,7 @@ impl Chassis {
                 flows.drives += inputs.drive_torques.get(index).copied().unwrap_or(0.0) * relative;
             }
         }
-        flows.tyre_dissipation = -ground_power - evaluation.spring_power;
+        flows.tyre_dissipation = -ground_power - spring_power;
         let (_, pitch) = end_stop_energy_and_dissipation(
             &p.pitch_stop,
             configuration.joint_pitch,
