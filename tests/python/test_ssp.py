@@ -31,7 +31,10 @@ sys.path.insert(0, str(REPOSITORY / "tools" / "python"))
 import closed_loop  # noqa: E402
 
 SPEED = 0.42  # the chassis' start value of drive.speed, the system's start value (P runs)
-FREE_INPUTS = ["drive.speed", "steering.angle"]
+# The chassis' port inputs of issue 14 (crane wrench, wheel torques), free in the closed loop.
+PORT_INPUTS = ([f"crane.{kind}.{axis}" for kind in ("force", "torque") for axis in "xyz"]
+               + [f"wheel[{i}].driveTorque" for i in range(1, 7)])
+FREE_INPUTS = ["drive.speed", "steering.angle", *PORT_INPUTS]
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +76,9 @@ def test_fmpy_validates_the_ssd_and_reads_a_system_it_can_drive(ssp):
     ssd = read_ssd(str(ssp), validate=True)  # raises on any SSP 1.0 schema violation
     system = ssd.system
     assert [(c.name, c.kind) for c in system.connectors] == [
-        ("drive.speed", "input"), ("steering.angle", "input"), ("legs.mode", "parameter")]
-    assert bound_values(system) == {"drive.speed": "0.42", "steering.angle": "0.0", "legs.mode": "external"}
+        *[(name, "input") for name in FREE_INPUTS], ("legs.mode", "parameter")]
+    assert bound_values(system) == {"drive.speed": "0.42", "steering.angle": "0.0",
+                                    **{name: "0.0" for name in PORT_INPUTS}, "legs.mode": "external"}
     components = {e.name: e for e in system.elements if isinstance(e, Component)}
     assert sorted(components) == ["chassis", "controller"]
     assert bound_values(components["chassis"]) == {"legs.mode": "external"}
@@ -137,6 +141,7 @@ def test_fmu_manipulation_toolbox_builds_a_container_with_the_driving_inputs(ssp
     exposed = {v.name: (v.causality, v.start) for v in description.modelVariables
                if v.causality in ("input", "parameter")}
     assert exposed == {"drive.speed": ("input", "0.42"), "steering.angle": ("input", "0"),
+                       **{name: ("input", "0") for name in PORT_INPUTS},
                        "legs.mode": ("parameter", "3")}  # 3: the chassis default, not the SSD's binding
     result = fmpy.simulate_fmu(str(container), stop_time=closed_loop.STOP, step_size=closed_loop.STEP,
                                output_interval=closed_loop.STEP, start_values={"legs.mode": 1},

@@ -913,6 +913,22 @@ mod tests {
         }
     }
 
+    /// The chassis' port inputs (issue 14), free in the closed loop: inputs of the system.
+    const PORT_INPUTS: [&str; 12] = [
+        "crane.force.x",
+        "crane.force.y",
+        "crane.force.z",
+        "crane.torque.x",
+        "crane.torque.y",
+        "crane.torque.z",
+        "wheel[1].driveTorque",
+        "wheel[2].driveTorque",
+        "wheel[3].driveTorque",
+        "wheel[4].driveTorque",
+        "wheel[5].driveTorque",
+        "wheel[6].driveTorque",
+    ];
+
     fn parsed(description: &FmuDescription) -> FmiModelDescription {
         match modeldescription::from_xml(&description.model_description_xml) {
             Ok(d) => d,
@@ -933,9 +949,10 @@ mod tests {
             .filter(|v| v.causality == Causality::Input)
             .count();
         // 5 attitude/velocity inputs, 8 cylinder lengths, distance and speed; 8 velocity outputs;
-        // the system's drive.speed, steering.angle and legs.mode into the chassis.
+        // the system's drive.speed, steering.angle, the 12 port inputs of issue 14 and legs.mode
+        // into the chassis.
         assert_eq!(inputs, 15);
-        assert_eq!(system.connections.len(), inputs + 8 + 3);
+        assert_eq!(system.connections.len(), inputs + 8 + 3 + PORT_INPUTS.len());
         for c in &system.connections {
             assert_eq!(c.start_connector, c.end_connector);
         }
@@ -952,28 +969,26 @@ mod tests {
             .iter()
             .map(|c| (c.name.as_str(), c.kind.as_str(), c.ty))
             .collect();
-        assert_eq!(
-            connectors,
-            [
-                ("drive.speed", "input", Some(Type::Real)),
-                ("steering.angle", "input", Some(Type::Real)),
-                ("legs.mode", "parameter", None),
-            ]
-        );
+        let mut expected = vec![
+            ("drive.speed", "input", Some(Type::Real)),
+            ("steering.angle", "input", Some(Type::Real)),
+        ];
+        expected.extend(PORT_INPUTS.map(|name| (name, "input", Some(Type::Real))));
+        expected.push(("legs.mode", "parameter", None));
+        assert_eq!(connectors, expected);
         let names = connectors.iter().map(|c| c.0);
         // Start values: the chassis' own (the P runs' 0.42 m/s, straight ahead), and the legs
         // driven by the controller.
-        assert_eq!(
-            system.parameters,
-            [
-                ("drive.speed".to_owned(), Value::Real(0.42)),
-                ("steering.angle".to_owned(), Value::Real(0.0)),
-                (
-                    "legs.mode".to_owned(),
-                    Value::Enumeration("external".to_owned())
-                ),
-            ]
-        );
+        let mut expected_parameters = vec![
+            ("drive.speed".to_owned(), Value::Real(0.42)),
+            ("steering.angle".to_owned(), Value::Real(0.0)),
+        ];
+        expected_parameters.extend(PORT_INPUTS.map(|name| (name.to_owned(), Value::Real(0.0))));
+        expected_parameters.push((
+            "legs.mode".to_owned(),
+            Value::Enumeration("external".to_owned()),
+        ));
+        assert_eq!(system.parameters, expected_parameters);
         for name in names {
             assert!(system.connections.contains(&Connection {
                 start_element: None,
