@@ -23,6 +23,7 @@ mod mass;
 mod model;
 mod outputs;
 mod parameters;
+mod ports;
 mod state;
 mod step;
 
@@ -33,9 +34,10 @@ pub use legs::{schedule_velocity, Channel, FIRST_CONTACT_TIME};
 pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
-    ChassisParameters, EndStop, FrameParameters, LegClock, LegMode, ParameterError, DEFAULT_SEAT,
-    SEAT_REACH,
+    ChassisParameters, CraneMount, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
+    DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, SEAT_REACH,
 };
+pub use ports::PowerFlows;
 pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
 pub use step::{
     integrator_description, max_attempts, substep_count, StepReport, DEFAULT_TOLERANCE,

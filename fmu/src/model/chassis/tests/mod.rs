@@ -3,6 +3,7 @@
 mod comfort;
 mod energy;
 mod equilibrium;
+mod ports;
 mod roll;
 mod scenarios;
 mod steps;
