@@ -1,7 +1,9 @@
 //! One paper scenario at model level, for profilers (`valgrind --tool=callgrind`, `perf`):
-//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1] [max_step_s] [runs]`.
-//! Every run: equilibrium, 2000 steps of 7.5 ms with all outputs read after each (issue 6's P3
-//! when the scenario is P3); prints the peak joint pitch, the sub-step counts and the wall time.
+//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1] [max_step_s] [runs]
+//! [communication_step_s]`.
+//! Every run: equilibrium, 15 s in steps of the communication step (7.5 ms by default) with all
+//! outputs read after each (issue 6's P3 when the scenario is P3); prints the peak joint pitch
+//! read on the 7.5 ms points, the sub-step counts and the wall time.
 
 use fmu::model::chassis::{
     Chassis, ChassisInputs, ChassisParameters, LegClock, LegMode, DEFAULT_MAX_STEP,
@@ -15,6 +17,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let name = args.next().unwrap_or_else(|| "P3".to_owned());
     let max_step: f64 = args.next().map_or(Ok(DEFAULT_MAX_STEP), |s| s.parse())?;
     let runs: usize = args.next().map_or(Ok(1), |s| s.parse())?;
+    let communication_step: f64 = args.next().map_or(Ok(OUTPUT_INTERVAL), |s| s.parse())?;
+    let steps = (15.0 / communication_step).round() as usize;
+    // Every how many steps a 7.5 ms point is reached (1 when the step does not divide 7.5 ms).
+    let per_point = ((OUTPUT_INTERVAL / communication_step).round() as usize).max(1);
     let (speed, mode) = match name.as_str() {
         "P1" => (0.42, LegMode::Locked),
         "P4" => (0.42, LegMode::TerrainFollowing),
@@ -38,17 +44,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut state = chassis.equilibrium(&inputs)?;
         let first = chassis.outputs(&state, &inputs)?.joint_pitch;
         let (mut peak, mut substeps, mut rejected) = (0.0_f64, 0, 0);
-        for _ in 0..2000 {
-            let report = chassis.advance(&mut state, &inputs, OUTPUT_INTERVAL)?;
+        for index in 0..steps {
+            let report = chassis.advance(&mut state, &inputs, communication_step)?;
             substeps += report.substeps;
             rejected += report.rejected;
             let outputs = chassis.outputs(&state, &inputs)?;
-            peak = peak.max((outputs.joint_pitch - first).abs());
+            if (index + 1) % per_point == 0 {
+                peak = peak.max((outputs.joint_pitch - first).abs());
+            }
         }
         println!(
-            "{name} max_step {:.4} ms: peak joint pitch {:.4}°, {substeps} sub-steps, \
-             {rejected} rejected, wall {:.2} ms",
+            "{name} max_step {:.4} ms, communication step {:.4} ms: peak joint pitch {:.4}°, \
+             {substeps} sub-steps, {rejected} rejected, wall {:.2} ms",
             max_step * 1e3,
+            communication_step * 1e3,
             peak.to_degrees(),
             start.elapsed().as_secs_f64() * 1e3
         );

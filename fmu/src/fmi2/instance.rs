@@ -758,8 +758,9 @@ impl<M: FmuModel> Instance<M> {
             None => {
                 self.simulation.time = end;
                 self.simulation.last_successful_time = end;
-                self.simulation.model.update_outputs();
-                self.simulation.outputs_stale = false;
+                // Computed when a getter first reads after the step (issue 16: an output
+                // nobody reads costs nothing).
+                self.simulation.outputs_stale = true;
                 if warnings > 0 {
                     fmi2Status::Warning
                 } else {
@@ -770,8 +771,7 @@ impl<M: FmuModel> Instance<M> {
                 self.simulation.last_successful_time = at;
                 self.simulation.wants_termination = true;
                 self.simulation.state = State::StepFailed;
-                self.simulation.model.update_outputs();
-                self.simulation.outputs_stale = false;
+                self.simulation.outputs_stale = true;
                 self.logger.log(
                     fmi2Status::Discard,
                     &format!(

@@ -103,6 +103,7 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
     }
 
     /// Recompute outputs that depend directly on inputs or tunable parameters. The shell calls it
-    /// before a getter reads, whenever a setter ran since the last update, and after each step.
+    /// before a getter reads, whenever a setter or a step ran since the last update (lazily: a
+    /// step alone computes no outputs, so that nobody pays for outputs nobody reads).
     fn update_outputs(&mut self) {}
 }

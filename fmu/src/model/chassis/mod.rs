@@ -14,6 +14,7 @@
 //! frame (MODEL.md A7, A20), two wheels on the front frame, six tyres on a flat-ground-plus-one-
 //! obstacle terrain. See docs/chassis-model.md for every modelling choice.
 
+mod continuation;
 mod dynamics;
 mod equilibrium;
 mod kinematics;

@@ -3,6 +3,7 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::continuation::Straddle;
 use super::dynamics::Evaluation;
 use super::model::{Chassis, LEG_COUNT};
 
@@ -44,6 +45,22 @@ pub struct ChassisState {
     /// step's first stage when nothing changed (never serialized; checked before use).
     #[serde(skip)]
     pub(crate) cache: Option<DerivativeCache>,
+    /// The sub-step that straddles this state's time when the last step was served from its
+    /// dense output (`continuation`): the integrator is at its end. Serialized, so that a state
+    /// round trip goes on exactly as the run it came from.
+    #[serde(default)]
+    pub(crate) straddle: Option<Straddle>,
+    /// What the last step was integrated with: the next step goes on along the integrator's own
+    /// sub-steps only when it is the same.
+    #[serde(default)]
+    pub(crate) last_drive: Option<StepDrive>,
+}
+
+/// The inputs and the yaw rate a step was integrated with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(crate) struct StepDrive {
+    pub yaw_rate: f64,
+    pub inputs: ChassisInputs,
 }
 
 /// A state derivative, the evaluation it came from, and everything they depend on.
@@ -245,6 +262,8 @@ impl ChassisState {
             stops: StopFlags::default(),
             suggested_step: 0.0,
             cache: None,
+            straddle: None,
+            last_drive: None,
         }
     }
 

@@ -3,12 +3,14 @@
 //! after every sub-step (hard stops). A step that leaves the model's validity fails and leaves
 //! the configuration untouched. See docs/chassis-model.md (integrator and convergence study).
 
+use super::continuation::Straddle;
 use super::dynamics::Evaluation;
 use super::legs::first_schedule_boundary;
 use super::model::{Chassis, WHEEL_COUNT};
 use super::parameters::LegMode;
 use super::state::{
-    ChassisInputs, ChassisState, Configuration, DerivativeCache, Packed, StopFlags, PACKED,
+    ChassisInputs, ChassisState, Configuration, DerivativeCache, Packed, StepDrive, StopFlags,
+    PACKED,
 };
 use super::ChassisError;
 use crate::model::terrain::SEGMENTS;
@@ -205,6 +207,36 @@ struct StepEnd {
     stops: StopFlags,
     suggested_step: f64,
     report: StepReport,
+    /// When the last sub-step ended past the target: where it started.
+    straddle: Option<LastStart>,
+}
+
+/// The start of a sub-step that ends past the step's target.
+struct LastStart {
+    start: Configuration,
+    start_derivative: Packed,
+    start_stops: StopFlags,
+    new_stops: StopFlags,
+}
+
+/// Where a step ends: its time and yaw, its length, and whether the last sub-step may run past
+/// it (`open`, see `Chassis::step`).
+#[derive(Clone, Copy)]
+struct StepTarget {
+    time: f64,
+    joint_yaw: f64,
+    dt: f64,
+    open: bool,
+}
+
+/// The (last, length) of an open step's next sub-step of length `this` with `remaining` to go:
+/// one that reaches within rounding of the end ends on it (its length is then `remaining`).
+fn open_substep(this: f64, remaining: f64) -> (bool, f64) {
+    if (this - remaining).abs() <= 1e-9 * remaining {
+        (true, remaining)
+    } else {
+        (this > remaining, this)
+    }
 }
 
 /// One sub-step's result: the new configuration, the derivative there and the error estimate
@@ -269,31 +301,135 @@ impl Chassis {
             ));
         }
         let yaw_rate = self.yaw_rate(state, inputs, dt);
-        let start = StepStart {
-            configuration: state.configuration,
-            // The derivative cached at the end of the last step is this step's first stage.
-            first: state
+        // Where this step ends: the time and the yaw a step of `dt` from the state reaches.
+        let target = StepTarget {
+            time: state.configuration.time + dt,
+            joint_yaw: state.configuration.joint_yaw + yaw_rate * dt,
+            dt,
+            open: false,
+        };
+        // Going on inside the sub-step that straddles the last communication point (see
+        // `continuation`): when it reaches this step's end, the step is served from it alone.
+        let straddle = state
+            .straddle
+            .filter(|straddle| straddle.continues(&state.configuration, yaw_rate, inputs));
+        if let Some(mut straddle) = straddle {
+            if straddle.reaches(target.time) {
+                let served = self.dense_output(&straddle, target.time, target.joint_yaw);
+                straddle.served = served;
+                state.configuration = served;
+                state.straddle = Some(straddle);
+                return Ok(StepReport::default());
+            }
+        }
+        let cached_first = |state: &ChassisState, configuration: &Configuration| {
+            state
                 .cache
                 .as_ref()
-                .filter(|cache| cache.matches(state, yaw_rate, inputs))
-                .map(|cache| cache.derivative),
-            stops: state.stops,
-            suggested_step: state.suggested_step,
+                .filter(|cache| {
+                    cache.yaw_rate == yaw_rate
+                        && cache.inputs == *inputs
+                        && cache.configuration == *configuration
+                })
+                .map(|cache| cache.derivative)
+        };
+        let (start, carried) = match &straddle {
+            // From the straddling sub-step's end, where the integrator is; its stops are
+            // reported now that a step passes them.
+            Some(straddle) => (
+                StepStart {
+                    configuration: straddle.end,
+                    first: cached_first(state, &straddle.end).or(Some(straddle.end_derivative)),
+                    stops: straddle.end_stops,
+                    suggested_step: straddle.suggested_step,
+                },
+                StepReport {
+                    new_stops: straddle.new_stops,
+                    ..StepReport::default()
+                },
+            ),
+            None => (
+                StepStart {
+                    configuration: state.configuration,
+                    // The derivative cached at the end of the last step is this step's first
+                    // stage.
+                    first: cached_first(state, &state.configuration),
+                    stops: state.stops,
+                    suggested_step: state.suggested_step,
+                },
+                StepReport::default(),
+            ),
+        };
+        // Short steps run on the integrator's own sub-steps, past the communication point, when
+        // the inputs and the yaw rate are those of the last step: the derivative is still the
+        // one the integrator holds (a changed input restarts the integration at the
+        // communication point, its last sub-step ending on it). Steps of more than half
+        // `solver.maxStep` end their last sub-step on the communication point as before: that
+        // costs at most a short sub-step per step and serves every point from the grid. The
+        // decision rests on serialized fields only, so that a state round trip reproduces it.
+        let this_drive = StepDrive {
+            yaw_rate,
+            inputs: *inputs,
+        };
+        let target = StepTarget {
+            open: dt <= 0.5 * self.parameters.max_step && state.last_drive == Some(this_drive),
+            ..target
         };
         // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
-        // poses seed the pose cache. A failed step drops the cache (see above).
+        // poses seed the pose cache. When it does not belong to the start (a deserialized state
+        // going on from a straddling sub-step), the first stage is evaluated anew into it, so
+        // that its contact gaps are the start's.
+        let start = if start.first.is_some()
+            && state
+                .cache
+                .as_ref()
+                .is_some_and(|cache| cache.configuration == start.configuration)
+        {
+            start
+        } else {
+            StepStart {
+                first: None,
+                ..start
+            }
+        };
+        // A failed step drops the cache (see above) and leaves the state as it was.
         let cache = state
             .cache
             .get_or_insert_with(|| DerivativeCache::unset(self, &start.configuration, inputs));
-        match self.integrate(&start, yaw_rate, inputs, dt, &mut cache.evaluation) {
-            Ok(end) => {
+        match self.integrate(&start, yaw_rate, inputs, &target, &mut cache.evaluation) {
+            Ok(mut end) => {
                 cache.configuration = end.configuration;
                 cache.yaw_rate = yaw_rate;
                 cache.inputs = *inputs;
                 cache.derivative = end.derivative;
-                state.configuration = end.configuration;
-                state.stops = end.stops;
+                end.report.merge(&carried);
+                match end.straddle {
+                    Some(last) => {
+                        let straddle = Straddle {
+                            start: last.start,
+                            start_derivative: last.start_derivative,
+                            end: end.configuration,
+                            end_derivative: end.derivative,
+                            end_stops: end.stops,
+                            new_stops: last.new_stops,
+                            suggested_step: end.suggested_step,
+                            yaw_rate,
+                            inputs: *inputs,
+                            served: end.configuration,
+                        };
+                        let served = self.dense_output(&straddle, target.time, target.joint_yaw);
+                        state.configuration = served;
+                        state.stops = last.start_stops;
+                        state.straddle = Some(Straddle { served, ..straddle });
+                    }
+                    None => {
+                        state.configuration = end.configuration;
+                        state.stops = end.stops;
+                        state.straddle = None;
+                    }
+                }
                 state.suggested_step = end.suggested_step;
+                state.last_drive = Some(this_drive);
                 Ok(end.report)
             }
             Err(error) => {
@@ -303,15 +439,20 @@ impl Chassis {
         }
     }
 
-    /// The sub-steps of one `step` of length `dt` from `start`, evaluating into `work`.
+    /// The sub-steps of one `step` from `start` to `target`, evaluating into `work`. An open
+    /// target lets the last sub-step run past its time (see `step`); it is then the returned
+    /// `straddle`.
     fn integrate(
         &self,
         start: &StepStart,
         yaw_rate: f64,
         inputs: &ChassisInputs,
-        dt: f64,
+        target: &StepTarget,
         work: &mut Evaluation,
     ) -> Result<StepEnd, ChassisError> {
+        let dt = target.dt;
+        let open = target.open;
+        let max_step = self.parameters.max_step;
         let mut current = start.configuration;
         let mut first = [0.0; PACKED];
         match start.first {
@@ -323,9 +464,16 @@ impl Chassis {
             derivative: first,
             error: 0.0,
         };
-        let shortest = self.parameters.max_step.min(dt) / MIN_FRACTION;
-        let end_time = current.time + dt;
-        let end_yaw = current.joint_yaw + yaw_rate * dt;
+        // On its own grid (open) the integrator's sub-steps do not depend on the step's length.
+        let shortest = if open {
+            max_step / MIN_FRACTION
+        } else {
+            max_step.min(dt) / MIN_FRACTION
+        };
+        let (end_time, end_yaw) = (target.time, target.joint_yaw);
+        // The start of the last accepted sub-step, its derivative and stops, and the stops new
+        // over it: the straddling sub-step when it ends past `end_time`.
+        let mut last_start: Option<LastStart> = None;
         let lengths_from_state = !matches!(
             self.parameters.leg_mode,
             LegMode::Locked | LegMode::TerrainFollowing
@@ -343,10 +491,10 @@ impl Chassis {
         // The last rejected sub-step from the current start: (length, error).
         let mut rejected: Option<(f64, f64)> = None;
         // Start from the sub-step the controller proposed at the end of the last step.
-        let mut h = if start.suggested_step > 0.0 {
-            start.suggested_step.min(dt)
-        } else {
-            dt
+        let mut h = match (start.suggested_step > 0.0, open) {
+            (true, false) => start.suggested_step.min(dt),
+            (true, true) => start.suggested_step.min(max_step),
+            (false, _) => dt,
         };
         // Contact events: the segment gaps at the current start, the sub-step length that ends
         // just past the earliest crossing inside the last attempt, and how often it was moved
@@ -354,7 +502,13 @@ impl Chassis {
         let mut start_gaps = work.gaps;
         let mut event_target: Option<f64> = None;
         let mut relocations = 0_u32;
-        let most_attempts = max_attempts(dt, shortest);
+        // An open step integrates from the straddling sub-step's end, at most one longest
+        // sub-step past the target.
+        let most_attempts = if open {
+            max_attempts(end_time - current.time + max_step, shortest)
+        } else {
+            max_attempts(dt, shortest)
+        };
         let mut attempts = 0_u64;
         loop {
             attempts += 1;
@@ -366,6 +520,10 @@ impl Chassis {
             }
             let remaining = end_time - current.time;
             let (last, this) = match event_target.take() {
+                // Open: the proposed sub-step (or the event target), past the end if it gets
+                // there; one that ends within rounding of it ends on it.
+                Some(this) if open => open_substep(this, remaining),
+                None if open => open_substep(h.min(max_step), remaining),
                 Some(target) if target < remaining * (1.0 - 1e-9) => (false, target),
                 Some(_) => (true, remaining),
                 None => {
@@ -380,7 +538,7 @@ impl Chassis {
                     (last, this)
                 }
             };
-            let end = if last {
+            let end = if last && this == remaining {
                 (end_time, end_yaw)
             } else {
                 (current.time + this, current.joint_yaw + yaw_rate * this)
@@ -440,7 +598,18 @@ impl Chassis {
                     rejected = None;
                     start_gaps = work.gaps;
                     relocations = 0;
-                    report.merge(&StepReport::new_stops(&flags, &stops));
+                    let new_stops = StepReport::new_stops(&flags, &stops);
+                    if last && this != remaining {
+                        // Straddling: its stops count when a step passes its end.
+                        last_start = Some(LastStart {
+                            start: current,
+                            start_derivative: first,
+                            start_stops: stops,
+                            new_stops: new_stops.new_stops,
+                        });
+                    } else {
+                        report.merge(&new_stops);
+                    }
                     report.substeps += 1;
                     stops = flags;
                     current = candidate.next;
@@ -482,6 +651,7 @@ impl Chassis {
             stops,
             suggested_step: h,
             report,
+            straddle: last_start,
         })
     }
 

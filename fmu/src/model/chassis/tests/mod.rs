@@ -1,5 +1,6 @@
 //! Scenario tests of the whole chassis.
 
+mod across_steps;
 mod energy;
 mod equilibrium;
 mod roll;

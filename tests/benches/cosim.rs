@@ -1,0 +1,482 @@
+//! Speed where co-simulation lives (issue 16, docs/performance.md), through the C API and paired
+//! with a baseline build in the same process.
+//!
+//! Figures (each the median over repetitions of one whole run):
+//! * P3 of ForestryChassis (the default experiment, 15 s) at communication steps of 7.5, 1 and
+//!   0.1 ms, every Real output read with one `fmi2GetReal` after every step, inputs unchanged;
+//! * the same at 7.5 and 1 ms with one input (`drive.speed`) set to a new value before every
+//!   step, as a closed loop does (the values alternate by 10⁻⁹ m/s, far below anything the
+//!   peaks show, so the run is still P3);
+//! * LuffingWheelLeg in force mode (the hydraulic coupling of tools/python/hydraulic_leg.py) at
+//!   0.1 ms for 1 s, both applied forces set before every step, the two cylinder lengths read
+//!   after it (what that master reads), per `fmi2DoStep`.
+//!
+//! `cargo bench -p fmu-tests --bench cosim` measures this build (`target/fmu`, after
+//! `cargo run --release -p tools -- build`). With `-- --baseline <git revision>` (a branch, tag
+//! or hash; `COSIM_BASELINE=<rev>` does the same) it also builds that revision's FMUs once into
+//! `<target>/bench-baseline/<hash>/` (its sources by `git archive`, then `tools build` there with
+//! its own target directory; later runs reuse the cache), dlopens them beside this build's and
+//! runs every figure of both by turns (alternating which goes first, so both see the same moments
+//! of a machine whose speed drifts) and prints the ratio this build / baseline per pair. The two
+//! builds' libraries have different paths, so both live in one process. `-- --quick` runs fewer
+//! repetitions. Results are written to `<target>/bench/cosim.json`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+use std::time::Instant;
+
+use fmu_tests::description::VariableType;
+use fmu_tests::{Fmu, Instance, Status};
+
+const CHASSIS: &str = "ForestryChassis";
+const LEG: &str = "LuffingWheelLeg";
+/// The default experiment of the chassis (P3).
+const P3_STOP: f64 = 15.0;
+/// The leg run: 1 s at 0.1 ms.
+const LEG_STOP: f64 = 1.0;
+const LEG_STEP: f64 = 1e-4;
+/// The wheel load of tools/python/hydraulic_leg.py (1/6 of the vehicle weight, N).
+const WHEEL_LOAD: f64 = 1815.0;
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| fmu_tests::locate::workspace_root().join("target"))
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_default()
+}
+
+fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
+}
+
+/// One build's FMUs.
+struct Build {
+    label: String,
+    chassis: Arc<Fmu>,
+    leg: Arc<Fmu>,
+}
+
+impl Build {
+    fn from_tree(label: &str, fmu_dir: &Path) -> Result<Self, String> {
+        Ok(Self {
+            label: label.to_owned(),
+            chassis: Fmu::load_tree(fmu_dir.join(CHASSIS), CHASSIS)?,
+            leg: Fmu::load_tree(fmu_dir.join(LEG), LEG)?,
+        })
+    }
+}
+
+/// The value references of every Real output.
+fn real_outputs(fmu: &Fmu) -> Vec<u32> {
+    fmu.description
+        .variables
+        .iter()
+        .filter(|v| v.causality == "output" && matches!(v.ty, VariableType::Real))
+        .map(|v| v.value_reference)
+        .collect()
+}
+
+/// `fmi2GetReal` straight through the function pointer, into a preallocated buffer.
+fn get_real(instance: &Instance, vrs: &[u32], values: &mut [f64]) -> i32 {
+    // SAFETY: both arrays have `vrs.len()` elements; the component is alive.
+    unsafe {
+        (instance.fmu().library.get_real)(
+            instance.component(),
+            vrs.as_ptr(),
+            vrs.len(),
+            values.as_mut_ptr(),
+        )
+    }
+}
+
+/// `fmi2SetReal` straight through the function pointer.
+fn set_real(instance: &Instance, vrs: &[u32], values: &[f64]) -> i32 {
+    // SAFETY: both arrays have `vrs.len()` elements; the component is alive.
+    unsafe {
+        (instance.fmu().library.set_real)(
+            instance.component(),
+            vrs.as_ptr(),
+            vrs.len(),
+            values.as_ptr(),
+        )
+    }
+}
+
+/// One figure: a run of one build, returning its wall time (s) per unit (the whole run for P3,
+/// one `fmi2DoStep` for the leg).
+#[derive(Clone, Copy)]
+enum Figure {
+    /// P3 at this communication step; `changing`: `drive.speed` set anew before every step.
+    P3 { step: f64, changing: bool },
+    /// The force-mode leg at 0.1 ms, forces set before every step, lengths read after it.
+    LegForce,
+}
+
+impl Figure {
+    fn name(&self) -> String {
+        match self {
+            Figure::P3 { step, changing } => format!(
+                "p3_{}ms_{}",
+                step * 1e3,
+                if *changing {
+                    "input_changed_every_step"
+                } else {
+                    "inputs_unchanged"
+                }
+            ),
+            Figure::LegForce => "leg_force_mode_0.1ms_per_do_step".to_owned(),
+        }
+    }
+
+    fn unit(&self) -> &'static str {
+        match self {
+            Figure::P3 { .. } => "s per P3 run (15 s simulated)",
+            Figure::LegForce => "s per fmi2DoStep",
+        }
+    }
+
+    fn run(&self, build: &Build) -> f64 {
+        match *self {
+            Figure::P3 { step, changing } => p3(&build.chassis, step, changing),
+            Figure::LegForce => leg_force(&build.leg),
+        }
+    }
+}
+
+/// P3 through the C API: instantiate … stepping with every Real output read after each step …
+/// free; wall time of the whole run (s).
+fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool) -> f64 {
+    let vrs = real_outputs(fmu);
+    let mut values = vec![0.0; vrs.len()];
+    let speed = [fmu.vr("drive.speed")];
+    let steps = (P3_STOP / step).round() as usize;
+    let start = Instant::now();
+    let mut instance = fmu.instantiate("bench");
+    instance.initialize(Some(P3_STOP));
+    for index in 0..steps {
+        if changing {
+            let value = if index % 2 == 0 { 0.42 + 1e-9 } else { 0.42 };
+            assert_eq!(set_real(&instance, &speed, &[value]), 0);
+        }
+        let status = instance.do_step(index as f64 * step, step);
+        assert_eq!(status, Status::Ok, "{}", instance.log().dump());
+        assert_eq!(get_real(&instance, &vrs, &mut values), 0);
+    }
+    let wall = start.elapsed().as_secs_f64();
+    instance.free();
+    wall
+}
+
+/// The force-mode leg of tools/python/hydraulic_leg.py: held at mid-stroke by the forces of its
+/// inverse statics, each force perturbed by a small oscillation set before every step (a
+/// hydraulic FMU's forces change every step), the two lengths read after it. Wall time per
+/// `fmi2DoStep` including those calls (s).
+fn leg_force(fmu: &Arc<Fmu>) -> f64 {
+    let forces = [
+        fmu.vr("liftCylinder.appliedForce"),
+        fmu.vr("dropCylinder.appliedForce"),
+    ];
+    let lengths = [fmu.vr("liftCylinder.length"), fmu.vr("dropCylinder.length")];
+    let load = fmu.vr("wheel.force.y");
+    let actuation = fmu.vr("actuation");
+    // The holding forces: the leg's own inverse statics in velocity mode.
+    let mut statics = fmu.instantiate("statics");
+    statics.initialize_with(None, |i| {
+        assert_eq!(i.set_real(&[load], &[-WHEEL_LOAD]), Status::Ok);
+    });
+    let (status, holding) =
+        statics.get_real(&[fmu.vr("liftCylinder.force"), fmu.vr("dropCylinder.force")]);
+    assert_eq!(status, Status::Ok);
+    statics.free();
+    let mut instance = fmu.instantiate("leg");
+    instance.initialize_with(Some(LEG_STOP), |i| {
+        assert_eq!(i.set_real(&[load], &[-WHEEL_LOAD]), Status::Ok);
+        assert_eq!(i.set_integer(&[actuation], &[1]), Status::Ok);
+    });
+    let steps = (LEG_STOP / LEG_STEP).round() as usize;
+    let mut read = [0.0; 2];
+    let start = Instant::now();
+    for index in 0..steps {
+        let time = index as f64 * LEG_STEP;
+        // ±1 % at 50 Hz: the leg moves, no stop is reached.
+        let wiggle = 1.0 + 0.01 * (2.0 * std::f64::consts::PI * 50.0 * time).sin();
+        let applied = [holding[0] * wiggle, holding[1] * wiggle];
+        assert_eq!(set_real(&instance, &forces, &applied), 0);
+        let status = instance.do_step(time, LEG_STEP);
+        assert_eq!(status, Status::Ok, "{}", instance.log().dump());
+        assert_eq!(get_real(&instance, &lengths, &mut read), 0);
+    }
+    let per_step = start.elapsed().as_secs_f64() / steps as f64;
+    instance.free();
+    per_step
+}
+
+/// The full hash of `revision` in this repository.
+fn resolve(revision: &str) -> Result<String, String> {
+    let output = Command::new("git")
+        .args(["rev-parse", "--verify", &format!("{revision}^{{commit}}")])
+        .current_dir(fmu_tests::locate::workspace_root())
+        .output()
+        .map_err(|e| format!("cannot run git: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "git rev-parse {revision}: {}",
+            String::from_utf8_lossy(&output.stderr).trim()
+        ));
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).trim().to_owned())
+}
+
+/// The FMU folder of `revision`'s build, built into the cache on first use.
+fn baseline_fmus(revision: &str) -> Result<(String, PathBuf), String> {
+    let hash = resolve(revision)?;
+    let cache = target_dir().join("bench-baseline").join(&hash);
+    let fmu_dir = cache.join("target").join("fmu");
+    let ready = [CHASSIS, LEG]
+        .iter()
+        .all(|name| fmu_dir.join(name).join("modelDescription.xml").is_file());
+    if ready {
+        return Ok((hash, fmu_dir));
+    }
+    let sources = cache.join("src");
+    if !sources.join("Cargo.toml").is_file() {
+        std::fs::create_dir_all(&sources)
+            .map_err(|e| format!("cannot create {}: {e}", sources.display()))?;
+        // The revision's tracked files only (no worktree registered in the repository).
+        let archive = Command::new("git")
+            .args(["archive", "--format=tar", &hash])
+            .current_dir(fmu_tests::locate::workspace_root())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("cannot run git archive: {e}"))?;
+        let stdout = archive
+            .stdout
+            .ok_or_else(|| "git archive gave no output".to_owned())?;
+        let unpacked = Command::new("tar")
+            .arg("-x")
+            .current_dir(&sources)
+            .stdin(stdout)
+            .status()
+            .map_err(|e| format!("cannot run tar: {e}"))?;
+        if !unpacked.success() {
+            return Err(format!(
+                "unpacking {hash} into {} failed",
+                sources.display()
+            ));
+        }
+    }
+    eprintln!(
+        "building the baseline {revision} ({hash}) in {} (once; cached)",
+        cache.display()
+    );
+    let built = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
+        .args([
+            "run",
+            "--release",
+            "-p",
+            "tools",
+            "--",
+            "build",
+            "--platforms",
+            "linux64",
+        ])
+        .current_dir(&sources)
+        .env("CARGO_TARGET_DIR", cache.join("target"))
+        .status()
+        .map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !built.success() {
+        return Err(format!("building the baseline {hash} failed ({built})"));
+    }
+    Ok((hash, fmu_dir))
+}
+
+struct Row {
+    name: String,
+    unit: &'static str,
+    current: Vec<f64>,
+    baseline: Vec<f64>,
+    ratios: Vec<f64>,
+}
+
+fn show(seconds: f64) -> String {
+    if seconds >= 1e-3 {
+        format!("{:.2} ms", seconds * 1e3)
+    } else if seconds >= 1e-6 {
+        format!("{:.3} µs", seconds * 1e6)
+    } else {
+        format!("{:.1} ns", seconds * 1e9)
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let revision = args
+        .iter()
+        .position(|a| a == "--baseline")
+        .and_then(|i| args.get(i + 1).cloned())
+        .or_else(|| std::env::var("COSIM_BASELINE").ok());
+    let current = match Build::from_tree("this build", &target_dir().join("fmu")) {
+        Ok(build) => build,
+        Err(e) => panic!("{e} (run `cargo run --release -p tools -- build` first)"),
+    };
+    let baseline = revision.as_deref().map(|revision| {
+        let (hash, dir) = baseline_fmus(revision).unwrap_or_else(|e| panic!("{e}"));
+        let build = Build::from_tree(&format!("baseline {revision} ({hash})"), &dir)
+            .unwrap_or_else(|e| panic!("{e}"));
+        (hash, build)
+    });
+    println!(
+        "{} against {}; load average {}",
+        current.chassis.library_path().display(),
+        baseline
+            .as_ref()
+            .map_or("no baseline".to_owned(), |(_, b)| b.label.clone()),
+        load_average()
+    );
+    let figures = [
+        Figure::P3 {
+            step: 0.0075,
+            changing: false,
+        },
+        Figure::P3 {
+            step: 0.001,
+            changing: false,
+        },
+        Figure::P3 {
+            step: 0.0001,
+            changing: false,
+        },
+        Figure::P3 {
+            step: 0.0075,
+            changing: true,
+        },
+        Figure::P3 {
+            step: 0.001,
+            changing: true,
+        },
+        Figure::LegForce,
+    ];
+    let mut rows = Vec::new();
+    for figure in figures {
+        // Fewer repetitions of the long runs (P3 at 0.1 ms is 150 000 steps).
+        let pairs = match (figure, quick) {
+            (Figure::P3 { step, .. }, _) if step < 5e-4 => {
+                if quick {
+                    3
+                } else {
+                    5
+                }
+            }
+            (_, true) => 5,
+            _ => 11,
+        };
+        // A warm-up run of each.
+        figure.run(&current);
+        if let Some((_, b)) = &baseline {
+            figure.run(b);
+        }
+        let mut row = Row {
+            name: figure.name(),
+            unit: figure.unit(),
+            current: Vec::new(),
+            baseline: Vec::new(),
+            ratios: Vec::new(),
+        };
+        for pair in 0..pairs {
+            match &baseline {
+                Some((_, b)) => {
+                    let (theirs, ours) = if pair % 2 == 0 {
+                        let theirs = figure.run(b);
+                        (theirs, figure.run(&current))
+                    } else {
+                        let ours = figure.run(&current);
+                        (figure.run(b), ours)
+                    };
+                    row.current.push(ours);
+                    row.baseline.push(theirs);
+                    row.ratios.push(ours / theirs);
+                }
+                None => row.current.push(figure.run(&current)),
+            }
+        }
+        match &baseline {
+            Some(_) => println!(
+                "{:<44} this build {:>10}  baseline {:>10}  ratio {:.3} (median of {} pairs)",
+                row.name,
+                show(median(&row.current)),
+                show(median(&row.baseline)),
+                median(&row.ratios),
+                pairs
+            ),
+            None => println!(
+                "{:<44} {:>10} (median of {} runs)",
+                row.name,
+                show(median(&row.current)),
+                pairs
+            ),
+        }
+        rows.push(row);
+    }
+    // The issue's goals, as ratios between figures of the same build.
+    let by_name = |name: &str, of_baseline: bool| {
+        rows.iter().find(|r| r.name == name).map_or(f64::NAN, |r| {
+            median(if of_baseline { &r.baseline } else { &r.current })
+        })
+    };
+    let coarse = "p3_7.5ms_inputs_unchanged";
+    let goals = [
+        ("p3_1ms_inputs_unchanged", coarse, 2.5),
+        ("p3_0.1ms_inputs_unchanged", coarse, 12.0),
+        ("p3_1ms_input_changed_every_step", coarse, 4.0),
+    ];
+    println!("cost relative to P3 at 7.5 ms (goal):");
+    for (name, reference, goal) in goals {
+        let ours = by_name(name, false) / by_name(reference, false);
+        let theirs = by_name(name, true) / by_name(reference, true);
+        println!("  {name:<42} this build {ours:>6.2}×  baseline {theirs:>6.2}×  (goal ≤ {goal}×)");
+    }
+    let mut json = format!(
+        "{{\n  \"bench\": \"tests/benches/cosim.rs\",\n  \"library\": \"{}\",\n  \"baseline\": {},\n  \"load_average\": \"{}\",\n  \"results\": {{\n",
+        current.chassis.library_path().display(),
+        baseline
+            .as_ref()
+            .map_or("null".to_owned(), |(hash, _)| format!("\"{hash}\"")),
+        load_average()
+    );
+    for (index, row) in rows.iter().enumerate() {
+        json.push_str(&format!(
+            "    \"{}\": {{ \"unit\": \"{}\", \"this_build_median\": {:e}, \"baseline_median\": {:e}, \"ratio_median\": {:e}, \"pairs\": {} }}{}\n",
+            row.name,
+            row.unit,
+            median(&row.current),
+            median(&row.baseline),
+            median(&row.ratios),
+            row.current.len(),
+            if index + 1 < rows.len() { "," } else { "" }
+        ));
+    }
+    json.push_str("  }\n}\n");
+    let dir = target_dir().join("bench");
+    let path = dir.join("cosim.json");
+    match std::fs::create_dir_all(&dir).and_then(|()| std::fs::write(&path, json)) {
+        Ok(()) => println!("wrote {}", path.display()),
+        Err(error) => eprintln!("cannot write {}: {error}", path.display()),
+    }
+}
