@@ -19,7 +19,9 @@
 //! runs every figure of both by turns (alternating which goes first, so both see the same moments
 //! of a machine whose speed drifts) and prints the ratio this build / baseline per pair. The two
 //! builds' libraries have different paths, so both live in one process. `-- --quick` runs fewer
-//! repetitions. Results are written to `<target>/bench/cosim.json`.
+//! repetitions, `-- --only <part of a name>` the matching figures only, `-- --once` one run of each
+//! (for `valgrind --tool=callgrind`). Results are written to
+//! `<target>/bench/cosim.json`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -183,6 +185,23 @@ fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool) -> f64 {
     wall
 }
 
+/// Every Real output of P3 at 7.5 ms after every step, for comparing two builds' results.
+fn p3_trace(fmu: &Arc<Fmu>) -> Vec<f64> {
+    let vrs = real_outputs(fmu);
+    let mut values = vec![0.0; vrs.len()];
+    let step = 0.0075;
+    let mut trace = Vec::new();
+    let mut instance = fmu.instantiate("trace");
+    instance.initialize(Some(P3_STOP));
+    for index in 0..(P3_STOP / step).round() as usize {
+        assert_eq!(instance.do_step(index as f64 * step, step), Status::Ok);
+        assert_eq!(get_real(&instance, &vrs, &mut values), 0);
+        trace.extend_from_slice(&values);
+    }
+    instance.free();
+    trace
+}
+
 /// The force-mode leg of tools/python/hydraulic_leg.py: held at mid-stroke by the forces of its
 /// inverse statics, each force perturbed by a small oscillation set before every step (a
 /// hydraulic FMU's forces change every step), the two lengths read after it. Wall time per
@@ -327,6 +346,7 @@ fn show(seconds: f64) -> String {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
+    let once = args.iter().any(|a| a == "--once");
     let revision = args
         .iter()
         .position(|a| a == "--baseline")
@@ -350,6 +370,25 @@ fn main() {
             .map_or("no baseline".to_owned(), |(_, b)| b.label.clone()),
         load_average()
     );
+    // The default 7.5 ms results of both builds, value for value.
+    if let Some((_, b)) = &baseline {
+        let (ours, theirs) = (p3_trace(&current.chassis), p3_trace(&b.chassis));
+        let differing = ours
+            .iter()
+            .zip(&theirs)
+            .filter(|(a, b)| a.to_bits() != b.to_bits())
+            .count();
+        let largest = ours
+            .iter()
+            .zip(&theirs)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0_f64, f64::max);
+        println!(
+            "P3 at 7.5 ms, every Real output after every step: {differing} of {} values differ \
+             from the baseline's (largest difference {largest:e})",
+            ours.len()
+        );
+    }
     let figures = [
         Figure::P3 {
             step: 0.0075,
@@ -373,8 +412,16 @@ fn main() {
         },
         Figure::LegForce,
     ];
+    // `--only <part of a name>` runs the matching figures alone (for a profiler).
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .and_then(|i| args.get(i + 1).cloned());
     let mut rows = Vec::new();
-    for figure in figures {
+    for figure in figures.into_iter().filter(|f| {
+        only.as_ref()
+            .is_none_or(|part| f.name().contains(part.as_str()))
+    }) {
         // Fewer repetitions of the long runs (P3 at 0.1 ms is 150 000 steps).
         let pairs = match (figure, quick) {
             (Figure::P3 { step, .. }, _) if step < 5e-4 => {
@@ -387,6 +434,15 @@ fn main() {
             (_, true) => 5,
             _ => 11,
         };
+        // `--once`: one run of this build, no warm-up (for instruction counts under callgrind).
+        if once {
+            println!(
+                "{:<44} {:>10} (one run)",
+                figure.name(),
+                show(figure.run(&current))
+            );
+            continue;
+        }
         // A warm-up run of each.
         figure.run(&current);
         if let Some((_, b)) = &baseline {
@@ -433,6 +489,9 @@ fn main() {
             ),
         }
         rows.push(row);
+    }
+    if once {
+        return;
     }
     // The issue's goals, as ratios between figures of the same build.
     let by_name = |name: &str, of_baseline: bool| {

@@ -12,6 +12,7 @@
 //!   blocked while the stop must push back; arrival is a plastic impact. The force outputs are
 //!   then the total forces in the cylinders (applied + stop reaction).
 
+use std::cell::OnceCell;
 use std::sync::OnceLock;
 
 use modeldescription::{Dependencies, ModelInfo, RealAttributes, Variability};
@@ -33,7 +34,9 @@ const FORCE: i32 = 1;
 const LIFT: &str = "liftCylinder";
 const DROP: &str = "dropCylinder";
 
-/// What the getters read, recomputed by `update_outputs`.
+/// What the getters read besides the state: computed when a getter first needs it after a step
+/// or a setter (issue 16: the pose, the Jacobian and the force-mode stop response cost more
+/// than the force-mode step itself, and a hydraulic master reads only the lengths).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Outputs {
     pose: LegPose,
@@ -61,7 +64,9 @@ pub struct LuffingWheelLeg {
     /// The stop each cylinder sits on, so that each arrival is reported once.
     stops: Stops,
     initialized: bool,
-    outputs: Outputs,
+    /// Derived from the fields above, so not part of the serialized state.
+    #[serde(skip)]
+    outputs: OnceCell<Outputs>,
 }
 
 /// The FMI names of the fields that [`LegGeometry::validate`] and [`LegInertia::validate`] report.
@@ -186,6 +191,11 @@ impl LuffingWheelLeg {
         if !self.initialized {
             self.motion.lengths = Vector2::new(self.lift_length0, self.drop_length0);
         }
+    }
+
+    /// The derived outputs at the current state, computed on first use.
+    fn outputs(&self) -> &Outputs {
+        self.outputs.get_or_init(|| self.compute_outputs())
     }
 
     fn compute_outputs(&self) -> Outputs {
@@ -450,20 +460,20 @@ fn build_table() -> VariableTable<LuffingWheelLeg> {
     let ratio = || real_unset().unit_only("1");
     t.real_output("liftCylinder.length", "Length of the lifting cylinder O–E (L1)", metres(), length("liftCylinder.length0"), |m: &M| m.motion.lengths.x);
     t.real_output("dropCylinder.length", "Length of the dropping cylinder B–A (L2)", metres(), length("dropCylinder.length0"), |m: &M| m.motion.lengths.y);
-    t.real_output("theta1", "Rotary-structure angle ODE (MODEL.md eq 1)", radians(), theta1(), |m: &M| m.outputs.pose.theta1);
-    t.real_output("theta2", "Angle BCA between C→B and the leg (eq 9)", radians(), angle(), |m: &M| m.outputs.pose.beta);
-    t.real_output("gamma", "Angle DCA between C→D and the leg (eq 5)", radians(), angle(), |m: &M| m.outputs.pose.gamma);
-    t.real_output("phi", "Leg angle: polar angle of C→F in the leg frame (MODEL.md §2.2)", radians(), angle(), |m: &M| m.outputs.pose.phi);
-    t.real_output("wheel.x", "Wheel centre F, X of the leg frame (along O→D)", metres(), wheel(), |m: &M| m.outputs.pose.wheel.x);
-    t.real_output("wheel.y", "Wheel centre F, Y of the leg frame (along O→C, down)", metres(), wheel(), |m: &M| m.outputs.pose.wheel.y);
-    t.real_output("wheel.vx", "Wheel-centre velocity, X of the leg frame", real_unset().unit("m/s", "mm/s"), velocity(), |m: &M| m.outputs.wheel_velocity.x);
-    t.real_output("wheel.vy", "Wheel-centre velocity, Y of the leg frame", real_unset().unit("m/s", "mm/s"), velocity(), |m: &M| m.outputs.wheel_velocity.y);
-    t.real_output("jacobian.x_lift", "∂F.x/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_lift.x);
-    t.real_output("jacobian.y_lift", "∂F.y/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_lift.y);
-    t.real_output("jacobian.x_drop", "∂F.x/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_drop.x);
-    t.real_output("jacobian.y_drop", "∂F.y/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs.jacobian.wheel_per_drop.y);
-    t.real_output("liftCylinder.force", "Force in the lifting cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs.forces.x);
-    t.real_output("dropCylinder.force", "Force in the dropping cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs.forces.y);
+    t.real_output("theta1", "Rotary-structure angle ODE (MODEL.md eq 1)", radians(), theta1(), |m: &M| m.outputs().pose.theta1);
+    t.real_output("theta2", "Angle BCA between C→B and the leg (eq 9)", radians(), angle(), |m: &M| m.outputs().pose.beta);
+    t.real_output("gamma", "Angle DCA between C→D and the leg (eq 5)", radians(), angle(), |m: &M| m.outputs().pose.gamma);
+    t.real_output("phi", "Leg angle: polar angle of C→F in the leg frame (MODEL.md §2.2)", radians(), angle(), |m: &M| m.outputs().pose.phi);
+    t.real_output("wheel.x", "Wheel centre F, X of the leg frame (along O→D)", metres(), wheel(), |m: &M| m.outputs().pose.wheel.x);
+    t.real_output("wheel.y", "Wheel centre F, Y of the leg frame (along O→C, down)", metres(), wheel(), |m: &M| m.outputs().pose.wheel.y);
+    t.real_output("wheel.vx", "Wheel-centre velocity, X of the leg frame", real_unset().unit("m/s", "mm/s"), velocity(), |m: &M| m.outputs().wheel_velocity.x);
+    t.real_output("wheel.vy", "Wheel-centre velocity, Y of the leg frame", real_unset().unit("m/s", "mm/s"), velocity(), |m: &M| m.outputs().wheel_velocity.y);
+    t.real_output("jacobian.x_lift", "∂F.x/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs().jacobian.wheel_per_lift.x);
+    t.real_output("jacobian.y_lift", "∂F.y/∂L1 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs().jacobian.wheel_per_lift.y);
+    t.real_output("jacobian.x_drop", "∂F.x/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs().jacobian.wheel_per_drop.x);
+    t.real_output("jacobian.y_drop", "∂F.y/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs().jacobian.wheel_per_drop.y);
+    t.real_output("liftCylinder.force", "Force in the lifting cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs().forces.x);
+    t.real_output("dropCylinder.force", "Force in the dropping cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs().forces.y);
     t
 }
 
@@ -503,8 +513,7 @@ impl FmuModel for LuffingWheelLeg {
     fn new() -> Self {
         let geometry = LegGeometry::default();
         let lengths = Vector2::new(0.25, 0.38);
-        let pose = geometry.pose(lengths.x, lengths.y);
-        let mut model = Self {
+        Self {
             geometry,
             inertia: LegInertia::default(),
             lift_length0: lengths.x,
@@ -522,15 +531,8 @@ impl FmuModel for LuffingWheelLeg {
             },
             stops: [None, None],
             initialized: false,
-            outputs: Outputs {
-                pose,
-                jacobian: geometry.jacobian(&pose, lengths.x, lengths.y),
-                wheel_velocity: Vector2::zeros(),
-                forces: Vector2::zeros(),
-            },
-        };
-        model.outputs = model.compute_outputs();
-        model
+            outputs: OnceCell::new(),
+        }
     }
 
     fn initialize(&mut self, _diagnostics: &mut dyn Diagnostics) -> Result<(), ModelError> {
@@ -541,7 +543,7 @@ impl FmuModel for LuffingWheelLeg {
         };
         self.stops = [None, None];
         self.initialized = true;
-        self.outputs = self.compute_outputs();
+        self.outputs = OnceCell::new();
         Ok(())
     }
 
@@ -570,6 +572,7 @@ impl FmuModel for LuffingWheelLeg {
         dt: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<(), ModelError> {
+        self.outputs = OnceCell::new();
         if self.actuation == FORCE {
             self.advance_force(time, dt, diagnostics)
         } else {
@@ -579,7 +582,8 @@ impl FmuModel for LuffingWheelLeg {
     }
 
     fn update_outputs(&mut self) {
-        self.outputs = self.compute_outputs();
+        // Recomputed when a getter first reads them.
+        self.outputs = OnceCell::new();
     }
 }
 

@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::dynamics::{CylinderDrive, CylinderResponse, LegInertia, LengthSpaceDynamics};
 use super::geometry::{LegGeometry, Stroke};
+use super::precomputed::LegKinematics;
 
 /// Cylinder lengths and their rates (lift, drop), in m and m/s.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -118,15 +119,17 @@ fn touching(stroke: &Stroke, length: f64, rate: f64) -> Option<StrokeEnd> {
     }
 }
 
+/// The dynamics at `motion`, the pose from the mechanism's precomputed constants (2 arccos and
+/// 1 atan2 instead of the 10 transcendental calls of `LegGeometry::pose`; equal up to rounding).
 fn dynamics_at(
-    geometry: &LegGeometry,
+    kinematics: &LegKinematics,
     inertia: &LegInertia,
     motion: &LegMotion,
     loads: &LegLoads,
 ) -> LengthSpaceDynamics {
-    let pose = geometry.pose(motion.lengths.x, motion.lengths.y);
+    let pose = kinematics.pose(motion.lengths.x, motion.lengths.y);
     LengthSpaceDynamics::new(
-        geometry,
+        kinematics.geometry(),
         inertia,
         &pose,
         motion.lengths,
@@ -179,7 +182,18 @@ pub fn stop_response(
     motion: &LegMotion,
     loads: &LegLoads,
 ) -> Option<(CylinderResponse, Stops)> {
-    let dynamics = dynamics_at(geometry, inertia, motion, loads);
+    stop_response_with(&LegKinematics::new(geometry), inertia, motion, loads)
+}
+
+/// [`stop_response`] with the mechanism's constants at hand.
+fn stop_response_with(
+    kinematics: &LegKinematics,
+    inertia: &LegInertia,
+    motion: &LegMotion,
+    loads: &LegLoads,
+) -> Option<(CylinderResponse, Stops)> {
+    let geometry = kinematics.geometry();
+    let dynamics = dynamics_at(kinematics, inertia, motion, loads);
     let candidates: Stops = [
         touching(&geometry.lift_stroke, motion.lengths.x, motion.rates.x),
         touching(&geometry.drop_stroke, motion.lengths.y, motion.rates.y),
@@ -216,14 +230,23 @@ pub fn stop_response(
 
 /// Derivative of (L, L̇) with the blocked cylinders frozen.
 fn derivative(
-    geometry: &LegGeometry,
+    kinematics: &LegKinematics,
     inertia: &LegInertia,
     motion: &LegMotion,
     loads: &LegLoads,
     blocked: &Stops,
 ) -> Option<LegMotion> {
-    let dynamics = dynamics_at(geometry, inertia, motion, loads);
+    let dynamics = dynamics_at(kinematics, inertia, motion, loads);
     let response = dynamics.respond(drives_for(loads, blocked))?;
+    slope_from(motion, &response, blocked)
+}
+
+/// (L̇, L̈) from the response to the drives of `blocked`, the blocked cylinders frozen.
+fn slope_from(
+    motion: &LegMotion,
+    response: &CylinderResponse,
+    blocked: &Stops,
+) -> Option<LegMotion> {
     let mut slope = LegMotion {
         lengths: motion.rates,
         rates: response.accelerations,
@@ -242,20 +265,21 @@ fn derivative(
     finite.then_some(slope)
 }
 
+/// One RK4 step from `start`, whose slope `k1` is known (the blocked set's response there).
 fn runge_kutta_4(
-    geometry: &LegGeometry,
+    kinematics: &LegKinematics,
     inertia: &LegInertia,
     start: &LegMotion,
+    k1: LegMotion,
     loads: &LegLoads,
     blocked: &Stops,
     dt: f64,
 ) -> Option<LegMotion> {
-    let stage = |motion: &LegMotion| derivative(geometry, inertia, motion, loads, blocked);
+    let stage = |motion: &LegMotion| derivative(kinematics, inertia, motion, loads, blocked);
     let offset = |slope: &LegMotion, h: f64| LegMotion {
         lengths: start.lengths + slope.lengths * h,
         rates: start.rates + slope.rates * h,
     };
-    let k1 = stage(start)?;
     let k2 = stage(&offset(&k1, 0.5 * dt))?;
     let k3 = stage(&offset(&k2, 0.5 * dt))?;
     let k4 = stage(&offset(&k3, dt))?;
@@ -311,7 +335,7 @@ fn first_crossing(
 /// Put cylinder `index` on its stop `side` with a perfectly plastic impact: the impulse acts on
 /// that cylinder only, so a free other cylinder keeps its share of the momentum through M_L.
 fn impact(
-    geometry: &LegGeometry,
+    kinematics: &LegKinematics,
     inertia: &LegInertia,
     motion: &mut LegMotion,
     loads: &LegLoads,
@@ -319,8 +343,8 @@ fn impact(
     index: usize,
     side: StrokeEnd,
 ) {
-    *part_mut(&mut motion.lengths, index) = side.length(&stroke_of(geometry, index));
-    let mass = dynamics_at(geometry, inertia, motion, loads).mass_matrix;
+    *part_mut(&mut motion.lengths, index) = side.length(&stroke_of(kinematics.geometry(), index));
+    let mass = dynamics_at(kinematics, inertia, motion, loads).mass_matrix;
     let other = 1 - index;
     let jump = -part(&motion.rates, index);
     let (coupling, own) = if index == 0 {
@@ -368,16 +392,19 @@ pub fn advance_force_driven(
             "force mode needs both inertias > 0 (leg about C, rotary structure about D)".to_owned(),
         );
     }
+    let kinematics = LegKinematics::new(geometry);
     let mut state = *motion;
     let mut remaining = dt;
     let mut stops: Stops = [None, None];
     for segment in 0..MAX_SEGMENTS {
-        let (_, blocked) =
-            stop_response(geometry, inertia, &state, loads).ok_or_else(|| not_finite(&state))?;
+        let (response, blocked) = stop_response_with(&kinematics, inertia, &state, loads)
+            .ok_or_else(|| not_finite(&state))?;
         for (stop, block) in stops.iter_mut().zip(blocked) {
             *stop = stop.or(block);
         }
-        let end = runge_kutta_4(geometry, inertia, &state, loads, &blocked, remaining)
+        // The blocked set's response at the start is the first stage (the same evaluation).
+        let k1 = slope_from(&state, &response, &blocked).ok_or_else(|| not_finite(&state))?;
+        let end = runge_kutta_4(&kinematics, inertia, &state, k1, loads, &blocked, remaining)
             .ok_or_else(|| not_finite(&state))?;
         let Some((index, side, fraction)) = first_crossing(geometry, &state, &end) else {
             state = end;
@@ -392,13 +419,13 @@ pub fn advance_force_driven(
         state = if h == remaining {
             end
         } else {
-            runge_kutta_4(geometry, inertia, &state, loads, &blocked, h)
+            runge_kutta_4(&kinematics, inertia, &state, k1, loads, &blocked, h)
                 .ok_or_else(|| not_finite(&state))?
         };
         remaining -= h;
         let other_blocked = blocked.get(1 - index).copied().flatten().is_some();
         impact(
-            geometry,
+            &kinematics,
             inertia,
             &mut state,
             loads,
@@ -415,7 +442,13 @@ pub fn advance_force_driven(
             let stroke = stroke_of(geometry, other);
             if let Some(other_side) = overshoot(&stroke, part(&state.lengths, other)) {
                 impact(
-                    geometry, inertia, &mut state, loads, true, other, other_side,
+                    &kinematics,
+                    inertia,
+                    &mut state,
+                    loads,
+                    true,
+                    other,
+                    other_side,
                 );
                 if let Some(stop) = stops.get_mut(other) {
                     *stop = Some(other_side);

@@ -61,8 +61,15 @@ impl LegKinematics {
         &self.geometry
     }
 
+    /// The pose alone (the Jacobian's arithmetic is left out by the optimizer once inlined).
+    #[inline]
+    pub fn pose(&self, lift_length: f64, drop_length: f64) -> LegPose {
+        self.pose_and_jacobian(lift_length, drop_length).0
+    }
+
     /// The pose and its Jacobians for cylinder lengths `lift_length` (L1) and `drop_length`
     /// (L2), equal to `geometry.pose(..)` and `geometry.jacobian(..)` up to rounding.
+    #[inline]
     pub fn pose_and_jacobian(&self, lift_length: f64, drop_length: f64) -> (LegPose, LegJacobian) {
         let g = &self.geometry;
         let od = g.fixed_side_od;
