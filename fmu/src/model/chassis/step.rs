@@ -310,18 +310,20 @@ impl Chassis {
         };
         // Going on inside the sub-step that straddles the last communication point (see
         // `continuation`): when it reaches this step's end, the step is served from it alone.
-        let straddle = state
+        let continuing = state
             .straddle
-            .filter(|straddle| straddle.continues(&state.configuration, yaw_rate, inputs));
-        if let Some(mut straddle) = straddle {
+            .as_ref()
+            .is_some_and(|straddle| straddle.continues(&state.configuration, yaw_rate, inputs));
+        if let Some(straddle) = state.straddle.as_mut().filter(|_| continuing) {
+            // In place: a straddle is ≈ 1 kB, and this is every short step's whole work.
             if straddle.reaches(target.time) {
-                let served = self.dense_output(&straddle, target.time, target.joint_yaw);
+                let served = self.dense_output(straddle, target.time, target.joint_yaw);
                 straddle.served = served;
                 state.configuration = served;
-                state.straddle = Some(straddle);
                 return Ok(StepReport::default());
             }
         }
+        let straddle = state.straddle.filter(|_| continuing);
         let cached_first = |state: &ChassisState, configuration: &Configuration| {
             state
                 .cache

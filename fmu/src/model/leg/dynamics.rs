@@ -26,7 +26,7 @@ use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use super::geometry::{unit, LegGeometry};
-use super::kinematics::LegPose;
+use super::kinematics::{LegPoints, LegPose};
 
 /// Inertial data of the moving bodies (MODEL.md §4.4, assumption A3), SI.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -133,6 +133,11 @@ pub struct LengthMap {
 impl LengthMap {
     /// At `pose`, with `lengths` = (L1, L2) of that pose.
     pub fn new(geometry: &LegGeometry, pose: &LegPose, lengths: Vector2<f64>) -> Self {
+        Self::at_points(geometry, &pose.points(), lengths)
+    }
+
+    /// At the pose with the points `pose`, with `lengths` = (L1, L2) of that pose.
+    pub fn at_points(geometry: &LegGeometry, pose: &LegPoints, lengths: Vector2<f64>) -> Self {
         // The directions come from the pose's points, not from its angles (no trigonometry).
         // L1 = |E|, E = D − L_DE·(cos θ1, sin θ1): E′ = L_DE·(sin θ1, −cos θ1), E″ = D − E.
         let d_minus_e = geometry.point_d() - pose.e;
@@ -208,6 +213,17 @@ pub fn generalized_forces(
     wheel_force: Vector2<f64>,
     gravity: Vector2<f64>,
 ) -> Vector2<f64> {
+    generalized_forces_at(geometry, inertia, &pose.points(), wheel_force, gravity)
+}
+
+/// [`generalized_forces`] at the pose with the points `pose`.
+pub fn generalized_forces_at(
+    geometry: &LegGeometry,
+    inertia: &LegInertia,
+    pose: &LegPoints,
+    wheel_force: Vector2<f64>,
+    gravity: Vector2<f64>,
+) -> Vector2<f64> {
     // G_r = D − R_r·(cos θ1, sin θ1), G_l = C + R_l·(cos φ, sin φ); the directions from the
     // pose's points: (cos θ1, sin θ1) = (D − E)/L_DE.
     let from_e_toward_d = (geometry.point_d() - pose.e) / geometry.rotary_arm_de;
@@ -258,12 +274,33 @@ impl LengthSpaceDynamics {
         wheel_force: Vector2<f64>,
         gravity: Vector2<f64>,
     ) -> Self {
-        let map = LengthMap::new(geometry, pose, lengths);
+        Self::at_points(
+            geometry,
+            inertia,
+            &pose.points(),
+            lengths,
+            rates,
+            wheel_force,
+            gravity,
+        )
+    }
+
+    /// As [`new`](Self::new), at the pose with the points `pose`.
+    pub fn at_points(
+        geometry: &LegGeometry,
+        inertia: &LegInertia,
+        pose: &LegPoints,
+        lengths: Vector2<f64>,
+        rates: Vector2<f64>,
+        wheel_force: Vector2<f64>,
+        gravity: Vector2<f64>,
+    ) -> Self {
+        let map = LengthMap::at_points(geometry, pose, lengths);
         let inverse = map.inverse_jacobian();
         let mass = inertia.mass_matrix();
         let angle_rates = inverse * rates;
         let kappa = map.second_order_terms(angle_rates);
-        let q_forces = generalized_forces(geometry, inertia, pose, wheel_force, gravity);
+        let q_forces = generalized_forces_at(geometry, inertia, pose, wheel_force, gravity);
         Self {
             mass_matrix: inverse.transpose() * mass * inverse,
             bias: inverse.transpose() * (q_forces + mass * (inverse * kappa)),

@@ -119,16 +119,16 @@ fn touching(stroke: &Stroke, length: f64, rate: f64) -> Option<StrokeEnd> {
     }
 }
 
-/// The dynamics at `motion`, the pose from the mechanism's precomputed constants (2 arccos and
-/// 1 atan2 instead of the 10 transcendental calls of `LegGeometry::pose`; equal up to rounding).
+/// The dynamics at `motion`, the pose's points from the mechanism's precomputed constants (no
+/// transcendental call, against the 10 of `LegGeometry::pose`; equal up to rounding).
 fn dynamics_at(
     kinematics: &LegKinematics,
     inertia: &LegInertia,
     motion: &LegMotion,
     loads: &LegLoads,
 ) -> LengthSpaceDynamics {
-    let pose = kinematics.pose(motion.lengths.x, motion.lengths.y);
-    LengthSpaceDynamics::new(
+    let pose = kinematics.points(motion.lengths.x, motion.lengths.y);
+    LengthSpaceDynamics::at_points(
         kinematics.geometry(),
         inertia,
         &pose,

@@ -32,11 +32,39 @@ pub struct LegPose {
     pub along_leg: Vector2<f64>,
 }
 
+/// The points of a pose that the dynamics (§4.4) needs, without its angles: what
+/// [`LegKinematics::points`](super::LegKinematics::points) computes with no transcendental call.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegPoints {
+    pub e: Vector2<f64>,
+    pub b: Vector2<f64>,
+    pub a: Vector2<f64>,
+    /// (cos φ, sin φ).
+    pub along_leg: Vector2<f64>,
+}
+
+impl LegPoints {
+    /// (−sin φ, cos φ), as [`LegPose::leg_normal`].
+    pub fn leg_normal(&self) -> Vector2<f64> {
+        Vector2::new(-self.along_leg.y, self.along_leg.x)
+    }
+}
+
 impl LegPose {
     /// (−sin φ, cos φ): the leg's direction turned counter-clockwise, d/dφ of `along_leg` (the
     /// direction in which F and A move when φ grows).
     pub fn leg_normal(&self) -> Vector2<f64> {
         Vector2::new(-self.along_leg.y, self.along_leg.x)
+    }
+
+    /// The points the dynamics needs.
+    pub fn points(&self) -> LegPoints {
+        LegPoints {
+            e: self.e,
+            b: self.b,
+            a: self.a,
+            along_leg: self.along_leg,
+        }
     }
 }
 

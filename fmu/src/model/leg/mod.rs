@@ -24,5 +24,5 @@ pub use force_driven::{
 };
 pub use geometry::{LegGeometry, Stroke};
 pub use jacobian::LegJacobian;
-pub use kinematics::LegPose;
+pub use kinematics::{LegPoints, LegPose};
 pub use precomputed::LegKinematics;

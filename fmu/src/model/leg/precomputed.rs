@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::geometry::{clamped_acos, cross, LegGeometry, ACOS_CLAMP};
 use super::jacobian::LegJacobian;
-use super::kinematics::LegPose;
+use super::kinematics::{LegPoints, LegPose};
 
 /// One mechanism's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -65,6 +65,40 @@ impl LegKinematics {
     #[inline]
     pub fn pose(&self, lift_length: f64, drop_length: f64) -> LegPose {
         self.pose_and_jacobian(lift_length, drop_length).0
+    }
+
+    /// The pose's points alone, with no transcendental call (the same expressions as
+    /// [`pose_and_jacobian`](Self::pose_and_jacobian), so the same values): what the dynamics
+    /// of §4.4 needs at every Runge–Kutta stage of the force-driven leg.
+    pub fn points(&self, lift_length: f64, drop_length: f64) -> LegPoints {
+        let g = &self.geometry;
+        let od = g.fixed_side_od;
+        let de = g.rotary_arm_de;
+        let db = g.rotary_arm_db;
+        let ca = g.leg_ca;
+        let (cos_theta1, sin_theta1) =
+            sine_from_cosine((od * od + de * de - lift_length * lift_length) / (2.0 * od * de));
+        let e = self.d - de * Vector2::new(cos_theta1, sin_theta1);
+        let cos_psi = cos_theta1 * self.cos_bde - sin_theta1 * self.sin_bde;
+        let sin_psi = sin_theta1 * self.cos_bde + cos_theta1 * self.sin_bde;
+        let b = self.d - db * Vector2::new(cos_psi, sin_psi);
+        let c_to_b = b - self.c;
+        let lbc_squared = c_to_b.norm_squared();
+        let lbc = lbc_squared.sqrt();
+        let (cos_beta, sin_beta) = sine_from_cosine(
+            (lbc_squared + ca * ca - drop_length * drop_length) / (2.0 * lbc * ca),
+        );
+        let toward_b = c_to_b / lbc;
+        let along_leg = Vector2::new(
+            toward_b.x * cos_beta - toward_b.y * sin_beta,
+            toward_b.x * sin_beta + toward_b.y * cos_beta,
+        );
+        LegPoints {
+            e,
+            b,
+            a: self.c + ca * along_leg,
+            along_leg,
+        }
     }
 
     /// The pose and its Jacobians for cylinder lengths `lift_length` (L1) and `drop_length`
@@ -140,6 +174,14 @@ impl LegKinematics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_points_are_the_poses_points() {
+        let fast = LegKinematics::new(&LegGeometry::default());
+        for (lift, drop) in [(0.15, 0.32), (0.2, 0.4), (0.25, 0.38), (0.3, 0.5)] {
+            assert_eq!(fast.points(lift, drop), fast.pose(lift, drop).points());
+        }
+    }
 
     #[test]
     fn matches_the_geometry_over_the_strokes_and_beyond() {
