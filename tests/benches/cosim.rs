@@ -331,6 +331,10 @@ struct Row {
     current: Vec<f64>,
     baseline: Vec<f64>,
     ratios: Vec<f64>,
+    /// Each run over a run of P3 at 7.5 ms of the same build right after it (P3 rows only), so
+    /// that the cost relative to 7.5 ms compares runs of the same moment.
+    relative_current: Vec<f64>,
+    relative_baseline: Vec<f64>,
 }
 
 fn show(seconds: f64) -> String {
@@ -454,22 +458,43 @@ fn main() {
             current: Vec::new(),
             baseline: Vec::new(),
             ratios: Vec::new(),
+            relative_current: Vec::new(),
+            relative_baseline: Vec::new(),
+        };
+        // A run, and (for the fine P3 figures) its ratio to a 7.5 ms run of the same build
+        // taken right after it.
+        let reference = Figure::P3 {
+            step: 0.0075,
+            changing: false,
+        };
+        let relative_to_coarse =
+            matches!(figure, Figure::P3 { step, changing } if step < 0.0075 || changing);
+        let measure = |build: &Build| {
+            let value = figure.run(build);
+            let relative = relative_to_coarse.then(|| value / reference.run(build));
+            (value, relative)
         };
         for pair in 0..pairs {
             match &baseline {
                 Some((_, b)) => {
                     let (theirs, ours) = if pair % 2 == 0 {
-                        let theirs = figure.run(b);
-                        (theirs, figure.run(&current))
+                        let theirs = measure(b);
+                        (theirs, measure(&current))
                     } else {
-                        let ours = figure.run(&current);
-                        (figure.run(b), ours)
+                        let ours = measure(&current);
+                        (measure(b), ours)
                     };
-                    row.current.push(ours);
-                    row.baseline.push(theirs);
-                    row.ratios.push(ours / theirs);
+                    row.current.push(ours.0);
+                    row.baseline.push(theirs.0);
+                    row.ratios.push(ours.0 / theirs.0);
+                    row.relative_current.extend(ours.1);
+                    row.relative_baseline.extend(theirs.1);
                 }
-                None => row.current.push(figure.run(&current)),
+                None => {
+                    let ours = measure(&current);
+                    row.current.push(ours.0);
+                    row.relative_current.extend(ours.1);
+                }
             }
         }
         match &baseline {
@@ -494,21 +519,23 @@ fn main() {
         return;
     }
     // The goals, as ratios between figures of the same build.
-    let by_name = |name: &str, of_baseline: bool| {
+    let relative = |name: &str, of_baseline: bool| {
         rows.iter().find(|r| r.name == name).map_or(f64::NAN, |r| {
-            median(if of_baseline { &r.baseline } else { &r.current })
+            median(if of_baseline {
+                &r.relative_baseline
+            } else {
+                &r.relative_current
+            })
         })
     };
-    let coarse = "p3_7.5ms_inputs_unchanged";
     let goals = [
-        ("p3_1ms_inputs_unchanged", coarse, 2.5),
-        ("p3_0.1ms_inputs_unchanged", coarse, 12.0),
-        ("p3_1ms_input_changed_every_step", coarse, 4.0),
+        ("p3_1ms_inputs_unchanged", 2.5),
+        ("p3_0.1ms_inputs_unchanged", 12.0),
+        ("p3_1ms_input_changed_every_step", 4.0),
     ];
-    println!("cost relative to P3 at 7.5 ms (goal):");
-    for (name, reference, goal) in goals {
-        let ours = by_name(name, false) / by_name(reference, false);
-        let theirs = by_name(name, true) / by_name(reference, true);
+    println!("cost relative to P3 at 7.5 ms, each run over a 7.5 ms run right after it (goal):");
+    for (name, goal) in goals {
+        let (ours, theirs) = (relative(name, false), relative(name, true));
         println!("  {name:<42} this build {ours:>6.2}×  baseline {theirs:>6.2}×  (goal ≤ {goal}×)");
     }
     let mut json = format!(
@@ -521,12 +548,14 @@ fn main() {
     );
     for (index, row) in rows.iter().enumerate() {
         json.push_str(&format!(
-            "    \"{}\": {{ \"unit\": \"{}\", \"this_build_median\": {:e}, \"baseline_median\": {:e}, \"ratio_median\": {:e}, \"pairs\": {} }}{}\n",
+            "    \"{}\": {{ \"unit\": \"{}\", \"this_build_median\": {:e}, \"baseline_median\": {:e}, \"ratio_median\": {:e}, \"relative_to_7_5ms_this_build\": {:e}, \"relative_to_7_5ms_baseline\": {:e}, \"pairs\": {} }}{}\n",
             row.name,
             row.unit,
             median(&row.current),
             median(&row.baseline),
             median(&row.ratios),
+            median(&row.relative_current),
+            median(&row.relative_baseline),
             row.current.len(),
             if index + 1 < rows.len() { "," } else { "" }
         ));
