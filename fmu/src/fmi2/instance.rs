@@ -232,6 +232,17 @@ impl<M: FmuModel> Instance<M> {
         M::variables().get(vr)
     }
 
+    /// After a step: the outputs now, or when a getter first reads (issue 16) for a model
+    /// whose `update_outputs` only computes outputs.
+    fn outputs_after_step(&mut self) {
+        if M::OUTPUTS_WHEN_READ {
+            self.simulation.outputs_stale = true;
+        } else {
+            self.simulation.model.update_outputs();
+            self.simulation.outputs_stale = false;
+        }
+    }
+
     fn refresh_outputs(&mut self) {
         if self.simulation.outputs_stale {
             self.simulation.model.update_outputs();
@@ -758,9 +769,7 @@ impl<M: FmuModel> Instance<M> {
             None => {
                 self.simulation.time = end;
                 self.simulation.last_successful_time = end;
-                // Computed when a getter first reads after the step (issue 16: an output
-                // nobody reads costs nothing).
-                self.simulation.outputs_stale = true;
+                self.outputs_after_step();
                 if warnings > 0 {
                     fmi2Status::Warning
                 } else {
@@ -771,7 +780,7 @@ impl<M: FmuModel> Instance<M> {
                 self.simulation.last_successful_time = at;
                 self.simulation.wants_termination = true;
                 self.simulation.state = State::StepFailed;
-                self.simulation.outputs_stale = true;
+                self.outputs_after_step();
                 self.logger.log(
                     fmi2Status::Discard,
                     &format!(

@@ -102,8 +102,14 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
         }
     }
 
+    /// Whether `update_outputs` only computes outputs (no effect on the model's future), so that
+    /// the shell may defer it after a step to the first getter (issue 16: an output nobody reads
+    /// costs nothing). A model whose `update_outputs` also prepares the next step (the leveling
+    /// controller samples its law there) keeps the default: outputs after every step.
+    const OUTPUTS_WHEN_READ: bool = false;
+
     /// Recompute outputs that depend directly on inputs or tunable parameters. The shell calls it
-    /// before a getter reads, whenever a setter or a step ran since the last update (lazily: a
-    /// step alone computes no outputs, so that nobody pays for outputs nobody reads).
+    /// before a getter reads, whenever a setter ran since the last update, and after each step
+    /// (when the first getter after it reads, if [`Self::OUTPUTS_WHEN_READ`]).
     fn update_outputs(&mut self) {}
 }

@@ -807,6 +807,9 @@ impl ForestryChassis {
 }
 
 impl FmuModel for ForestryChassis {
+    // `update_outputs` only computes outputs: deferred to the first getter after a step.
+    const OUTPUTS_WHEN_READ: bool = true;
+
     fn info() -> ModelInfo {
         let mut info = project_model_info(
             "ForestryChassis",

@@ -478,6 +478,9 @@ fn build_table() -> VariableTable<LuffingWheelLeg> {
 }
 
 impl FmuModel for LuffingWheelLeg {
+    // `update_outputs` only computes outputs: deferred to the first getter after a step.
+    const OUTPUTS_WHEN_READ: bool = true;
+
     fn info() -> ModelInfo {
         project_model_info(
             "LuffingWheelLeg",
