@@ -15,6 +15,7 @@
 //! obstacle terrain. See docs/chassis-model.md for every modelling choice.
 
 mod comfort;
+mod continuation;
 mod dynamics;
 mod equilibrium;
 mod kinematics;

@@ -171,6 +171,35 @@ impl VibrationMeter {
         self.next_sample = first.saturating_add(count);
     }
 
+    /// Samples the current piece only up to `time`, on its way to (`end_time`, `end_input`):
+    /// the input at `time` is the linear interpolation between the piece's start and that end.
+    /// A later call toward the same end, or [`VibrationMeter::accept`] of it, continues the same
+    /// line, so the grid samples do not depend on where the piece was cut (up to rounding). The
+    /// chassis uses it for a sub-step that runs past the communication point: the meter stops at
+    /// the point served, not at the sub-step's end.
+    pub fn accept_toward(&mut self, time: f64, end_time: f64, end_input: &MeterInput) {
+        if !self.started {
+            self.start(time, end_input);
+            return;
+        }
+        let span = end_time - self.last_time;
+        let fraction = if span > 0.0 {
+            ((time - self.last_time) / span).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let mut input = self.last_input;
+        let toward = input
+            .seat
+            .iter_mut()
+            .zip(end_input.seat)
+            .chain(input.vertical.iter_mut().zip(end_input.vertical));
+        for (value, end) in toward {
+            *value += (end - *value) * fraction;
+        }
+        self.accept(time, &input);
+    }
+
     /// The values over the samples taken so far.
     pub fn values(&self) -> MeterValues {
         let duration = self.samples as f64 * SAMPLE_INTERVAL;
