@@ -125,7 +125,9 @@ impl Chassis {
                     .zip(work.drive_torques.iter_mut()),
             )
         {
-            let surface = self.terrain.height(wheel.centre.x, wheel.centre.y);
+            let surface = self
+                .terrain
+                .height_on(&self.ground, wheel.centre.x, wheel.centre.y);
             let clearance = wheel.centre.z - surface;
             if clearance.is_nan() || clearance <= 0.0 {
                 return Err(ChassisError::invalid(
@@ -141,9 +143,11 @@ impl Chassis {
             *normal_sum = 0.0;
             *ground_sum = Vector3::zeros();
             *torque_sum = 0.0;
-            self.terrain.for_each_contact_with_gaps(
+            self.terrain.for_each_contact_on(
+                &self.ground,
                 &wheel.centre,
                 &wheel.heading,
+                &wheel.axle,
                 radius,
                 gaps,
                 |contact| {

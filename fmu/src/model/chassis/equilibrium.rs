@@ -68,8 +68,12 @@ impl Chassis {
         ))
     }
 
-    /// The initial state: static equilibrium of the design pose (MODEL.md §0, §10.6).
+    /// The initial state: static equilibrium of the design pose (MODEL.md §0, §10.6); on ground
+    /// other than the flat z = 0, the steady creep on the local slope ([`Chassis::creep_equilibrium`]).
     pub fn equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
+        if !self.ground.is_flat() {
+            return self.creep_equilibrium(inputs);
+        }
         let p = &self.parameters;
         // Start a little below the design height so that every tyre carries load.
         let mut unknowns = Unknowns::new(p.joint_design_height - 0.005, 0.0, 0.0, 0.0, 0.0);
@@ -124,6 +128,141 @@ impl Chassis {
         }
         Err(ChassisError::Equilibrium(format!(
             "Newton did not converge: residual {:.3e} N (or N·m)",
+            residual.amax()
+        )))
+    }
+}
+
+/// Unknowns on sloped ground: z_J, rear roll, rear pitch, joint pitch, joint roll, and the
+/// creep velocity (along the ground's x and y tangents at J, relative to the drive speed).
+type CreepUnknowns = SVector<f64, 7>;
+
+/// Moves z_J (the first unknown) by `step`.
+fn raise(unknowns: &mut CreepUnknowns, step: f64) {
+    if let Some(z) = unknowns.get_mut(0) {
+        *z += step;
+    }
+}
+
+impl Chassis {
+    /// The state for creep unknowns: the pose as [`Chassis::pose_state`], moving at
+    /// (v + c_x)·(1, 0, ∂z/∂x) + c_y·(0, 1, ∂z/∂y), along the ground at J.
+    fn creep_state(&self, inputs: &ChassisInputs, unknowns: &CreepUnknowns) -> ChassisState {
+        let pose = Unknowns::from_iterator(unknowns.iter().take(5).copied());
+        let mut state = self.pose_state(inputs, &pose);
+        let [_, _, _, _, _, forward, sideways]: [f64; 7] = (*unknowns).into();
+        let configuration = &mut state.configuration;
+        let at_joint = self.ground.sample(
+            configuration.joint_position.x,
+            configuration.joint_position.y,
+        );
+        let along = inputs.drive_speed + forward;
+        let world_velocity = Vector3::new(
+            along,
+            sideways,
+            along * at_joint.slope_x + sideways * at_joint.slope_y,
+        );
+        configuration.joint_velocity = configuration
+            .rear_orientation
+            .inverse_transform_vector(&world_velocity);
+        state
+    }
+
+    /// The force (world), the roll and pitch moments about J (world axes) and the joint torques.
+    fn creep_residual(
+        &self,
+        inputs: &ChassisInputs,
+        unknowns: &CreepUnknowns,
+    ) -> Result<CreepUnknowns, ChassisError> {
+        let state = self.creep_state(inputs, unknowns);
+        let mut evaluation = Evaluation::blank(self);
+        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
+        let q = &evaluation.generalized_forces;
+        let rotation = &evaluation.frames.rear_rotation;
+        let moment = rotation * q.fixed_rows::<3>(0);
+        let force = rotation * q.fixed_rows::<3>(3);
+        let [_, _, _, _, _, _, pitch_torque, roll_torque]: [f64; 8] = (*q).into();
+        Ok(CreepUnknowns::from([
+            force.x,
+            force.y,
+            force.z,
+            moment.x,
+            moment.y,
+            pitch_torque,
+            roll_torque,
+        ]))
+    }
+
+    /// The initial state on sloped or rough ground: the steady creep. The paper's tyre has no
+    /// static friction (its slip forces vanish at zero slip velocity), so a vehicle held on a
+    /// slope creeps: the state is the pose and the constant velocity along the ground at which
+    /// every force and every moment but the yaw moment balance (tyre slip carries the downhill
+    /// weight), found by Newton's method from the design pose laid on the base plane at J.
+    /// docs/chassis-model.md, "Tyres on slopes".
+    pub fn creep_equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
+        let p = &self.parameters;
+        let at_joint = self.ground.sample(self.initial_joint_x, 0.0);
+        let normal = crate::model::terrain::surface_normal(at_joint.slope_x, at_joint.slope_y);
+        // Body z along the ground normal: R = Ry(pitch)·Rx(roll) maps z to
+        // (cos r sin p, −sin r, cos r cos p).
+        let roll = (-normal.y).asin();
+        let pitch = normal.x.atan2(normal.z);
+        let mut unknowns = CreepUnknowns::from([
+            at_joint.height + (p.joint_design_height - 0.005) / normal.z,
+            roll,
+            pitch,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ]);
+        let mut first = self.creep_residual(inputs, &unknowns);
+        for _ in 0..MAX_ITERATIONS {
+            if first.is_ok() {
+                break;
+            }
+            raise(&mut unknowns, MAX_HEIGHT_STEP);
+            first = self.creep_residual(inputs, &unknowns);
+        }
+        let mut residual = first?;
+        for _ in 0..MAX_ITERATIONS {
+            if residual.amax() < TOLERANCE {
+                return Ok(self.creep_state(inputs, &unknowns));
+            }
+            let mut jacobian = SMatrix::<f64, 7, 7>::zeros();
+            for column in 0..7 {
+                let step = 1e-7;
+                let mut plus = unknowns;
+                let mut minus = unknowns;
+                if let (Some(up), Some(down)) = (plus.get_mut(column), minus.get_mut(column)) {
+                    *up += step;
+                    *down -= step;
+                }
+                let derivative = (self.creep_residual(inputs, &plus)?
+                    - self.creep_residual(inputs, &minus)?)
+                    / (2.0 * step);
+                jacobian.set_column(column, &derivative);
+            }
+            match jacobian.lu().solve(&residual) {
+                Some(correction) if correction.iter().all(|c| c.is_finite()) => {
+                    // Damped as on flat ground; a creep speed changes by at most 0.1 m/s.
+                    let largest = (correction.fixed_rows::<1>(0).amax() / MAX_HEIGHT_STEP)
+                        .max(correction.fixed_rows::<4>(1).amax() / 0.05)
+                        .max(correction.fixed_rows::<2>(5).amax() / 0.1)
+                        .max(1.0);
+                    unknowns -= correction / largest;
+                }
+                _ => raise(&mut unknowns, -MAX_HEIGHT_STEP),
+            }
+            residual = self.creep_residual(inputs, &unknowns)?;
+        }
+        if residual.amax() < TOLERANCE {
+            return Ok(self.creep_state(inputs, &unknowns));
+        }
+        Err(ChassisError::Equilibrium(format!(
+            "no steady creep on this ground (residual {:.3e} N or N·m): the tyres cannot hold \
+             the vehicle on the slope (they slide beyond about atan(tyre.friction); see \
+             docs/chassis-model.md, \"Tyres on slopes\")",
             residual.amax()
         )))
     }

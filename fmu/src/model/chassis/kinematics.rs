@@ -49,6 +49,9 @@ pub(crate) struct Wheel {
     pub velocity: Vector3<f64>,
     /// Horizontal unit heading of the wheel plane (the carrier's x axis projected).
     pub heading: Vector2<f64>,
+    /// The wheel's axle (the carrier's y axis, world): the normal of the wheel plane, for the
+    /// 3-D contact on sloped or rough ground (issue 13).
+    pub axle: Vector3<f64>,
 }
 
 /// Horizontal unit projection of a world direction ((1, 0) when vertical).
@@ -162,6 +165,8 @@ impl Chassis {
         wheels: &mut [Wheel; WHEEL_COUNT],
     ) {
         let front_heading = horizontal_heading(&frames.front_rotation.column(0).into_owned());
+        let front_axle = frames.front_rotation.column(1).into_owned();
+        let rear_axle = frames.rear_rotation.column(1).into_owned();
         let rear_heading = *rear_heading;
         let v_front = &frames.front_velocity;
         let v_rear = &frames.rear_velocity;
@@ -172,6 +177,7 @@ impl Chassis {
                 centre: state.joint_position + frames.front_rotation * local,
                 velocity: frames.front_rotation * (v_front.linear + v_front.angular.cross(local)),
                 heading: front_heading,
+                axle: front_axle,
             };
         }
         for (wheel, (mount, motion)) in rear.iter_mut().zip(self.legs.iter().zip(legs)) {
@@ -187,6 +193,7 @@ impl Chassis {
                 velocity: frames.rear_rotation
                     * (v_rear.linear + v_rear.angular.cross(&local) + local_velocity),
                 heading: rear_heading,
+                axle: rear_axle,
             };
         }
     }

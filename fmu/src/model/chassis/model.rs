@@ -8,7 +8,7 @@ use super::mass::MassConstants;
 use super::parameters::{ChassisParameters, FrameParameters, ParameterError};
 use crate::model::leg::{LegJacobian, LegKinematics, LegPose};
 use crate::model::spatial::RigidBodyInertia;
-use crate::model::terrain::Terrain;
+use crate::model::terrain::{Ground, HeightField, Terrain};
 
 /// Number of wheel-legs and of wheels.
 pub const LEG_COUNT: usize = 4;
@@ -51,6 +51,8 @@ pub struct Chassis {
     /// Leg mounts in leg order (front-left, front-right, rear-left, rear-right).
     pub(crate) legs: [LegMount; LEG_COUNT],
     pub(crate) terrain: Terrain,
+    /// The ground the obstacle stands on: the base plane and the extra layers (issue 13).
+    pub(crate) ground: Ground,
     /// World x of J at t = 0 (front axle at x = 0).
     pub(crate) initial_joint_x: f64,
     /// Distance s travelled by J when the undeflected front wheel first touches the obstacle.
@@ -123,6 +125,7 @@ impl Chassis {
             front_wheels,
             legs,
             terrain,
+            ground: Ground::new(p.terrain_plane),
             initial_joint_x,
             first_contact_distance,
             design_wheel_x,
@@ -158,6 +161,19 @@ impl Chassis {
 
     pub fn terrain(&self) -> &Terrain {
         &self.terrain
+    }
+
+    /// The ground under the obstacle: base plane and extra layers.
+    pub fn ground(&self) -> &Ground {
+        &self.ground
+    }
+
+    /// The same chassis on the base plane plus `layers` (immutable terrain data shared by every
+    /// copy of the chassis; they replace any layers it had). Not serialized: a deserialized
+    /// chassis has none until they are given again.
+    pub fn with_layers(mut self, layers: Vec<std::sync::Arc<dyn HeightField>>) -> Self {
+        self.ground = self.ground.with_layers(layers);
+        self
     }
 
     /// Total mass (kg).

@@ -48,6 +48,8 @@ pub struct WheelOutputs {
     pub centre: Vector3<f64>,
     /// Torque the ideal speed-controlled drive applies to the wheel (N·m).
     pub drive_torque: f64,
+    /// Height of the surface (every layer and the obstacle) directly below the wheel centre (m).
+    pub ground_height: f64,
 }
 
 /// Every output of issue 3.
@@ -68,6 +70,26 @@ pub struct ChassisOutputs {
     /// Distance travelled by J (m) and the leg schedule's clock (s).
     pub distance: f64,
     pub schedule_time: f64,
+    /// (ΣN_left − ΣN_right)/ΣN over the six tyres, left = wheels 1, 3, 5 (issue 13); 0 while no
+    /// tyre touches.
+    pub lateral_load_transfer: f64,
+}
+
+/// (ΣN_left − ΣN_right)/ΣN, the left wheels being the even indices (front-left, legs 1 and 3).
+fn lateral_load_transfer(normal_forces: &[f64; WHEEL_COUNT]) -> f64 {
+    let (mut left, mut right) = (0.0, 0.0);
+    for pair in normal_forces.chunks_exact(2) {
+        if let [l, r] = pair {
+            left += l;
+            right += r;
+        }
+    }
+    let total = left + right;
+    if total > 0.0 {
+        (left - right) / total
+    } else {
+        0.0
+    }
 }
 
 fn frame_outputs(
@@ -195,14 +217,16 @@ impl Chassis {
         });
         let wheels = std::array::from_fn(|wheel| {
             let normal_force = evaluation.normal_forces.get(wheel).copied().unwrap_or(0.0);
+            let centre = evaluation
+                .wheels
+                .get(wheel)
+                .map_or_else(Vector3::zeros, |w| w.centre);
             WheelOutputs {
                 normal_force,
                 contact: normal_force > 0.0,
-                centre: evaluation
-                    .wheels
-                    .get(wheel)
-                    .map_or_else(Vector3::zeros, |w| w.centre),
+                centre,
                 drive_torque: evaluation.drive_torques.get(wheel).copied().unwrap_or(0.0),
+                ground_height: self.terrain.height_on(&self.ground, centre.x, centre.y),
             }
         });
         let (schedule_time, _) =
@@ -218,6 +242,7 @@ impl Chassis {
             wheels,
             distance: configuration.distance,
             schedule_time,
+            lateral_load_transfer: lateral_load_transfer(&evaluation.normal_forces),
         }
     }
 

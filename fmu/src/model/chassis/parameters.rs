@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::model::leg::{LegGeometry, LegInertia};
-use crate::model::terrain::{ContactRule, Obstacle, ObstacleShape};
+use crate::model::terrain::{BasePlane, ContactRule, Obstacle, ObstacleShape, MAX_SLOPE};
 use crate::model::tyre::{Drive, TyreParameters};
 
 /// How the four wheel-legs are actuated (`legs.mode`).
@@ -114,6 +114,8 @@ pub struct ChassisParameters {
     pub drive: Drive,
     /// `obstacle.*`.
     pub obstacle: Obstacle,
+    /// `terrain.grade`, `terrain.crossSlope`: the base plane the obstacle stands on (issue 13).
+    pub terrain_plane: BasePlane,
     /// `legs.mode`.
     pub leg_mode: LegMode,
     /// `legs.clock`.
@@ -170,6 +172,7 @@ impl Default for ChassisParameters {
             contact_rule: ContactRule::ClosestPointPerSegment,
             drive: Drive::SpeedControlled,
             obstacle: Obstacle::default(),
+            terrain_plane: BasePlane::default(),
             leg_mode: LegMode::ScheduleWheel,
             leg_clock: LegClock::Distance,
             leg_reference_speed: 0.42,
@@ -408,6 +411,20 @@ impl ChassisParameters {
         check("obstacle.topLength", o.top_length, NON_NEGATIVE, |v| {
             v >= 0.0
         })?;
+        let steep_enough = |v: f64| v.abs() < MAX_SLOPE;
+        let plane = &self.terrain_plane;
+        check(
+            "terrain.grade",
+            plane.grade,
+            "in (-pi/4, pi/4) rad (|slope| < 45 deg)",
+            steep_enough,
+        )?;
+        check(
+            "terrain.crossSlope",
+            plane.cross_slope,
+            "in (-pi/4, pi/4) rad (|slope| < 45 deg)",
+            steep_enough,
+        )?;
         if o.shape == ObstacleShape::Trapezoid {
             check(
                 "obstacle.rampAngle",
@@ -460,7 +477,7 @@ mod tests {
     #[test]
     fn errors_name_the_parameter() {
         type Spoil = fn(&mut ChassisParameters);
-        let cases: [(&str, Spoil); 8] = [
+        let cases: [(&str, Spoil); 10] = [
             ("obstacle.height", |p| p.obstacle.height = -0.1),
             ("legs.neutral.liftLength", |p| p.neutral_lift_length = 0.3),
             ("legs.neutral.dropLength", |p| {
@@ -473,6 +490,10 @@ mod tests {
             }),
             ("solver.maxStep", |p| p.max_step = 0.0),
             ("obstacle.rampAngle", |p| p.obstacle.ramp_angle = 2.0),
+            ("terrain.grade", |p| p.terrain_plane.grade = 0.8),
+            ("terrain.crossSlope", |p| {
+                p.terrain_plane.cross_slope = f64::NAN
+            }),
         ];
         for (name, spoil) in cases {
             let mut parameters = ChassisParameters::default();

@@ -7,8 +7,10 @@
 //! (see docs/chassis-model.md for why camber is neglected).
 
 mod field;
+mod surface;
 
 pub use field::{HeightField, SurfaceSample};
+pub use surface::{surface_normal, BasePlane, Ground, MAX_SLOPE};
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -299,7 +301,7 @@ impl Terrain {
             }
             return;
         }
-        let mut add = |point: Vector2<f64>, wheel: &Vector2<f64>| {
+        let add = |point: Vector2<f64>, wheel: &Vector2<f64>| {
             let offset = wheel - point;
             let distance = offset.norm();
             let depth = radius - distance;
@@ -341,6 +343,150 @@ impl Terrain {
         let section = section.get(..count).unwrap_or(&[]);
         let wheel = Vector2::new(0.0, centre.z);
         let reversed = count > 2 && heading.x < 0.0;
+        self.visit_section_features(
+            section,
+            &wheel,
+            reversed,
+            gaps,
+            |point, wheel| (wheel - point).norm() - radius,
+            add,
+        );
+    }
+
+    /// Ground height (all layers) plus the obstacle's height at (x, y).
+    pub fn height_on(&self, ground: &Ground, x: f64, y: f64) -> f64 {
+        if ground.is_flat() {
+            return self.height(x, y);
+        }
+        ground.height(x, y) + self.height(x, y)
+    }
+
+    /// [`Terrain::for_each_contact_with_gaps`] on the obstacle standing on `ground`, for a disk in
+    /// the plane with unit normal `axle` (the wheel's axle, world).
+    ///
+    /// On flat ground this is exactly the planar contact (the disk in the vertical plane along
+    /// `heading`), bit for bit. Otherwise, clear of the obstacle, the disk touches the smooth
+    /// ground in its own (tilted) plane: contact point and normal from the local tangent plane
+    /// ([`surface::disk_on_ground`]). Within reach of the obstacle, its profile keeps the exact
+    /// polyline contact (sharp edges): the section's vertices are lifted by the ground's height
+    /// along the section (the far ground trimmed to the wheel's reach, so that each ground
+    /// segment is a chord of the ground there), each feature's normal gets the ground's slope
+    /// across the section, and the depth is the tilted disk's against that feature's tangent
+    /// plane. For the base plane this is exact; on a curved layer the ground next to the
+    /// obstacle is its chords over about 3 tyre radii.
+    #[allow(clippy::too_many_arguments)]
+    pub fn for_each_contact_on(
+        &self,
+        ground: &Ground,
+        centre: &Vector3<f64>,
+        heading: &Vector2<f64>,
+        axle: &Vector3<f64>,
+        radius: f64,
+        gaps: &mut [f64; SEGMENTS],
+        mut visit: impl FnMut(&Contact),
+    ) {
+        if ground.is_flat() {
+            self.for_each_contact_with_gaps(centre, heading, radius, gaps, visit);
+            return;
+        }
+        *gaps = [f64::INFINITY; SEGMENTS];
+        let reach = radius * heading.x.abs();
+        let under = self.obstacle_under(centre.y);
+        let clear_of_obstacle = !under
+            || centre.x + reach < self.obstacle_begin
+            || centre.x - reach > self.obstacle_end
+            || heading.x.abs() <= 1e-9;
+        if clear_of_obstacle {
+            // The plateau's height when driving along the obstacle, else 0.
+            let extra = self.height(centre.x, centre.y);
+            let (gap, contact) = surface::disk_on_ground(ground, extra, centre, axle, radius);
+            let below = if !under || centre.x < self.obstacle_begin {
+                0
+            } else {
+                self.count.saturating_sub(2)
+            };
+            if let Some(slot) = gaps.get_mut(below) {
+                *slot = gap;
+            }
+            if let Some(contact) = contact {
+                visit(&contact);
+            }
+            return;
+        }
+        let heading3 = Vector3::new(heading.x, heading.y, 0.0);
+        let across = Vector3::new(-heading.y, heading.x, 0.0);
+        let at_centre = ground.sample(centre.x, centre.y);
+        // The ground's slope across the section (along `across`), at the wheel.
+        let cross_slope = across.x * at_centre.slope_x + across.y * at_centre.slope_y;
+        let mut section = [Vector2::zeros(); MAX_VERTICES];
+        for (slot, vertex) in section.iter_mut().zip(self.profile()) {
+            *slot = Vector2::new((vertex.x - centre.x) / heading.x, vertex.y);
+        }
+        let count = self.count;
+        if heading.x < 0.0 {
+            if let Some(used) = section.get_mut(..count) {
+                used.reverse();
+            }
+        }
+        let reversed = count > 2 && heading.x < 0.0;
+        let section = section.get_mut(..count).unwrap_or(&mut []);
+        // Trim the far ground to a little beyond the wheel's reach on either side.
+        let trim = 2.0 * radius;
+        if let [first, second, ..] = section {
+            first.x = second.x.min(-trim) - radius;
+        }
+        if let [.., before_last, last] = section {
+            last.x = before_last.x.max(trim) + radius;
+        }
+        for vertex in section.iter_mut() {
+            let world = centre + heading3 * vertex.x;
+            vertex.y += ground.height(world.x, world.y);
+        }
+        let to_world = |point: &Vector2<f64>, wheel: &Vector2<f64>| {
+            let offset = wheel - point;
+            let distance = offset.norm();
+            let point3 =
+                Vector3::new(centre.x, centre.y, 0.0) + heading3 * point.x + Vector3::z() * point.y;
+            let section_normal = if distance > 0.0 {
+                offset / distance
+            } else {
+                Vector2::new(0.0, 1.0)
+            };
+            let normal = (heading3 * section_normal.x - across * (cross_slope * section_normal.y)
+                + Vector3::z() * section_normal.y)
+                .normalize();
+            surface::disk_on_plane(centre, axle, radius, &point3, &normal)
+        };
+        let wheel = Vector2::new(0.0, centre.z);
+        self.visit_section_features(
+            section,
+            &wheel,
+            reversed,
+            gaps,
+            |point, wheel| to_world(&point, wheel).0,
+            |point, wheel| {
+                if let (_, Some(contact)) = to_world(&point, wheel) {
+                    visit(&contact);
+                }
+            },
+        );
+    }
+
+    /// The contact rule over a wheel's section (s along the heading, z; `wheel` the centre in
+    /// it): writes each segment's gap (`gap_of(closest point, wheel)`, indexed in world order,
+    /// `reversed` when the section runs against world x) and calls `add(point, wheel)` for every
+    /// feature point the rule counts (closest points of segments, convex vertices).
+    fn visit_section_features(
+        &self,
+        section: &[Vector2<f64>],
+        wheel: &Vector2<f64>,
+        reversed: bool,
+        gaps: &mut [f64; SEGMENTS],
+        gap_of: impl Fn(Vector2<f64>, &Vector2<f64>) -> f64,
+        mut add: impl FnMut(Vector2<f64>, &Vector2<f64>),
+    ) {
+        let count = section.len();
+        let wheel = *wheel;
         for (k, pair) in section.windows(2).enumerate() {
             if let [a, b] = pair {
                 let d = b - a;
@@ -355,7 +501,7 @@ impl Terrain {
                 };
                 let index = if reversed { count - 2 - k } else { k };
                 if let Some(gap) = gaps.get_mut(index) {
-                    *gap = (wheel - point).norm() - radius;
+                    *gap = gap_of(point, &wheel);
                 }
             }
         }

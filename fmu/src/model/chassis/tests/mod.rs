@@ -4,6 +4,7 @@ mod energy;
 mod equilibrium;
 mod roll;
 mod scenarios;
+mod slopes;
 mod steps;
 
 use super::*;
