@@ -181,6 +181,8 @@ fn out_of_range_start_values_are_refused_naming_the_variable() {
         ("legs.neutral.dropLength", 0.30),
         ("obstacle.x", f64::NAN),
         ("tyre.radius", f64::INFINITY),
+        ("terrain.grade", 1.0),
+        ("terrain.crossSlope", f64::NAN),
     ] {
         let mut instance = fmu.instantiate("refused");
         assert_eq!(instance.setup_experiment(None, 0.0, Some(15.0)), Status::Ok);
@@ -204,6 +206,42 @@ fn inconsistent_parameters_are_refused_at_initialization() {
     assert_eq!(instance.set("tyre.rollingResistance", 0.2), Status::Ok);
     let status = instance.exit_initialization_mode();
     instance.assert_error(status, &["tyre.rollingResistance", "tyre.radius"]);
+}
+
+/// A side slope (issue 13) through the C API: the load moves to the downhill (right) wheels as
+/// the model-level statics say, and each wheel reports the plane's height below it.
+#[test]
+fn on_a_side_slope_the_load_moves_downhill() {
+    let fmu = Fmu::open(CHASSIS);
+    let mut instance = fmu.instantiate("side slope");
+    let slope = 10f64.to_radians();
+    instance.initialize_with(Some(2.0), |instance| {
+        for (name, value) in [
+            ("terrain.crossSlope", slope),
+            ("obstacle.height", 0.0),
+            ("drive.speed", 0.0),
+            ("tyre.friction", 0.8),
+            ("tyre.corneringStiffness", 20_000.0),
+        ] {
+            assert_eq!(instance.set(name, value), Status::Ok, "{name}");
+        }
+    });
+    for index in 0..200 {
+        let status = instance.do_step(f64::from(index) * 0.01, 0.01);
+        assert_eq!(status, Status::Ok, "{}", instance.log().dump());
+    }
+    let transfer = instance.real("stability.lateralLoadTransfer");
+    // Model level: −0.1434 against the rigid −(h/b)·tan φ = −0.1424 (docs/chassis-model.md).
+    assert!((transfer + 0.1434).abs() < 0.002, "{transfer}");
+    // The ground rises to the left (+y); the wheels stand 2·0.735 m apart along the slope, so
+    // 2·0.735·cos φ apart horizontally.
+    let left = instance.real("wheel[1].groundHeight");
+    let right = instance.real("wheel[2].groundHeight");
+    let across = (left - right) / slope.tan();
+    assert!(
+        (across - 1.47 * slope.cos()).abs() < 0.002,
+        "{left} {right}"
+    );
 }
 
 /// Inputs the chosen `legs.mode` ignores are handled as designed: fmi2OK, and one notice in the

@@ -23,7 +23,7 @@ use crate::model::chassis::{
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
     StopFlags, DEFAULT_TOLERANCE, LEG_COUNT, TOLERANCE_FLOOR, WHEEL_COUNT,
 };
-use crate::model::terrain::{ContactRule, ObstacleShape};
+use crate::model::terrain::{ContactRule, ObstacleShape, MAX_SLOPE};
 use crate::model::tyre::Drive;
 
 /// The chassis FMU: parameters, inputs, the validated model, its state and the last outputs.
@@ -574,6 +574,15 @@ impl ChassisDependencies {
         dependencies(direct, self.equilibrium())
     }
 
+    /// Reads every wheel's normal force: the leg wheels' penetration rates carry every leg's
+    /// cylinder rates.
+    fn all_normal_forces(&self) -> OutputDependencies {
+        dependencies(
+            depends_on_groups(&[&self.all_leg_velocities]),
+            self.equilibrium(),
+        )
+    }
+
     /// Reads only parameters at t0 and only the state later: the leg cylinders start at their
     /// neutral lengths (or, in terrain following, where the obstacle at distance 0 puts them),
     /// and the schedule clock at t0 is 0 or 3.8 s − s_c / v_ref.
@@ -758,11 +767,52 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) {
     );
 }
 
+/// The terrain's parameters and outputs (issue 13), declared after every earlier variable so
+/// that their value references keep their numbers.
+fn declare_terrain(table: &mut VariableTable<ForestryChassis>) {
+    let plane: [ParameterRow<ChassisParameters>; 2] = [
+        (
+            "terrain.grade",
+            "Grade of the base plane: the ground rises by tan(grade) per metre of world +x (|grade| < 45 deg)",
+            radians(0.0).range(-MAX_SLOPE, MAX_SLOPE),
+            |p| p.terrain_plane.grade,
+            |p, v| p.terrain_plane.grade = v,
+        ),
+        (
+            "terrain.crossSlope",
+            "Cross slope of the base plane: the ground rises by tan(crossSlope) per metre of world +y, to the left (|crossSlope| < 45 deg)",
+            radians(0.0).range(-MAX_SLOPE, MAX_SLOPE),
+            |p| p.terrain_plane.cross_slope,
+            |p, v| p.terrain_plane.cross_slope = v,
+        ),
+    ];
+    declare_rows(table, plane, |m| &m.parameters, |m| &mut m.parameters);
+    let depends = ChassisDependencies::of(table);
+    for (wheel, name) in WHEEL_NAMES.iter().enumerate() {
+        let index = wheel + 1;
+        table.real_output(
+            &format!("wheel[{index}].groundHeight"),
+            &format!("Height of the surface (every terrain layer and the obstacle) directly below the centre of wheel {index}, {name}"),
+            real_unset().unit("m", "mm"),
+            depends.pose(),
+            move |m| m.outputs.wheels.get(wheel).map_or(0.0, |w| w.ground_height),
+        );
+    }
+    table.real_output(
+        "stability.lateralLoadTransfer",
+        "Lateral load transfer (sum N_left - sum N_right) / sum N over the six tyres, left = wheels 1, 3, 5 (+1: all load on the left wheels, the right side lifting); 0 while no tyre touches",
+        real_unset().unit_only("1"),
+        depends.all_normal_forces(),
+        |m| m.outputs.lateral_load_transfer,
+    );
+}
+
 fn table() -> VariableTable<ForestryChassis> {
     let mut table = VariableTable::new();
     declare_parameters(&mut table);
     declare_inputs(&mut table);
     declare_outputs(&mut table);
+    declare_terrain(&mut table);
     table
 }
 

@@ -200,6 +200,19 @@ impl Chassis {
     /// weight), found by Newton's method from the design pose laid on the base plane at J.
     /// docs/chassis-model.md, "Tyres on slopes".
     pub fn creep_equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
+        // Newton leaving the model's validity (a wheel sunk, a flipped frame) means there is no
+        // creep near the start: the vehicle slides.
+        self.solve_creep(inputs).map_err(|error| match error {
+            ChassisError::Invalid { message, .. } => ChassisError::Equilibrium(format!(
+                "no steady creep on this ground: Newton left the model ({message}); the tyres \
+                 cannot hold the vehicle on the slope (see docs/chassis-model.md, \"Tyres on \
+                 slopes\")"
+            )),
+            other => other,
+        })
+    }
+
+    fn solve_creep(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
         let p = &self.parameters;
         let at_joint = self.ground.sample(self.initial_joint_x, 0.0);
         let normal = crate::model::terrain::surface_normal(at_joint.slope_x, at_joint.slope_y);
@@ -261,8 +274,7 @@ impl Chassis {
         }
         Err(ChassisError::Equilibrium(format!(
             "no steady creep on this ground (residual {:.3e} N or N·m): the tyres cannot hold \
-             the vehicle on the slope (they slide beyond about atan(tyre.friction); see \
-             docs/chassis-model.md, \"Tyres on slopes\")",
+             the vehicle on the slope (see docs/chassis-model.md, \"Tyres on slopes\")",
             residual.amax()
         )))
     }

@@ -805,6 +805,88 @@ mod tests {
         );
     }
 
+    /// Contacts of a wheel with a tilted axle on `ground`, as a list.
+    fn contacts_on(
+        terrain: &Terrain,
+        ground: &Ground,
+        centre: Vector3<f64>,
+        axle: Vector3<f64>,
+    ) -> (Vec<Contact>, [f64; SEGMENTS]) {
+        let mut list = Vec::new();
+        let mut gaps = [0.0; SEGMENTS];
+        terrain.for_each_contact_on(
+            ground,
+            &centre,
+            &Vector2::x(),
+            &axle,
+            RADIUS,
+            &mut gaps,
+            |c| list.push(*c),
+        );
+        (list, gaps)
+    }
+
+    #[test]
+    fn the_lifted_profile_continues_the_smooth_ground_contact() {
+        // On a graded, cross-sloped plane, a wheel on the ground just inside the obstacle's
+        // reach (its polyline path) touches exactly as one just outside (the smooth path).
+        let ground = Ground::new(BasePlane {
+            grade: 0.1,
+            cross_slope: 0.15,
+        });
+        let terrain = trapezoid_at(10.0);
+        let axle = Vector3::new(0.0, 0.15f64.cos(), 0.15f64.sin());
+        let at = |x: f64| {
+            let normal = surface_normal(0.1f64.tan(), 0.15f64.tan());
+            Vector3::new(x, 0.7, ground.height(x, 0.7)) + normal * 0.17
+        };
+        let reach_edge = 10.0 - RADIUS;
+        let (outside, outside_gaps) = contacts_on(&terrain, &ground, at(reach_edge - 1e-9), axle);
+        let (inside, inside_gaps) = contacts_on(&terrain, &ground, at(reach_edge + 1e-9), axle);
+        assert_eq!((outside.len(), inside.len()), (1, 1), "{inside:?}");
+        let (a, b) = (outside[0], inside[0]);
+        assert!(
+            (a.depth - b.depth).abs() < 1e-8,
+            "{} vs {}",
+            a.depth,
+            b.depth
+        );
+        assert!((a.normal - b.normal).norm() < 1e-9 && (a.tangent - b.tangent).norm() < 1e-9);
+        assert!(
+            (a.point - b.point).norm() < 1e-8,
+            "{:?} vs {:?}",
+            a.point,
+            b.point
+        );
+        assert!((outside_gaps[0] - inside_gaps[0]).abs() < 1e-8);
+        // The ramp is still out of reach there.
+        assert!(inside_gaps[1] > 0.0);
+        // On the plateau the contact is at the obstacle's height above the plane.
+        let top = 10.0 + 0.1 / 30f64.to_radians().tan() + 0.075;
+        let centre = Vector3::new(top, 0.7, ground.height(top, 0.7) + 0.1 + 0.17);
+        let (plateau, _) = contacts_on(&terrain, &ground, centre, Vector3::y());
+        assert!(!plateau.is_empty());
+        assert!(plateau
+            .iter()
+            .all(|c| (c.point.z - ground.height(c.point.x, c.point.y) - 0.1).abs() < 1e-9));
+    }
+
+    #[test]
+    fn flat_ground_takes_the_planar_contact_bit_for_bit() {
+        let terrain = trapezoid_at(10.0);
+        for x in [5.0, 9.95, 10.1, 10.3, 10.5] {
+            let centre = Vector3::new(x, 0.3, 0.17 + terrain.height(x, 0.3));
+            let (on, gaps_on) = contacts_on(&terrain, &Ground::default(), centre, Vector3::y());
+            let mut planar = Vec::new();
+            let mut gaps = [0.0; SEGMENTS];
+            terrain.for_each_contact_with_gaps(&centre, &Vector2::x(), RADIUS, &mut gaps, |c| {
+                planar.push(*c)
+            });
+            assert_eq!(on, planar);
+            assert_eq!(gaps_on, gaps);
+        }
+    }
+
     #[test]
     fn flat_ground_has_one_contact() {
         let terrain = Terrain::new(&Obstacle {

@@ -153,3 +153,24 @@ fn ground_height_follows_the_plane_below_each_wheel() {
         assert!(wheel.contact);
     }
 }
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+fn the_papers_tyre_slides_beyond_its_slope_with_a_clear_error() {
+    // μ = 0.3: a grade of 14° still creeps, 20° (beyond 14.3°) and a cross slope of 20°
+    // (beyond atan 0.3 = 16.7°) do not (docs/chassis-model.md, "Tyres on slopes").
+    let paper = |grade: f64, cross: f64| {
+        let mut parameters = on_plane(grade, cross);
+        parameters.tyre = crate::model::tyre::TyreParameters::default();
+        build(&parameters).equilibrium(&ChassisInputs::driving(0.0))
+    };
+    assert!(paper(14.0, 0.0).is_ok());
+    for (grade, cross) in [(20.0, 0.0), (0.0, 20.0)] {
+        match paper(grade, cross) {
+            Err(ChassisError::Equilibrium(message)) => {
+                assert!(message.contains("no steady creep"), "{message}")
+            }
+            other => panic!("{grade}°/{cross}°: {other:?}"),
+        }
+    }
+}
