@@ -125,9 +125,14 @@ impl Chassis {
                     .zip(work.drive_torques.iter_mut()),
             )
         {
-            let surface = self
-                .terrain
-                .height_on(&self.ground, wheel.centre.x, wheel.centre.y);
+            // On flat ground the obstacle's height alone, inlined as before issue 13 (through
+            // `height_on`, called out of line, it cost 3.5 % of P3's instructions).
+            let surface = if self.ground.is_flat() {
+                self.terrain.height(wheel.centre.x, wheel.centre.y)
+            } else {
+                self.terrain
+                    .height_on(&self.ground, wheel.centre.x, wheel.centre.y)
+            };
             let clearance = wheel.centre.z - surface;
             if clearance.is_nan() || clearance <= 0.0 {
                 return Err(ChassisError::invalid(
