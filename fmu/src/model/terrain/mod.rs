@@ -6,9 +6,20 @@
 //! centre along its heading; the contact is computed in that plane against the terrain's section
 //! (see docs/chassis-model.md for why camber is neglected).
 
+mod bicubic;
 mod field;
+mod grid;
+mod roughness;
 
 pub use field::{HeightField, SurfaceSample};
+pub use grid::{
+    paper_obstacle_grid, resolve_terrain_file, write_profile_grid, GridError, GridErrorKind,
+    GridPlacement, MeasuredGrid, MAX_GRID_CELLS,
+};
+pub use roughness::{
+    RoughGround, RoughnessClass, HIGHEST_FREQUENCY, LOWEST_FREQUENCY, REFERENCE_SPATIAL_FREQUENCY,
+    WAVINESS,
+};
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,266 @@
+//! Bicubic (Catmull-Rom) interpolation of a regular grid of heights, with the slopes.
+//!
+//! Cubic convolution with a = −1/2 (Keys, "Cubic convolution interpolation for digital image
+//! processing", IEEE Trans. ASSP 29(6), 1981) passes through every node, reproduces quadratics,
+//! and its tensor product is C¹: heights and slopes are continuous, so the tyre contact's normal
+//! does not jump at cell edges (bilinear interpolation would make it jump at every cell line).
+//! The grid layers differ only in what lies beyond their nodes ([`Edges`]).
+
+use super::field::SurfaceSample;
+
+/// How an axis continues beyond its nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Edges {
+    /// The nodes repeat with period n (a seamlessly tiling field).
+    Periodic,
+    /// Outside [0, n − 1] the edge value is kept; the ghost nodes of the interpolation mirror the
+    /// interior about the edge node, so that the slope across the edge is zero there and the
+    /// surface stays C¹ where it meets its flat continuation.
+    MirroredEdge,
+}
+
+/// A row-major grid of `columns × rows` heights (`heights[row · columns + column]`, column along
+/// x, row along y), node spacing 1 in grid units.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GridView<'a, T> {
+    pub heights: &'a [T],
+    pub columns: usize,
+    pub rows: usize,
+    pub edges: Edges,
+}
+
+/// One axis's interpolation stencil: the four node indices and the weights of the value and of
+/// its derivative (per grid unit).
+struct Stencil {
+    nodes: [usize; 4],
+    value: [f64; 4],
+    derivative: [f64; 4],
+}
+
+impl Stencil {
+    /// The stencil at grid coordinate `u` on an axis of `n ≥ 1` nodes, or `None` for `n = 0`.
+    fn new(u: f64, n: usize, edges: Edges) -> Option<Stencil> {
+        if n == 0 {
+            return None;
+        }
+        // The trait promises finite answers: a non-finite coordinate reads the first node.
+        let u = if u.is_finite() { u } else { 0.0 };
+        let last = (n - 1) as f64;
+        let (u, clamped) = match edges {
+            Edges::Periodic => {
+                let wrapped = u.rem_euclid(n as f64);
+                // rem_euclid can round up to n itself for a tiny negative u.
+                (if wrapped >= n as f64 { 0.0 } else { wrapped }, false)
+            }
+            Edges::MirroredEdge => {
+                if u <= 0.0 {
+                    (0.0, u < 0.0)
+                } else if u >= last {
+                    (last, u > last)
+                } else {
+                    (u, false)
+                }
+            }
+        };
+        let base = u.floor();
+        let t = u - base;
+        // `base` lies in [0, n − 1] here, so the conversion is exact.
+        let base = base as i64;
+        let index = |offset: i64| -> usize { node_index(base + offset, n, edges) };
+        let nodes = [index(-1), index(0), index(1), index(2)];
+        let t2 = t * t;
+        let t3 = t2 * t;
+        // Catmull-Rom basis: p(t) = ½[2p1 + (p2 − p0)t + (2p0 − 5p1 + 4p2 − p3)t² + (3p1 − p0 − 3p2 + p3)t³].
+        let value = [
+            0.5 * (-t + 2.0 * t2 - t3),
+            0.5 * (2.0 - 5.0 * t2 + 3.0 * t3),
+            0.5 * (t + 4.0 * t2 - 3.0 * t3),
+            0.5 * (-t2 + t3),
+        ];
+        let derivative = if clamped {
+            // Beyond the edge the layer keeps its edge value: no slope across it.
+            [0.0; 4]
+        } else {
+            [
+                0.5 * (-1.0 + 4.0 * t - 3.0 * t2),
+                0.5 * (-10.0 * t + 9.0 * t2),
+                0.5 * (1.0 + 8.0 * t - 9.0 * t2),
+                0.5 * (-2.0 * t + 3.0 * t2),
+            ]
+        };
+        Some(Stencil {
+            nodes,
+            value,
+            derivative,
+        })
+    }
+}
+
+/// The node that stands for index `i` (possibly outside [0, n)) on an axis of `n ≥ 1` nodes.
+fn node_index(i: i64, n: usize, edges: Edges) -> usize {
+    let n_signed = n as i64;
+    let mapped = match edges {
+        Edges::Periodic => i.rem_euclid(n_signed),
+        Edges::MirroredEdge => {
+            let mirrored = if i < 0 {
+                -i
+            } else if i >= n_signed {
+                2 * (n_signed - 1) - i
+            } else {
+                i
+            };
+            // A one- or two-node axis has no interior to mirror far enough.
+            mirrored.clamp(0, n_signed - 1)
+        }
+    };
+    mapped as usize
+}
+
+impl<T: Copy + Into<f64>> GridView<'_, T> {
+    /// Height and slopes (per grid unit) at grid coordinates (u, v); zero for an empty grid.
+    pub fn sample(&self, u: f64, v: f64) -> SurfaceSample {
+        let (Some(along_x), Some(along_y)) = (
+            Stencil::new(u, self.columns, self.edges),
+            Stencil::new(v, self.rows, self.edges),
+        ) else {
+            return SurfaceSample::default();
+        };
+        let mut sample = SurfaceSample::default();
+        for ((&row, &weight_y), &derivative_y) in along_y
+            .nodes
+            .iter()
+            .zip(&along_y.value)
+            .zip(&along_y.derivative)
+        {
+            let mut row_value = 0.0;
+            let mut row_slope = 0.0;
+            for ((&column, &weight_x), &derivative_x) in along_x
+                .nodes
+                .iter()
+                .zip(&along_x.value)
+                .zip(&along_x.derivative)
+            {
+                let node: f64 = self
+                    .heights
+                    .get(row * self.columns + column)
+                    .copied()
+                    .map_or(0.0, Into::into);
+                row_value += weight_x * node;
+                row_slope += derivative_x * node;
+            }
+            sample.height += weight_y * row_value;
+            sample.slope_x += weight_y * row_slope;
+            sample.slope_y += derivative_y * row_value;
+        }
+        sample
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn view(heights: &[f64], columns: usize, rows: usize, edges: Edges) -> GridView<'_, f64> {
+        GridView {
+            heights,
+            columns,
+            rows,
+            edges,
+        }
+    }
+
+    #[test]
+    fn passes_through_every_node_and_reproduces_a_quadratic() {
+        let (columns, rows) = (7, 5);
+        let quadratic = |x: f64, y: f64| 0.3 + 0.2 * x - 0.1 * y + 0.05 * x * x - 0.02 * x * y;
+        let heights: Vec<f64> = (0..rows)
+            .flat_map(|r| (0..columns).map(move |c| quadratic(c as f64, r as f64)))
+            .collect();
+        let grid = view(&heights, columns, rows, Edges::MirroredEdge);
+        for r in 0..rows {
+            for c in 0..columns {
+                let s = grid.sample(c as f64, r as f64);
+                assert_eq!(s.height, heights[r * columns + c], "node ({c}, {r})");
+            }
+        }
+        // Away from the mirrored edge cells, a quadratic is reproduced with its slopes.
+        for &(u, v) in &[(2.3, 1.7), (3.5, 2.5), (4.9, 1.1)] {
+            let s = grid.sample(u, v);
+            assert!((s.height - quadratic(u, v)).abs() < 1e-12);
+            assert!((s.slope_x - (0.2 + 0.1 * u - 0.02 * v)).abs() < 1e-12);
+            assert!((s.slope_y - (-0.1 - 0.02 * u)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn slopes_are_the_derivative_of_the_height_and_continuous_across_cells() {
+        let heights: Vec<f64> = (0..36).map(|i| ((i * 7919) % 13) as f64 * 0.01).collect();
+        for edges in [Edges::Periodic, Edges::MirroredEdge] {
+            let grid = view(&heights, 6, 6, edges);
+            let h = 1e-6;
+            for &(u, v) in &[
+                (1.3, 2.6),
+                (2.0 - 1e-9, 3.2),
+                (2.0 + 1e-9, 3.2),
+                (0.5, 4.999),
+            ] {
+                let s = grid.sample(u, v);
+                let dx = (grid.sample(u + h, v).height - grid.sample(u - h, v).height) / (2.0 * h);
+                let dy = (grid.sample(u, v + h).height - grid.sample(u, v - h).height) / (2.0 * h);
+                assert!((s.slope_x - dx).abs() < 1e-6, "{edges:?} ({u}, {v})");
+                assert!((s.slope_y - dy).abs() < 1e-6, "{edges:?} ({u}, {v})");
+            }
+            let left = grid.sample(3.0 - 1e-12, 2.4);
+            let right = grid.sample(3.0 + 1e-12, 2.4);
+            assert!((left.slope_x - right.slope_x).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn periodic_axes_wrap_seamlessly() {
+        let heights: Vec<f64> = (0..16).map(|i| (i as f64 * 0.7).sin()).collect();
+        let grid = view(&heights, 4, 4, Edges::Periodic);
+        for &(u, v) in &[(0.3, 0.9), (3.7, 2.2)] {
+            let a = grid.sample(u, v);
+            let b = grid.sample(u + 4.0, v - 8.0);
+            assert!((a.height - b.height).abs() < 1e-12);
+            assert!((a.slope_x - b.slope_x).abs() < 1e-12);
+        }
+        // Across the seam the surface is as smooth as anywhere.
+        let before = grid.sample(4.0 - 1e-9, 1.5);
+        let after = grid.sample(1e-9, 1.5);
+        assert!((before.height - after.height).abs() < 1e-8);
+        assert!((before.slope_x - after.slope_x).abs() < 1e-7);
+    }
+
+    #[test]
+    fn mirrored_edges_keep_the_edge_value_with_a_continuous_slope() {
+        let heights: Vec<f64> = (0..12).map(|i| i as f64 * 0.1 + (i % 3) as f64).collect();
+        let grid = view(&heights, 4, 3, Edges::MirroredEdge);
+        let at_edge = grid.sample(3.0, 1.4);
+        assert_eq!(at_edge.slope_x, 0.0, "zero slope across the edge node");
+        let beyond = grid.sample(50.0, 1.4);
+        assert_eq!(beyond.height, at_edge.height);
+        assert_eq!(beyond.slope_x, 0.0);
+        assert!((beyond.slope_y - at_edge.slope_y).abs() < 1e-12);
+        let just_inside = grid.sample(3.0 - 1e-7, 1.4);
+        assert!(just_inside.slope_x.abs() < 1e-5);
+        let corner = grid.sample(-5.0, -5.0);
+        assert_eq!(corner.height, heights[0]);
+        assert_eq!((corner.slope_x, corner.slope_y), (0.0, 0.0));
+    }
+
+    #[test]
+    fn tiny_and_empty_grids_answer_finite_values() {
+        let one = [0.25];
+        let s = view(&one, 1, 1, Edges::MirroredEdge).sample(3.0, -2.0);
+        assert_eq!(s.height, 0.25);
+        let two = [0.0, 1.0];
+        let s = view(&two, 2, 1, Edges::MirroredEdge).sample(0.5, 7.0);
+        assert_eq!(s.height, 0.5);
+        assert_eq!(
+            view(&[], 0, 0, Edges::Periodic).sample(1.0, 1.0),
+            SurfaceSample::default()
+        );
+    }
+}
