@@ -158,7 +158,8 @@ impl RoughGround {
     pub const PATCH_LENGTH: f64 = Self::NODES_PER_SIDE as f64 * Self::SPACING;
 
     /// The surface of `class` for `seed`: the same seed gives the same surface bit for bit on
-    /// every platform. Costs one 1024² FFT (about 0.1 s); `RoughnessClass::None` costs nothing.
+    /// every platform. Costs one 1024² FFT (0.2–0.3 s in a release build); `RoughnessClass::None`
+    /// costs nothing.
     pub fn generate(class: RoughnessClass, seed: i32) -> RoughGround {
         let heights = if class == RoughnessClass::None {
             Vec::new()
