@@ -29,6 +29,7 @@ mod write;
 
 use super::bicubic::{Edges, GridView};
 use super::field::{HeightField, SurfaceSample};
+use super::fingerprint::Fingerprint;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -217,6 +218,26 @@ impl MeasuredGrid {
 
     pub fn placement(&self) -> GridPlacement {
         self.placement
+    }
+
+    /// A 64-bit fingerprint of the grid's dimensions, registration, placement and every height's
+    /// bits (FNV-1a): a grid reloaded from the parameters (after deserializing a state) can be
+    /// checked to be the one the state was saved with (the file may have changed since).
+    pub fn fingerprint(&self) -> u64 {
+        let start = Fingerprint::new()
+            .word(self.columns as u64)
+            .word(self.rows as u64)
+            .word(self.cell_size.to_bits())
+            .word(self.west_x.to_bits())
+            .word(self.south_y.to_bits())
+            .word(self.placement.origin_x.to_bits())
+            .word(self.placement.origin_y.to_bits())
+            .word(self.placement.heading.to_bits())
+            .word(self.placement.datum.to_bits());
+        self.heights
+            .iter()
+            .fold(start, |print, height| print.word(height.to_bits()))
+            .value()
     }
 
     /// Map coordinates of the south-west and north-east nodes (cell centres).

@@ -8,6 +8,7 @@
 
 mod bicubic;
 mod field;
+mod fingerprint;
 mod grid;
 mod roughness;
 

@@ -41,6 +41,7 @@ mod welch;
 
 use super::bicubic::{Edges, GridView};
 use super::field::{HeightField, SurfaceSample};
+use super::fingerprint::Fingerprint;
 use fft::{Complex, Direction, Fft};
 use serde::{Deserialize, Serialize};
 use splitmix::SplitMix64;
@@ -179,6 +180,20 @@ impl RoughGround {
 
     pub fn seed(&self) -> i32 {
         self.seed
+    }
+
+    /// A 64-bit fingerprint of the class, seed and every height's bits (FNV-1a): a surface
+    /// rebuilt from the parameters can be checked against the one a saved state was made on.
+    pub fn fingerprint(&self) -> u64 {
+        let start = Fingerprint::new()
+            .word(self.class.index() as u64)
+            .word(i64::from(self.seed) as u64);
+        self.heights
+            .iter()
+            .fold(start, |print, height| {
+                print.word(u64::from(height.to_bits()))
+            })
+            .value()
     }
 
     fn view(&self) -> GridView<'_, f32> {

@@ -105,6 +105,17 @@ fn placement_puts_the_origin_rotates_by_the_heading_and_subtracts_the_datum() {
     // The world origin is the map origin point: 412 + 0.05 − 0.04 − 400.
     assert!((grid.sample(0.0, 0.0).height - 12.01).abs() < 1e-5);
     assert_eq!(grid.memory_bytes(), 81 * 81 * 8 + grid.source().len());
+    // The fingerprint tells a reloaded grid from a changed file or placement.
+    let again = MeasuredGrid::from_text(&text, "utm.asc", placement).unwrap();
+    assert_eq!(again.fingerprint(), grid.fingerprint());
+    let moved = GridPlacement {
+        datum: 401.0,
+        ..placement
+    };
+    let other = MeasuredGrid::from_text(&text, "utm.asc", moved).unwrap();
+    assert_ne!(other.fingerprint(), grid.fingerprint());
+    let edited = MeasuredGrid::from_text(&text.replacen("412.", "413.", 1), "utm.asc", placement);
+    assert_ne!(edited.unwrap().fingerprint(), grid.fingerprint());
 }
 
 /// The error for `text`, with its kind, line and a fragment of its message checked.

@@ -284,35 +284,28 @@ fn left_and_right_tracks_are_correlated_as_on_an_isotropic_surface() {
     assert!(isotropic_coherence(0.0625, TRACK_WIDTH) > 0.75);
 }
 
-/// FNV-1a over the heights' bits: a fingerprint of a surface.
-fn fingerprint(ground: &RoughGround) -> u64 {
-    ground
-        .heights
-        .iter()
-        .fold(0xcbf2_9ce4_8422_2325, |hash, h| {
-            h.to_bits().to_le_bytes().iter().fold(hash, |hash, &byte| {
-                (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3)
-            })
-        })
-}
-
 #[test]
 fn the_same_seed_gives_the_same_surface_bit_for_bit() {
     let first = RoughGround::generate(RoughnessClass::D, 2026);
     let second = RoughGround::generate(RoughnessClass::D, 2026);
     assert!(first == second);
+    assert_eq!(first.fingerprint(), second.fingerprint());
+    assert_ne!(
+        first.fingerprint(),
+        RoughGround::generate(RoughnessClass::C, 2026).fingerprint()
+    );
     assert_ne!(first, RoughGround::generate(RoughnessClass::D, 2027));
     assert_ne!(first, RoughGround::generate(RoughnessClass::D, -2026));
     // Pinned on linux x86-64: the same bits on every platform (only correctly rounded IEEE
     // operations are used; see the module docs). A change here changes every user's surface.
-    let print = fingerprint(&first);
+    let print = first.fingerprint();
     println!("fingerprint of class D, seed 2026: {print:#018x}");
     assert_eq!(print, PINNED_FINGERPRINT);
     let sample = first.sample(10.3, -4.7);
     println!("class D, seed 2026 at (10.3, −4.7): {sample:?}");
 }
 
-const PINNED_FINGERPRINT: u64 = 0xa964_97fc_7615_157d;
+const PINNED_FINGERPRINT: u64 = 0x6686_57cd_dcb2_55e6;
 
 #[test]
 fn the_patch_variance_is_the_spectrum_s_and_the_classes_scale_by_four() {
