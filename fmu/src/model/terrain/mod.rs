@@ -6,10 +6,22 @@
 //! centre along its heading; the contact is computed in that plane against the terrain's section
 //! (see docs/chassis-model.md for why camber is neglected).
 
+mod bicubic;
 mod field;
+mod fingerprint;
+mod grid;
+mod roughness;
 mod surface;
 
 pub use field::{HeightField, SurfaceSample};
+pub use grid::{
+    paper_obstacle_grid, resolve_terrain_file, write_profile_grid, GridError, GridErrorKind,
+    GridPlacement, MeasuredGrid, MAX_GRID_CELLS,
+};
+pub use roughness::{
+    RoughGround, RoughnessClass, HIGHEST_FREQUENCY, LOWEST_FREQUENCY, REFERENCE_SPATIAL_FREQUENCY,
+    WAVINESS,
+};
 pub use surface::{surface_normal, BasePlane, Ground, MAX_SLOPE};
 
 use nalgebra::{Vector2, Vector3};
