@@ -8,7 +8,7 @@ use super::mass::MassConstants;
 use super::parameters::{ChassisParameters, FrameParameters, ParameterError};
 use crate::model::leg::{LegJacobian, LegKinematics, LegPose};
 use crate::model::spatial::RigidBodyInertia;
-use crate::model::terrain::{Ground, HeightField, Terrain};
+use crate::model::terrain::{Ground, LayerSpec, Terrain};
 
 /// Number of wheel-legs and of wheels.
 pub const LEG_COUNT: usize = 4;
@@ -168,12 +168,13 @@ impl Chassis {
         &self.ground
     }
 
-    /// The same chassis on the base plane plus `layers` (immutable terrain data shared by every
-    /// copy of the chassis; they replace any layers it had). Not serialized: a deserialized
-    /// chassis has none until they are given again.
-    pub fn with_layers(mut self, layers: Vec<std::sync::Arc<dyn HeightField>>) -> Self {
-        self.ground = self.ground.with_layers(layers);
-        self
+    /// The same chassis on the base plane plus the terrain layers built from `specs`
+    /// (immutable data shared by every copy of the chassis; they replace any layers it had; a
+    /// serialized chassis holds their specs and rebuilds them). Fails with the layer's message
+    /// (a grid file's name, line and problem).
+    pub fn with_layers(mut self, specs: &[LayerSpec]) -> Result<Self, String> {
+        self.ground = self.ground.with_layers(specs)?;
+        Ok(self)
     }
 
     /// Total mass (kg).

@@ -22,7 +22,7 @@ pub use roughness::{
     RoughGround, RoughnessClass, HIGHEST_FREQUENCY, LOWEST_FREQUENCY, REFERENCE_SPATIAL_FREQUENCY,
     WAVINESS,
 };
-pub use surface::{surface_normal, BasePlane, Ground, MAX_SLOPE};
+pub use surface::{surface_normal, BasePlane, Ground, LayerSpec, MAX_SLOPE};
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -378,8 +378,8 @@ impl Terrain {
     ///
     /// On flat ground this is exactly the planar contact (the disk in the vertical plane along
     /// `heading`), bit for bit. Otherwise, clear of the obstacle, the disk touches the smooth
-    /// ground in its own (tilted) plane: contact point and normal from the local tangent plane
-    /// ([`surface::disk_on_ground`]). Within reach of the obstacle, its profile keeps the exact
+    /// ground in its own (tilted) plane: contact points and normals from the local tangent
+    /// planes at the closest points of the ground's section ([`surface::disk_on_ground`]). Within reach of the obstacle, its profile keeps the exact
     /// polyline contact (sharp edges): the section's vertices are lifted by the ground's height
     /// along the section (the far ground trimmed to the wheel's reach, so that each ground
     /// segment is a chord of the ground there), each feature's normal gets the ground's slope
@@ -411,7 +411,8 @@ impl Terrain {
         if clear_of_obstacle {
             // The plateau's height when driving along the obstacle, else 0.
             let extra = self.height(centre.x, centre.y);
-            let (gap, contact) = surface::disk_on_ground(ground, extra, centre, axle, radius);
+            let gap =
+                surface::disk_on_ground(ground, extra, centre, heading, axle, radius, &mut visit);
             let below = if !under || centre.x < self.obstacle_begin {
                 0
             } else {
@@ -419,9 +420,6 @@ impl Terrain {
             };
             if let Some(slot) = gaps.get_mut(below) {
                 *slot = gap;
-            }
-            if let Some(contact) = contact {
-                visit(&contact);
             }
             return;
         }

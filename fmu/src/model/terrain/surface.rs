@@ -5,12 +5,15 @@
 //! The obstacle is not a layer here: its sharp edges keep the exact polyline contact of
 //! [`super::Terrain`], which lifts its profile onto this ground (see `Terrain::for_each_contact_on`).
 
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::{Contact, HeightField, SurfaceSample};
+use super::{
+    Contact, GridPlacement, HeightField, MeasuredGrid, RoughGround, RoughnessClass, SurfaceSample,
+};
 
 /// The steepest base plane accepted (rad): 45°, where the tyres of any friction coefficient
 /// below 1 slide and the disk contact's small-slope assumptions are long gone.
@@ -47,24 +50,109 @@ impl HeightField for BasePlane {
     }
 }
 
+/// What a data layer is built from: its parameters, not its data.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum LayerSpec {
+    /// ISO 8608 rough ground of `class` generated from `seed` ([`RoughGround::generate`]).
+    Rough { class: RoughnessClass, seed: i32 },
+    /// A measured ESRI ASCII grid read from `path` (already resolved) and placed.
+    Grid {
+        path: PathBuf,
+        placement: GridPlacement,
+    },
+}
+
+impl LayerSpec {
+    /// Builds the layer and its fingerprint (the data's, to check a rebuilt layer against).
+    pub fn build(&self) -> Result<(Arc<dyn HeightField>, u64), String> {
+        match self {
+            Self::Rough { class, seed } => {
+                let ground = RoughGround::generate(*class, *seed);
+                let fingerprint = ground.fingerprint();
+                Ok((Arc::new(ground), fingerprint))
+            }
+            Self::Grid { path, placement } => {
+                let grid = MeasuredGrid::load(path, *placement).map_err(|e| e.to_string())?;
+                let fingerprint = grid.fingerprint();
+                Ok((Arc::new(grid), fingerprint))
+            }
+        }
+    }
+}
+
+/// One data layer: its spec, the fingerprint of its data and the data, shared.
+#[derive(Debug, Clone)]
+struct Layer {
+    spec: LayerSpec,
+    fingerprint: u64,
+    field: Arc<dyn HeightField>,
+}
+
+/// What a serialized ground holds: the plane and each layer's spec and fingerprint, no data.
+#[derive(Serialize, Deserialize)]
+struct StoredGround {
+    plane: BasePlane,
+    layers: Vec<(LayerSpec, u64)>,
+}
+
 /// The ground: the base plane and the extra layers, summed.
 ///
-/// The layers are immutable and shared (`Arc`) by every copy of a chassis, so an FMU state copy
-/// does not copy terrain data; they are not serialized (skipped): whoever deserializes a chassis
-/// rebuilds them from its parameters with [`Ground::with_layers`] (the FMU does, and checks the
-/// fingerprint it serialized).
+/// The layers are immutable and shared (`Arc`) by every copy of a chassis, so an FMU-state copy
+/// does not copy terrain data. A serialized ground holds only the plane and each layer's spec and
+/// fingerprint; deserializing rebuilds every layer from its spec (regenerates the rough ground,
+/// reads the grid file again) and fails, naming the layer, when the rebuilt data's fingerprint
+/// differs from the saved one (a grid file changed since the state was saved).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(try_from = "StoredGround", into = "StoredGround")]
 pub struct Ground {
     plane: BasePlane,
     /// tan of the plane's slopes, computed once.
     slope_x: f64,
     slope_y: f64,
-    #[serde(skip)]
-    layers: Vec<Arc<dyn HeightField>>,
+    layers: Vec<Layer>,
+}
+
+impl From<Ground> for StoredGround {
+    fn from(ground: Ground) -> Self {
+        StoredGround {
+            plane: ground.plane,
+            layers: ground
+                .layers
+                .into_iter()
+                .map(|layer| (layer.spec, layer.fingerprint))
+                .collect(),
+        }
+    }
+}
+
+impl TryFrom<StoredGround> for Ground {
+    type Error = String;
+
+    fn try_from(stored: StoredGround) -> Result<Self, String> {
+        let mut layers = Vec::with_capacity(stored.layers.len());
+        for (spec, saved) in stored.layers {
+            let (field, fingerprint) = spec.build().map_err(|e| {
+                format!("the terrain layer of the saved state cannot be rebuilt: {e}")
+            })?;
+            if fingerprint != saved {
+                return Err(format!(
+                    "the terrain layer {spec:?} rebuilt from the saved state's parameters differs \
+                     from the one the state was saved with (fingerprint {fingerprint:016x}, saved \
+                     {saved:016x}): a terrain file changed since"
+                ));
+            }
+            layers.push(Layer {
+                spec,
+                fingerprint,
+                field,
+            });
+        }
+        Ok(Ground::new(stored.plane).with_built_layers(layers))
+    }
 }
 
 impl PartialEq for Ground {
-    /// Same plane and the very same layers (shared data, compared by identity).
+    /// Same plane and layers of the same specs and data.
     fn eq(&self, other: &Self) -> bool {
         self.plane == other.plane
             && self.layers.len() == other.layers.len()
@@ -72,7 +160,7 @@ impl PartialEq for Ground {
                 .layers
                 .iter()
                 .zip(&other.layers)
-                .all(|(a, b)| Arc::ptr_eq(a, b))
+                .all(|(a, b)| a.spec == b.spec && a.fingerprint == b.fingerprint)
     }
 }
 
@@ -87,8 +175,31 @@ impl Ground {
         }
     }
 
-    /// The same ground with `layers` added on the plane (replacing any layers it had).
-    pub fn with_layers(mut self, layers: Vec<Arc<dyn HeightField>>) -> Self {
+    /// The same ground with the layers of `specs` built and added on the plane (replacing any
+    /// it had). A layer that holds no data (`RoughnessClass::None`) is left out.
+    pub fn with_layers(self, specs: &[LayerSpec]) -> Result<Self, String> {
+        let mut layers = Vec::with_capacity(specs.len());
+        for spec in specs {
+            if matches!(
+                spec,
+                LayerSpec::Rough {
+                    class: RoughnessClass::None,
+                    ..
+                }
+            ) {
+                continue;
+            }
+            let (field, fingerprint) = spec.build()?;
+            layers.push(Layer {
+                spec: spec.clone(),
+                fingerprint,
+                field,
+            });
+        }
+        Ok(self.with_built_layers(layers))
+    }
+
+    fn with_built_layers(mut self, layers: Vec<Layer>) -> Self {
         self.layers = layers;
         self
     }
@@ -97,8 +208,19 @@ impl Ground {
         &self.plane
     }
 
-    pub fn layers(&self) -> &[Arc<dyn HeightField>] {
-        &self.layers
+    /// The specs of the data layers, in order.
+    pub fn layer_specs(&self) -> impl Iterator<Item = &LayerSpec> {
+        self.layers.iter().map(|layer| &layer.spec)
+    }
+
+    /// Whether `other` shares this ground's layer data (the same allocations).
+    pub fn shares_layers_with(&self, other: &Ground) -> bool {
+        self.layers.len() == other.layers.len()
+            && self
+                .layers
+                .iter()
+                .zip(&other.layers)
+                .all(|(a, b)| Arc::ptr_eq(&a.field, &b.field))
     }
 
     /// Whether this is the paper's flat ground z = 0 (then the contact is exactly the planar
@@ -116,7 +238,7 @@ impl Ground {
         };
         self.layers
             .iter()
-            .fold(plane, |sum, layer| sum.plus(layer.sample(x, y)))
+            .fold(plane, |sum, layer| sum.plus(layer.field.sample(x, y)))
     }
 
     /// Height of the ground at (x, y) (m).
@@ -126,7 +248,10 @@ impl Ground {
 
     /// Heap bytes of the layers' data (reported apart from the instance's memory).
     pub fn memory_bytes(&self) -> usize {
-        self.layers.iter().map(|layer| layer.memory_bytes()).sum()
+        self.layers
+            .iter()
+            .map(|layer| layer.field.memory_bytes())
+            .sum()
     }
 }
 
@@ -177,37 +302,98 @@ pub(crate) fn disk_on_plane(
     )
 }
 
-/// A disk (as in [`disk_on_plane`]) against the smooth ground plus a constant `extra` height:
-/// the tangent plane is taken at the point below the centre, then once more below the disk's
-/// deepest point found on it (exact for the plane; for a curved layer the second sample puts the
-/// tangent plane where the disk touches).
+/// Samples of the wheel's section searched for the closest points of a curved ground: 16
+/// intervals over the disk's reach ±r (22 mm for the paper's tyre), each bracket of a local
+/// minimum refined by [`REFINEMENTS`] steps of regula falsi.
+const SECTION_INTERVALS: usize = 16;
+const REFINEMENTS: usize = 8;
+
+/// A disk (as in [`disk_on_plane`]) against the smooth ground plus a constant `extra` height;
+/// calls `visit` with each contact and returns the smallest gap (the switching function of the
+/// wheel's touchdown).
+///
+/// On the base plane alone the tangent plane below the centre is the plane: one exact contact.
+/// With curved layers, the contacts are the local minima of the distance from the centre to the
+/// ground's section in the vertical plane along `heading` (s ∈ [−r, r]), as the polyline
+/// contact takes the closest point of each segment: d/ds of |C − Q(s)|²/2 = s − (c_z − z(s))·z'(s)
+/// changes sign from − to + between two samples, and regula falsi on it finds the point. Each
+/// such point's tangent plane (the ground's 3-D normal there) gives the tilted disk's depth
+/// ([`disk_on_plane`]). So a disk rolling onto a ramp touches it before its centre is above
+/// it, and the ground and a ramp at a concave foot both push (each penetration once, as the
+/// Voronoi rule of the obstacle's polyline).
 pub(crate) fn disk_on_ground(
     ground: &Ground,
     extra: f64,
     centre: &Vector3<f64>,
+    heading: &nalgebra::Vector2<f64>,
     axle: &Vector3<f64>,
     radius: f64,
-) -> (f64, Option<Contact>) {
-    let tangent_plane = |x: f64, y: f64| {
-        let sample = ground.sample(x, y);
-        (
-            Vector3::new(x, y, sample.height + extra),
-            surface_normal(sample.slope_x, sample.slope_y),
-        )
-    };
-    let (point, normal) = tangent_plane(centre.x, centre.y);
+    mut visit: impl FnMut(&Contact),
+) -> f64 {
     if ground.layers.is_empty() {
-        return disk_on_plane(centre, axle, radius, &point, &normal);
+        let sample = ground.sample(centre.x, centre.y);
+        let point = Vector3::new(centre.x, centre.y, sample.height + extra);
+        let normal = surface_normal(sample.slope_x, sample.slope_y);
+        let (gap, contact) = disk_on_plane(centre, axle, radius, &point, &normal);
+        if let Some(contact) = contact {
+            visit(&contact);
+        }
+        return gap;
     }
-    let in_wheel_plane = normal - axle * normal.dot(axle);
-    let reach = in_wheel_plane.norm();
-    let lowest = if reach > 0.0 {
-        centre - in_wheel_plane * (radius / reach)
-    } else {
-        *centre
+    // The section point at s and the derivative of the squared distance / 2 there.
+    let at = |s: f64| {
+        let x = centre.x + heading.x * s;
+        let y = centre.y + heading.y * s;
+        let sample = ground.sample(x, y);
+        let z = sample.height + extra;
+        let slope = heading.x * sample.slope_x + heading.y * sample.slope_y;
+        (Vector3::new(x, y, z), sample, s - (centre.z - z) * slope)
     };
-    let (point, normal) = tangent_plane(lowest.x, lowest.y);
-    disk_on_plane(centre, axle, radius, &point, &normal)
+    let mut smallest_gap = f64::INFINITY;
+    let touch = |s: f64, visit: &mut dyn FnMut(&Contact), smallest_gap: &mut f64| {
+        let (point, sample, _) = at(s);
+        let normal = surface_normal(sample.slope_x, sample.slope_y);
+        let (gap, contact) = disk_on_plane(centre, axle, radius, &point, &normal);
+        *smallest_gap = smallest_gap.min(gap);
+        if let Some(contact) = contact {
+            visit(&contact);
+        }
+    };
+    let step = 2.0 * radius / SECTION_INTERVALS as f64;
+    let mut previous = (-radius, at(-radius).2);
+    for k in 1..=SECTION_INTERVALS {
+        let s = -radius + step * k as f64;
+        let current = (s, at(s).2);
+        let ((mut low, mut low_value), (mut high, mut high_value)) = (previous, current);
+        previous = current;
+        if !(low_value < 0.0 && high_value >= 0.0) {
+            continue;
+        }
+        let mut root = high;
+        for _ in 0..REFINEMENTS {
+            let span = high_value - low_value;
+            root = if span > 0.0 {
+                low - low_value * (high - low) / span
+            } else {
+                0.5 * (low + high)
+            };
+            let value = at(root).2;
+            if value < 0.0 {
+                (low, low_value) = (root, value);
+            } else {
+                (high, high_value) = (root, value);
+            }
+        }
+        touch(root, &mut visit, &mut smallest_gap);
+    }
+    if smallest_gap == f64::INFINITY {
+        // No closest point inside the reach (a wheel high above steep ground): the gap to the
+        // tangent plane below the centre, still a continuous switching function.
+        let (point, sample, _) = at(0.0);
+        let normal = surface_normal(sample.slope_x, sample.slope_y);
+        smallest_gap = disk_on_plane(centre, axle, radius, &point, &normal).0;
+    }
+    smallest_gap
 }
 
 #[cfg(test)]
@@ -215,6 +401,25 @@ mod tests {
     use super::*;
 
     const RADIUS: f64 = 0.1785;
+
+    /// The gap and the one contact of a disk heading along +x.
+    fn on_ground(
+        ground: &Ground,
+        centre: &Vector3<f64>,
+        axle: &Vector3<f64>,
+    ) -> (f64, Option<Contact>) {
+        let mut found = None;
+        let gap = disk_on_ground(
+            ground,
+            0.0,
+            centre,
+            &nalgebra::Vector2::x(),
+            axle,
+            RADIUS,
+            |c| found = Some(*c),
+        );
+        (gap, found)
+    }
 
     #[test]
     fn plane_height_and_slopes() {
@@ -239,7 +444,7 @@ mod tests {
         let normal = surface_normal(grade.tan(), 0.0);
         let foot = Vector3::new(1.0, 0.0, grade.tan());
         let centre = foot + normal * 0.17;
-        let (gap, contact) = disk_on_ground(&ground, 0.0, &centre, &Vector3::y(), RADIUS);
+        let (gap, contact) = on_ground(&ground, &centre, &Vector3::y());
         let contact = contact.unwrap_or_default();
         assert!((gap + (RADIUS - 0.17)).abs() < 1e-12, "{gap}");
         assert!((contact.depth - (RADIUS - 0.17)).abs() < 1e-12);
@@ -260,7 +465,7 @@ mod tests {
             cross_slope: phi,
         });
         let centre = Vector3::new(0.0, 0.0, 0.17);
-        let (gap, contact) = disk_on_ground(&ground, 0.0, &centre, &Vector3::y(), RADIUS);
+        let (gap, contact) = on_ground(&ground, &centre, &Vector3::y());
         let distance = 0.17 * phi.cos();
         assert!(
             (gap - (distance - RADIUS * phi.cos())).abs() < 1e-12,
@@ -272,7 +477,7 @@ mod tests {
         assert!(contact.point.x.abs() < 1e-12 && contact.point.y < 0.0);
         // Tilted with the slope, the same disk is upright on it and reaches r.
         let axle = Vector3::new(0.0, phi.cos(), phi.sin());
-        let (tilted, _) = disk_on_ground(&ground, 0.0, &centre, &axle, RADIUS);
+        let (tilted, _) = on_ground(&ground, &centre, &axle);
         assert!((tilted - (distance - RADIUS)).abs() < 1e-12, "{tilted}");
     }
 
@@ -283,7 +488,7 @@ mod tests {
             cross_slope: 0.1,
         });
         let centre = Vector3::new(0.5, -0.3, ground.height(0.5, -0.3) + 0.5);
-        let (gap, contact) = disk_on_ground(&ground, 0.0, &centre, &Vector3::y(), RADIUS);
+        let (gap, contact) = on_ground(&ground, &centre, &Vector3::y());
         assert!(gap > 0.0 && contact.is_none());
     }
 }

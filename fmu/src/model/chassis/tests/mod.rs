@@ -2,6 +2,7 @@
 
 mod energy;
 mod equilibrium;
+mod layers;
 mod roll;
 mod scenarios;
 mod slopes;

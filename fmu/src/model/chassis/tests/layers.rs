@@ -1,0 +1,92 @@
+//! The chassis on data layers (issue 13): the paper's obstacle as a measured grid, rough ground,
+//! and the layers' life in copies and serialized states.
+
+use super::scenarios::{run_chassis, scenario};
+use super::*;
+use crate::model::terrain::{GridPlacement, LayerSpec, RoughnessClass};
+
+/// The example grid shipped in ForestryChassis's resources: the paper's obstacle, default
+/// parameters (P placement at 0.42 m/s), in world coordinates.
+fn obstacle_grid() -> LayerSpec {
+    LayerSpec::Grid {
+        path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("forestry-chassis/resources/obstacle.asc"),
+        placement: GridPlacement::default(),
+    }
+}
+
+/// A smooth surface touches each penetration once, so the grid is compared with the built-in
+/// obstacle under the contact rule that does the same (`tyre.contactRule` = Voronoi); the
+/// default literal rule of MODEL.md §6.1 differs from it by its corner artefact (0.47° in P1,
+/// docs/chassis-model.md), which is printed.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+fn the_papers_obstacle_as_a_grid_gives_p1s_peak_within_0_05_degree() {
+    let mut built_in = scenario(0.42, LegMode::Locked, 0.1, DEFAULT_MAX_STEP);
+    let literal = run_chassis(&build(&built_in), 0.42, 15.0);
+    built_in.contact_rule = crate::model::terrain::ContactRule::Voronoi;
+    let polyline = run_chassis(&build(&built_in), 0.42, 15.0);
+    let flat_parameters = scenario(0.42, LegMode::Locked, 0.0, DEFAULT_MAX_STEP);
+    let on_grid = build(&flat_parameters)
+        .with_layers(&[obstacle_grid()])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let grid = run_chassis(&on_grid, 0.42, 15.0);
+    let (a, b) = (
+        polyline.peak_pitch.to_degrees(),
+        grid.peak_pitch.to_degrees(),
+    );
+    println!(
+        "P1 peak joint pitch: built-in obstacle {a:.4}° (Voronoi rule; {:.4}° with the literal \
+         rule), as the grid {b:.4}° (difference {:+.4}°); sub-steps {} / {}",
+        literal.peak_pitch.to_degrees(),
+        b - a,
+        polyline.substeps,
+        grid.substeps
+    );
+    assert!((a - b).abs() < 0.05, "{a} vs {b}");
+    // It did climb the grid's obstacle.
+    assert!(grid.front_rise.1 > 0.05, "{:?}", grid.front_rise);
+}
+
+#[test]
+fn layers_are_shared_by_copies_and_rebuilt_from_a_serialized_state() {
+    let parameters = ChassisParameters {
+        obstacle: flat(),
+        ..ChassisParameters::default()
+    };
+    let chassis = build(&parameters)
+        .with_layers(&[
+            obstacle_grid(),
+            LayerSpec::Rough {
+                class: RoughnessClass::None,
+                seed: 3,
+            },
+        ])
+        .unwrap_or_else(|e| panic!("{e}"));
+    // `None` holds no data and is left out.
+    assert_eq!(chassis.ground().layer_specs().count(), 1);
+    let copy = chassis.clone();
+    assert!(copy.ground().shares_layers_with(chassis.ground()));
+    let bytes = postcard::to_stdvec(&chassis).unwrap_or_else(|e| panic!("{e}"));
+    // The serialized chassis holds the spec, not the grid's 1402 heights.
+    assert!(bytes.len() < 4096, "{} bytes", bytes.len());
+    let restored: Chassis = postcard::from_bytes(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(restored, chassis);
+    assert!(!restored.ground().shares_layers_with(chassis.ground()));
+    let height = |c: &Chassis| c.terrain().height_on(c.ground(), 1.9, 0.0);
+    assert!((height(&chassis) - 0.1).abs() < 1e-6 && height(&restored) == height(&chassis));
+    assert!(chassis.ground().memory_bytes() > 0);
+}
+
+#[test]
+fn a_missing_grid_file_is_an_error_naming_it() {
+    let missing = LayerSpec::Grid {
+        path: "/nonexistent/terrain.asc".into(),
+        placement: GridPlacement::default(),
+    };
+    let error = build(&ChassisParameters::default())
+        .with_layers(&[missing])
+        .err()
+        .unwrap_or_default();
+    assert!(error.contains("/nonexistent/terrain.asc"), "{error}");
+}
