@@ -208,6 +208,71 @@ fn inconsistent_parameters_are_refused_at_initialization() {
     instance.assert_error(status, &["tyre.rollingResistance", "tyre.radius"]);
 }
 
+fn set_text(instance: &mut Instance, name: &str, value: &str) -> Status {
+    let vr = instance.vr(name);
+    instance.set_string(&[vr], &[value])
+}
+
+/// The paper's obstacle as the example grid of the FMU's resources (`terrain.file` =
+/// "obstacle.asc", resolved against the resources folder the importer passes) gives P1's peak
+/// within 0.05° of the built-in obstacle under the contact rule a smooth surface has (each
+/// penetration once: `tyre.contactRule` = 1; docs/chassis-model.md).
+#[test]
+fn the_papers_obstacle_as_the_example_grid_gives_p1s_peak() {
+    let p1 = |instance: &mut Instance| {
+        assert_eq!(set_integer(instance, "legs.mode", 0), Status::Ok);
+    };
+    let built_in = run(
+        |instance| {
+            p1(instance);
+            assert_eq!(set_integer(instance, "tyre.contactRule", 1), Status::Ok);
+        },
+        0.0075,
+        15.0,
+        0.0075,
+    );
+    let grid = run(
+        |instance| {
+            p1(instance);
+            assert_eq!(instance.set("obstacle.height", 0.0), Status::Ok);
+            assert_eq!(
+                set_text(instance, "terrain.file", "obstacle.asc"),
+                Status::Ok
+            );
+        },
+        0.0075,
+        15.0,
+        0.0075,
+    );
+    println!(
+        "P1 through the C API: built-in obstacle {:.4}°, as the example grid {:.4}°",
+        built_in.peak_pitch, grid.peak_pitch
+    );
+    assert!(
+        (built_in.peak_pitch - grid.peak_pitch).abs() < 0.05,
+        "{} vs {}",
+        built_in.peak_pitch,
+        grid.peak_pitch
+    );
+}
+
+#[test]
+fn bad_terrain_input_is_refused_naming_it() {
+    let fmu = Fmu::open(CHASSIS);
+    let mut instance = fmu.instantiate("missing grid");
+    assert_eq!(instance.setup_experiment(None, 0.0, Some(1.0)), Status::Ok);
+    assert_eq!(instance.enter_initialization_mode(), Status::Ok);
+    assert_eq!(
+        set_text(&mut instance, "terrain.file", "no-such-file.asc"),
+        Status::Ok
+    );
+    let status = instance.exit_initialization_mode();
+    instance.assert_error(status, &["terrain.file", "no-such-file.asc"]);
+    let mut instance = fmu.instantiate("roughness class");
+    let status = set_integer(&mut instance, "terrain.roughness.class", 9);
+    instance.assert_error(status, &["terrain.roughness.class", "enumeration"]);
+}
+
 /// A side slope (issue 13) through the C API: the load moves to the downhill (right) wheels as
 /// the model-level statics say, and each wheel reports the plane's height below it.
 #[test]

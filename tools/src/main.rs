@@ -266,7 +266,8 @@ fn build(platforms: Platforms) -> Result<(), String> {
                 )
             })
             .collect();
-        let packaged = package::package(&fmu_dir, &description, &libraries)?;
+        let resources = package::resource_files(&workspace.root.join("fmu").join(entry.package))?;
+        let packaged = package::package(&fmu_dir, &description, &libraries, resources)?;
         let shown = |p: &std::path::Path| {
             p.strip_prefix(&workspace.root)
                 .unwrap_or(p)

@@ -120,12 +120,40 @@ pub struct Packaged {
     pub archive_size: u64,
 }
 
+/// The files of an FMU crate's `resources/` folder (flat, sorted), as archive entries
+/// `resources/<name>`; none when the crate has no such folder.
+pub fn resource_files(crate_dir: &Path) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let dir = crate_dir.join("resources");
+    if !dir.is_dir() {
+        return Ok(Vec::new());
+    }
+    let mut files = Vec::new();
+    let entries = fs::read_dir(&dir).map_err(|e| format!("cannot list {}: {e}", dir.display()))?;
+    for entry in entries {
+        let path = entry
+            .map_err(|e| format!("cannot list {}: {e}", dir.display()))?
+            .path();
+        if path.is_file() {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let bytes =
+                fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            files.push((format!("resources/{name}"), bytes));
+        }
+    }
+    files.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(files)
+}
+
 /// Write the tree and the archive of one FMU into `fmu_dir`, with the built library of each
-/// platform.
+/// platform and the `resources` files (from [`resource_files`]).
 pub fn package(
     fmu_dir: &Path,
     description: &FmuDescription,
     shared_libraries: &[(Platform, PathBuf)],
+    resources: Vec<(String, Vec<u8>)>,
 ) -> Result<Packaged, String> {
     let libraries = shared_libraries
         .iter()
@@ -138,7 +166,9 @@ pub fn package(
                 .map_err(|e| format!("cannot read the built library {}: {e}", path.display()))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let files = archive_files(description, libraries);
+    let mut files = archive_files(description, libraries);
+    files.extend(resources);
+    files.sort_by(|a, b| a.0.cmp(&b.0));
     let id = &description.info.model_identifier;
     let tree = fmu_dir.join(id);
     write_tree(&tree, &files)?;
@@ -244,7 +274,17 @@ mod tests {
         fs::write(dir.join("Sample/stale.txt"), "old").unwrap();
         let library = dir.join("libsample.so");
         fs::write(&library, b"library bytes").unwrap();
-        let packaged = package(&dir, &sample(), &[(Platform::Linux64, library)]).unwrap();
+        let packaged = package(
+            &dir,
+            &sample(),
+            &[(Platform::Linux64, library)],
+            vec![("resources/terrain.asc".to_owned(), b"ncols 1".to_vec())],
+        )
+        .unwrap();
+        assert_eq!(
+            fs::read(dir.join("Sample/resources/terrain.asc")).unwrap(),
+            b"ncols 1"
+        );
         assert_eq!(packaged.archive, dir.join("Sample.fmu"));
         assert!(!dir.join("Sample/stale.txt").exists());
         assert_eq!(

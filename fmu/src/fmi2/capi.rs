@@ -208,11 +208,12 @@ pub unsafe fn instantiate<M: FmuModel>(
             Some(uri) => match resource_folder(uri) {
                 Ok(folder) => Some(folder),
                 Err(reason) => {
-                    // No model of this project reads resources, so nothing is lost: a notice
-                    // (fmi2OK), not a warning (docs/fmi-shell.md, "Statuses").
+                    // A model reads resources only for some parameter values (and says so
+                    // when initialized), so this is a notice (fmi2OK), not a warning
+                    // (docs/fmi-shell.md, "Statuses").
                     logger.notice(&format!(
-                        "fmi2Instantiate: {reason}; continuing without resources (this FMU \
-                         reads none)"
+                        "fmi2Instantiate: {reason}; continuing without resources (a model \
+                         that needs a file from them reports it at initialization)"
                     ));
                     None
                 }

@@ -241,6 +241,7 @@ impl<M: FmuModel> Instance<M> {
             && matches!(self.provisional, Provisional::Stale)
         {
             let mut model = self.simulation.model.clone();
+            model.use_resources(self.resource_folder.as_deref());
             self.provisional = match model.initialize(&mut Silent) {
                 Ok(()) => {
                     model.update_outputs();
@@ -349,6 +350,9 @@ impl<M: FmuModel> Instance<M> {
         // The model is initialized itself now (with its messages logged); the copy is dropped.
         self.knowns_changed();
         let mut log = CallLog::new(&self.logger, Call::ExitInitializationMode.name());
+        self.simulation
+            .model
+            .use_resources(self.resource_folder.as_deref());
         let result = self.simulation.model.initialize(&mut log);
         let warnings = log.warnings;
         match result {

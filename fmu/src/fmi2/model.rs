@@ -102,6 +102,11 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
         }
     }
 
+    /// The FMU's `resources` folder from `fmuResourceLocation` (`None` when the importer gave
+    /// none or an unusable one), handed to the model before every `initialize` (also after
+    /// `fmi2Reset`). A model that reads files from it keeps it; the default ignores it.
+    fn use_resources(&mut self, _folder: Option<&std::path::Path>) {}
+
     /// Recompute outputs that depend directly on inputs or tunable parameters. The shell calls it
     /// before a getter reads, whenever a setter ran since the last update, and after each step.
     fn update_outputs(&mut self) {}

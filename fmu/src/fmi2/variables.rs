@@ -8,7 +8,7 @@
 
 use modeldescription::{
     BooleanAttributes, Causality, Dependencies, EnumerationAttributes, Initial, IntegerAttributes,
-    RealAttributes, ScalarType, Variability, VariableDecl,
+    RealAttributes, ScalarType, StringAttributes, Variability, VariableDecl,
 };
 
 pub type Getter<M, T> = Box<dyn Fn(&M) -> T + Send + Sync>;
@@ -292,6 +292,29 @@ impl<M> VariableTable<M> {
             ScalarType::Boolean(BooleanAttributes::default()),
             dependencies.into(),
             Access::Boolean(Box::new(get), None),
+        )
+    }
+
+    /// A fixed String parameter.
+    pub fn string_parameter(
+        &mut self,
+        name: &str,
+        description: &str,
+        start: &str,
+        get: impl for<'a> Fn(&'a M) -> &'a str + Send + Sync + 'static,
+        set: impl Fn(&mut M, &str) + Send + Sync + 'static,
+    ) -> u32 {
+        self.push(
+            name,
+            description,
+            Causality::Parameter,
+            Variability::Fixed,
+            Some(Initial::Exact),
+            ScalarType::String(StringAttributes {
+                start: Some(start.to_owned()),
+            }),
+            Dependencies::Unknown.into(),
+            Access::String(Box::new(get), Some(Box::new(set))),
         )
     }
 

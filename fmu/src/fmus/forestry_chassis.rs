@@ -23,7 +23,10 @@ use crate::model::chassis::{
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
     StopFlags, DEFAULT_TOLERANCE, LEG_COUNT, TOLERANCE_FLOOR, WHEEL_COUNT,
 };
-use crate::model::terrain::{ContactRule, ObstacleShape, MAX_SLOPE};
+use crate::model::terrain::{
+    resolve_terrain_file, ContactRule, GridPlacement, LayerSpec, ObstacleShape, RoughnessClass,
+    MAX_SLOPE,
+};
 use crate::model::tyre::Drive;
 
 /// The chassis FMU: parameters, inputs, the validated model, its state and the last outputs.
@@ -41,6 +44,43 @@ pub struct ForestryChassis {
     /// passed to fmi2SetupExperiment (see [`step_tolerance_for`]); given to the chassis by
     /// `initialize`.
     step_tolerance: f64,
+    /// The data layers' parameters (issue 13): `terrain.roughness.*`, `terrain.file*`.
+    terrain: TerrainLayerParameters,
+    /// The FMU's resources folder (from the shell, before `initialize`): where a relative
+    /// `terrain.file` is found. Not serialized: a state carries the resolved path.
+    #[serde(skip)]
+    resources: Option<std::path::PathBuf>,
+}
+
+/// `terrain.roughness.class`, `.seed`, `terrain.file` and its placement.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+struct TerrainLayerParameters {
+    roughness_class: RoughnessClass,
+    roughness_seed: i32,
+    file: String,
+    placement: GridPlacement,
+}
+
+impl TerrainLayerParameters {
+    /// The layers to build: rough ground (unless `none`), then the grid (unless no file).
+    fn specs(&self, resources: Option<&std::path::Path>) -> Result<Vec<LayerSpec>, ModelError> {
+        let mut specs = Vec::new();
+        if self.roughness_class != RoughnessClass::None {
+            specs.push(LayerSpec::Rough {
+                class: self.roughness_class,
+                seed: self.roughness_seed,
+            });
+        }
+        if !self.file.trim().is_empty() {
+            let path = resolve_terrain_file(&self.file, resources)
+                .map_err(|e| ModelError::Invalid(format!("terrain.file: {e}")))?;
+            specs.push(LayerSpec::Grid {
+                path,
+                placement: self.placement,
+            });
+        }
+        Ok(specs)
+    }
 }
 
 /// The step-error tolerance used for an importer's `requested` one: the importer's tolerance is
@@ -787,6 +827,70 @@ fn declare_terrain(table: &mut VariableTable<ForestryChassis>) {
         ),
     ];
     declare_rows(table, plane, |m| &m.parameters, |m| &mut m.parameters);
+    table.enumeration_parameter(
+        "terrain.roughness.class",
+        "ISO 8608 roughness class of a random rough-ground layer (none, A ... H; Gd(0.1 cycle/m) the class's geometric mean, waviness 2), generated at initialization from terrain.roughness.seed",
+        "RoughnessClass",
+        0,
+        |m| m.terrain.roughness_class.index(),
+        |m, v| {
+            if let Some(class) = RoughnessClass::from_index(v) {
+                m.terrain.roughness_class = class;
+            }
+        },
+    );
+    table.integer_parameter(
+        "terrain.roughness.seed",
+        "Seed of the rough ground: the same class and seed give the same surface bit for bit",
+        0,
+        i32::MIN,
+        i32::MAX,
+        |m| m.terrain.roughness_seed,
+        |m, v| m.terrain.roughness_seed = v,
+    );
+    table.string_parameter(
+        "terrain.file",
+        "A measured terrain patch: an ESRI ASCII grid (.asc); a relative path is resolved against the FMU's resources folder (the FMU ships obstacle.asc, the paper's obstacle), absolute paths and file:// URIs are accepted; empty = none",
+        "",
+        |m| m.terrain.file.as_str(),
+        |m, v| m.terrain.file = v.to_owned(),
+    );
+    let placement: [ParameterRow<GridPlacement>; 4] = [
+        (
+            "terrain.file.originX",
+            "Map x of the grid point placed at the world origin",
+            metres(0.0),
+            |g| g.origin_x,
+            |g, v| g.origin_x = v,
+        ),
+        (
+            "terrain.file.originY",
+            "Map y of the grid point placed at the world origin",
+            metres(0.0),
+            |g| g.origin_y,
+            |g, v| g.origin_y = v,
+        ),
+        (
+            "terrain.file.heading",
+            "Map bearing of the world x axis, counter-clockwise from the map's +x",
+            radians(0.0),
+            |g| g.heading,
+            |g, v| g.heading = v,
+        ),
+        (
+            "terrain.file.datum",
+            "Elevation subtracted from every cell of the grid",
+            metres(0.0),
+            |g| g.datum,
+            |g, v| g.datum = v,
+        ),
+    ];
+    declare_rows(
+        table,
+        placement,
+        |m| &m.terrain.placement,
+        |m| &mut m.terrain.placement,
+    );
     let depends = ChassisDependencies::of(table);
     for (wheel, name) in WHEEL_NAMES.iter().enumerate() {
         let index = wheel + 1;
@@ -883,6 +987,17 @@ impl FmuModel for ForestryChassis {
                     ("trapezoid", "Ramps and a plateau"),
                     ("box", "Vertical faces"),
                 ]),
+                enumeration("RoughnessClass", "ISO 8608 road roughness class", &[
+                    ("none", "No rough ground"),
+                    ("A", "Gd(n0) = 16e-6 m3"),
+                    ("B", "Gd(n0) = 64e-6 m3"),
+                    ("C", "Gd(n0) = 256e-6 m3"),
+                    ("D", "Gd(n0) = 1024e-6 m3"),
+                    ("E", "Gd(n0) = 4096e-6 m3"),
+                    ("F", "Gd(n0) = 16384e-6 m3"),
+                    ("G", "Gd(n0) = 65536e-6 m3"),
+                    ("H", "Gd(n0) = 262144e-6 m3"),
+                ]),
                 enumeration("ContactRule", "Tyre-terrain contact rule", &[
                     ("closestPointPerSegment", "MODEL.md §6.1: closest point of every segment, shared vertices merged"),
                     ("voronoi", "Each penetration counted once"),
@@ -918,7 +1033,13 @@ impl FmuModel for ForestryChassis {
             outputs: ChassisOutputs::default(),
             ignored_leg_inputs_reported: false,
             step_tolerance: DEFAULT_TOLERANCE,
+            terrain: TerrainLayerParameters::default(),
+            resources: None,
         }
+    }
+
+    fn use_resources(&mut self, folder: Option<&std::path::Path>) {
+        self.resources = folder.map(std::path::Path::to_path_buf);
     }
 
     fn use_tolerance(&mut self, tolerance: Option<f64>, diagnostics: &mut dyn Diagnostics) {
@@ -943,9 +1064,21 @@ impl FmuModel for ForestryChassis {
     }
 
     fn initialize(&mut self, diagnostics: &mut dyn Diagnostics) -> Result<(), ModelError> {
+        let specs = self.terrain.specs(self.resources.as_deref())?;
         let chassis = Chassis::new(&self.parameters)
             .map_err(|e| ModelError::Invalid(e.to_string()))?
-            .with_tolerance(self.step_tolerance);
+            .with_tolerance(self.step_tolerance)
+            .with_layers(&specs)
+            // Only a grid can fail to build (rough ground is generated).
+            .map_err(|e| ModelError::Invalid(format!("terrain.file: {e}")))?;
+        if !specs.is_empty() {
+            diagnostics.event(&format!(
+                "terrain: {} data layer(s), {} bytes of terrain data shared by every FMU state \
+                 copy of this instance (not counted in, nor serialized with, its state)",
+                specs.len(),
+                chassis.ground().memory_bytes()
+            ));
+        }
         let state = chassis
             .equilibrium(&self.inputs)
             .map_err(|e| ModelError::Invalid(e.to_string()))?;
