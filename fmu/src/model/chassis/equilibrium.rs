@@ -70,10 +70,30 @@ impl Chassis {
 
     /// The initial state: static equilibrium of the design pose (MODEL.md §0, §10.6); on ground
     /// other than the flat z = 0, the steady creep on the local slope ([`Chassis::creep_equilibrium`]).
+    /// Where no creep is found on a level base plane with data layers (rough ground, a grid:
+    /// the wheels on different local slopes, where the residual's contact search is not smooth
+    /// enough for Newton), the vehicle starts from the pose of the flat-ground Newton on that
+    /// ground (vertical force and moments balanced at the drive speed) and settles from there in
+    /// the first tenths of a second (docs/chassis-model.md, "Initial state on sloped ground").
     pub fn equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
-        if !self.ground.is_flat() {
-            return self.creep_equilibrium(inputs);
+        if self.ground.is_flat() {
+            return self.vertical_equilibrium(inputs);
         }
+        match self.creep_equilibrium(inputs) {
+            Ok(state) => Ok(state),
+            Err(creep) if self.ground.plane().is_level() => {
+                self.vertical_equilibrium(inputs).map_err(|_| creep)
+            }
+            Err(creep) => Err(creep),
+        }
+    }
+
+    /// Newton on (z_J, rear roll, rear pitch, joint pitch, joint roll) for the vertical force,
+    /// the roll and pitch moments and the joint torques, moving at the drive speed.
+    pub(crate) fn vertical_equilibrium(
+        &self,
+        inputs: &ChassisInputs,
+    ) -> Result<ChassisState, ChassisError> {
         let p = &self.parameters;
         // Start a little below the design height so that every tyre carries load.
         let mut unknowns = Unknowns::new(p.joint_design_height - 0.005, 0.0, 0.0, 0.0, 0.0);
@@ -136,6 +156,9 @@ impl Chassis {
 /// Unknowns on sloped ground: z_J, rear roll, rear pitch, joint pitch, joint roll, and the
 /// creep velocity (along the ground's x and y tangents at J, relative to the drive speed).
 type CreepUnknowns = SVector<f64, 7>;
+
+/// Halvings of a creep Newton step before it is taken anyway.
+const BACKTRACKS: usize = 12;
 
 /// Moves z_J (the first unknown) by `step`.
 fn raise(unknowns: &mut CreepUnknowns, step: f64) {
@@ -263,7 +286,29 @@ impl Chassis {
                         .max(correction.fixed_rows::<4>(1).amax() / 0.05)
                         .max(correction.fixed_rows::<2>(5).amax() / 0.1)
                         .max(1.0);
-                    unknowns -= correction / largest;
+                    // Backtracking (halving the step until the largest residual falls): on
+                    // rough ground a wheel's contacts appear and vanish with the pose, and the
+                    // full Newton step can overshoot into a worse pose.
+                    let mut step = correction / largest;
+                    let mut accepted = None;
+                    for _ in 0..BACKTRACKS {
+                        let candidate = unknowns - step;
+                        if let Ok(next) = self.creep_residual(inputs, &candidate) {
+                            if next.amax() < residual.amax() {
+                                accepted = Some((candidate, next));
+                                break;
+                            }
+                        }
+                        step /= 2.0;
+                    }
+                    match accepted {
+                        Some((candidate, next)) => {
+                            unknowns = candidate;
+                            residual = next;
+                            continue;
+                        }
+                        None => unknowns -= step,
+                    }
                 }
                 _ => raise(&mut unknowns, -MAX_HEIGHT_STEP),
             }

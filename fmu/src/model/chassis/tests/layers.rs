@@ -90,3 +90,44 @@ fn a_missing_grid_file_is_an_error_naming_it() {
         .unwrap_or_default();
     assert!(error.contains("/nonexistent/terrain.asc"), "{error}");
 }
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+fn the_vehicle_starts_on_rough_ground() {
+    // Class D seed 1 starts in its steady creep only thanks to the backtracking; class A is
+    // driven on for 5 s at 1 m/s. Driving class D at 1 m/s is not yet robust (a wheel sinks
+    // through the ground at 0.89 s with seed 2; docs/chassis-model.md, "Limits").
+    for (class, seed) in [
+        (RoughnessClass::A, 0),
+        (RoughnessClass::D, 0),
+        (RoughnessClass::D, 1),
+        (RoughnessClass::D, 2),
+    ] {
+        let chassis = build(&ChassisParameters {
+            obstacle: flat(),
+            leg_mode: LegMode::Locked,
+            ..ChassisParameters::default()
+        })
+        .with_layers(&[LayerSpec::Rough { class, seed }])
+        .unwrap_or_else(|e| panic!("{e}"));
+        let inputs = ChassisInputs::driving(1.0);
+        let mut state = chassis
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{class:?} seed {seed}: {e}"));
+        let out = outputs(&chassis, &state, &inputs);
+        // The tyres carry the weight (a wheel may hang over a hollow).
+        let carried: f64 = out.wheels.iter().map(|w| w.normal_force).sum();
+        let weight = chassis.mass() * chassis.parameters().gravity;
+        assert!(
+            (carried / weight - 1.0).abs() < 0.02,
+            "{class:?} seed {seed}: {carried}"
+        );
+        assert!(out.wheels.iter().any(|w| w.ground_height != 0.0));
+        if class == RoughnessClass::A {
+            chassis
+                .advance(&mut state, &inputs, 5.0)
+                .unwrap_or_else(|e| panic!("{class:?}: {e}"));
+            assert!(outputs(&chassis, &state, &inputs).distance > 4.5);
+        }
+    }
+}
