@@ -70,7 +70,7 @@ impl Chassis {
 
     /// The initial state: static equilibrium of the design pose (MODEL.md §0, §10.6); on ground
     /// other than the flat z = 0, the steady creep on the local slope ([`Chassis::creep_equilibrium`]).
-    /// Where no creep is found on a level base plane with data layers (rough ground, a grid:
+    /// Where no creep is found on a base plane within 1° of level (rough ground, a grid:
     /// the wheels on different local slopes, where the residual's contact search is not smooth
     /// enough for Newton), the vehicle starts from the pose of the flat-ground Newton on that
     /// ground (vertical force and moments balanced at the drive speed) and settles from there in
@@ -81,7 +81,7 @@ impl Chassis {
         }
         match self.creep_equilibrium(inputs) {
             Ok(state) => Ok(state),
-            Err(creep) if self.ground.plane().is_level() => {
+            Err(creep) if self.ground.plane().is_nearly_level() => {
                 self.vertical_equilibrium(inputs).map_err(|_| creep)
             }
             Err(creep) => Err(creep),

@@ -29,6 +29,13 @@ pub struct BasePlane {
 }
 
 impl BasePlane {
+    /// Whether both slopes are within 1° of level, where the flat-ground equilibrium's pose is
+    /// a fair start to settle from.
+    pub fn is_nearly_level(&self) -> bool {
+        let one_degree = 1f64.to_radians();
+        self.grade.abs() <= one_degree && self.cross_slope.abs() <= one_degree
+    }
+
     /// Whether the plane is the world's z = 0 (the paper's flat ground).
     pub fn is_level(&self) -> bool {
         self.grade == 0.0 && self.cross_slope == 0.0
