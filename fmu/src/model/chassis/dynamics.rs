@@ -139,7 +139,14 @@ impl Chassis {
                 )
                 .zip(work.tyre_moments.iter_mut().zip(drive_speeds))
         {
-            let surface = self.terrain.height(wheel.centre.x, wheel.centre.y);
+            // On flat ground the obstacle's height alone, inlined as before issue 13 (through
+            // `height_on`, called out of line, it cost 3.5 % of P3's instructions).
+            let surface = if self.ground.is_flat() {
+                self.terrain.height(wheel.centre.x, wheel.centre.y)
+            } else {
+                self.terrain
+                    .height_on(&self.ground, wheel.centre.x, wheel.centre.y)
+            };
             let clearance = wheel.centre.z - surface;
             if clearance.is_nan() || clearance <= 0.0 {
                 return Err(ChassisError::invalid(
@@ -156,9 +163,11 @@ impl Chassis {
             *ground_sum = Vector3::zeros();
             *torque_sum = 0.0;
             *moment_sum = Vector3::zeros();
-            self.terrain.for_each_contact_with_gaps(
+            self.terrain.for_each_contact_on(
+                &self.ground,
                 &wheel.centre,
                 &wheel.heading,
+                &wheel.axle,
                 radius,
                 gaps,
                 |contact| {

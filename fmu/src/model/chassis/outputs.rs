@@ -53,6 +53,8 @@ pub struct WheelOutputs {
     /// The wheel's spin relative to its carrier (rad/s; `drive.mode` = torque, else 0).
     #[serde(default)]
     pub angular_velocity: f64,
+    /// Height of the surface (every layer and the obstacle) directly below the wheel centre (m).
+    pub ground_height: f64,
 }
 
 /// Every output of issue 3.
@@ -81,6 +83,26 @@ pub struct ChassisOutputs {
     pub crane_mount_position: Vector3<f64>,
     #[serde(default)]
     pub crane_mount_velocity: Vector3<f64>,
+    /// (ΣN_left − ΣN_right)/ΣN over the six tyres, left = wheels 1, 3, 5 (issue 13); 0 while no
+    /// tyre touches.
+    pub lateral_load_transfer: f64,
+}
+
+/// (ΣN_left − ΣN_right)/ΣN, the left wheels being the even indices (front-left, legs 1 and 3).
+fn lateral_load_transfer(normal_forces: &[f64; WHEEL_COUNT]) -> f64 {
+    let (mut left, mut right) = (0.0, 0.0);
+    for pair in normal_forces.chunks_exact(2) {
+        if let [l, r] = pair {
+            left += l;
+            right += r;
+        }
+    }
+    let total = left + right;
+    if total > 0.0 {
+        (left - right) / total
+    } else {
+        0.0
+    }
 }
 
 /// The acceleration of the body point `point` (body axes, from the body origin J) in body axes,
@@ -229,15 +251,17 @@ impl Chassis {
         let spins = self.relative_wheel_spins(configuration, frames, &evaluation.wheels);
         let wheels = std::array::from_fn(|wheel| {
             let normal_force = evaluation.normal_forces.get(wheel).copied().unwrap_or(0.0);
+            let centre = evaluation
+                .wheels
+                .get(wheel)
+                .map_or_else(Vector3::zeros, |w| w.centre);
             WheelOutputs {
                 normal_force,
                 contact: normal_force > 0.0,
-                centre: evaluation
-                    .wheels
-                    .get(wheel)
-                    .map_or_else(Vector3::zeros, |w| w.centre),
+                centre,
                 drive_torque: evaluation.drive_torques.get(wheel).copied().unwrap_or(0.0),
                 angular_velocity: spins.get(wheel).copied().unwrap_or(0.0),
+                ground_height: self.terrain.height_on(&self.ground, centre.x, centre.y),
             }
         });
         let (crane_mount_position, crane_mount_velocity) =
@@ -258,6 +282,7 @@ impl Chassis {
             comfort: state.comfort.values(),
             crane_mount_position,
             crane_mount_velocity,
+            lateral_load_transfer: lateral_load_transfer(&evaluation.normal_forces),
         }
     }
 

@@ -4,9 +4,11 @@ mod across_steps;
 mod comfort;
 mod energy;
 mod equilibrium;
+mod layers;
 mod ports;
 mod roll;
 mod scenarios;
+mod slopes;
 mod steps;
 
 use super::*;
