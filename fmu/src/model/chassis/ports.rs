@@ -27,6 +27,7 @@ use super::parameters::EndStop;
 use super::state::{ChassisInputs, ChassisState, Configuration};
 use super::ChassisError;
 use crate::model::spatial::Force;
+use crate::model::terrain::SEGMENTS;
 use crate::model::tyre::{contact_force, soft_sign, Drive};
 
 /// The power flows of the model at one instant (W), for the power-consistency test and
@@ -274,10 +275,14 @@ impl Chassis {
             // The contacts again (a diagnostic, off the step path): each one's moment about the
             // centre and the rate k·δ·δ̇ of its spring's energy, δ̇ = −Ẇ·n (MODEL.md §6.1).
             let mut moment = Vector3::zeros();
-            self.terrain.for_each_contact(
+            let mut gaps = [f64::INFINITY; SEGMENTS];
+            self.terrain.for_each_contact_on(
+                &self.ground,
                 &wheel.centre,
                 &wheel.heading,
+                &wheel.axle,
                 p.tyre.radius,
+                &mut gaps,
                 |contact| {
                     let tyre = contact_force(&p.tyre, p.drive, contact, &wheel.velocity, *speed);
                     moment += (contact.point - wheel.centre).cross(&tyre.force);
