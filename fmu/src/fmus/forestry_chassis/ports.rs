@@ -10,6 +10,9 @@ use crate::fmi2::VariableTable;
 use crate::model::chassis::{ChassisParameters, WHEEL_COUNT};
 
 const AXES: [&str; 3] = ["x", "y", "z"];
+/// Largest |crane.force.*| (N) and |crane.torque.*| (N·m) accepted (see `declare_ports`).
+const CRANE_FORCE_RANGE: f64 = 2.0e4;
+const CRANE_TORQUE_RANGE: f64 = 2.0e4;
 
 /// The port inputs, by name: they reach the accelerations (hence `*.az`) within a
 /// communication point and the equilibrium at initialization.
@@ -59,11 +62,17 @@ pub(super) fn declare_ports(
         |m| m.parameters.wheel_spin_inertia,
         |m, v| m.parameters.wheel_spin_inertia = v,
     );
+    // The crane ports' declared range: about twice the vehicle's weight (≈ 1.2 t, 1.2·10⁴ N),
+    // as force and as moment about the mount. A forwarder crane's wrench on its base lies
+    // within it for this small prototype; beyond it the wheels lift or sink (the model's
+    // validity), and a declared range must say what the model handles.
     for (index, axis) in AXES.into_iter().enumerate() {
         table.real_input(
             &format!("crane.force.{axis}"),
             &format!("Force on the rear frame at the crane mount, world {axis} axis"),
-            real(0.0).unit("N", "kN").range(-1e6, 1e6),
+            real(0.0)
+                .unit("N", "kN")
+                .range(-CRANE_FORCE_RANGE, CRANE_FORCE_RANGE),
             move |m| m.inputs.crane_force.get(index).copied().unwrap_or(0.0),
             move |m, v| {
                 if let Some(slot) = m.inputs.crane_force.get_mut(index) {
@@ -76,7 +85,9 @@ pub(super) fn declare_ports(
         table.real_input(
             &format!("crane.torque.{axis}"),
             &format!("Torque on the rear frame from the crane, world {axis} axis"),
-            real(0.0).unit("N.m", "kN.m").range(-1e6, 1e6),
+            real(0.0)
+                .unit("N.m", "kN.m")
+                .range(-CRANE_TORQUE_RANGE, CRANE_TORQUE_RANGE),
             move |m| m.inputs.crane_torque.get(index).copied().unwrap_or(0.0),
             move |m, v| {
                 if let Some(slot) = m.inputs.crane_torque.get_mut(index) {
