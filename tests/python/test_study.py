@@ -108,10 +108,13 @@ def test_local_cluster_writes_every_run_once_with_failures_recorded(small_result
     # The inputs are columns named as the variables, enumerations by item name; linked values too.
     assert {r["configuration"] for r in rows} == {"locked", "schedule", "closedLoop"}
     assert all(r["obstacle.x"] == 0.3 * r["drive.speed"] + 0.0478 for r in rows)
-    # The metric this chassis cannot give is absent, not faked; study file and GUIDs are stored.
-    assert "comfort.seat.awz" not in rows[0]
+    # The comfort metric comes from the chassis' ISO 2631 outputs (issue 13); a metric whose
+    # outputs a chassis lacks is absent, not faked (test_metrics_of_a_hand_made_trajectory).
+    for row in rows:
+        if row["status"] == "ok":
+            assert np.isfinite(row["comfort.seat.awz"]) and row["comfort.seat.awz"] > 0.0, row
     meta = json.loads((out / "_study.json").read_text())
-    assert "comfort.seat.awz" in meta["absent_metrics"]
+    assert "comfort.seat.awz" not in meta["absent_metrics"]
     assert meta["guids"]["chassis"] == study_spec.Interface.read(fmu_dir() / "ForestryChassis.fmu").guid
     assert (out / "_study.toml").read_bytes() == path.read_bytes()
     assert json.loads(ds.dataset(str(out)).schema.metadata[b"study.guids"]) == meta["guids"]
@@ -166,7 +169,6 @@ def test_plot_draws_heatmaps_and_the_best_and_worst_table(small_results):
     table = (out / "_plots" / "best_worst.md").read_text()
     assert len(rows_of(out)) == 18  # the plots do not disturb the dataset reader
     assert "joint.peakPitch (deg)" in table and "| best |" in table and "| worst |" in table
-    assert "comfort.seat.awz` is absent" in table
     assert "## failed runs" in table and "fmi2Error" in table
 
 
