@@ -4,7 +4,7 @@ import contextlib
 import io
 import re
 
-from conftest import REPOSITORY
+from conftest import REPOSITORY, fmu_dir
 
 
 def readme_python_example() -> str:
@@ -29,3 +29,30 @@ def test_the_readme_fmpy_example_prints_what_the_readme_shows(luffing_wheel_leg)
         exec(compile(code, "README.md example", "exec"), {"__name__": "readme_example"})
     printed = [line for line in output.getvalue().splitlines() if not line.startswith("Warning:")]
     assert printed == readme_printed_lines()
+
+
+def _first_number(text: str) -> str:
+    found = re.search(r"-?\d+(?:\.\d+)?", text)
+    assert found, f"no number in {text!r}"
+    return found.group(0)
+
+
+def test_the_readme_chassis_examples_print_the_numbers_their_comments_show():
+    """Every later python block of README.md (the ForestryChassis examples): each `print(...)`
+    line ends in a comment whose first number is the value the README promises; running the block
+    prints that number (at the printed precision)."""
+    blocks = re.findall(r"```python\n(.*?)```", (REPOSITORY / "README.md").read_text(), flags=re.S)
+    chassis_blocks = [block for block in blocks[1:] if "ForestryChassis.fmu" in block]
+    assert len(chassis_blocks) >= 2, "README.md lost its chassis examples"
+    chassis = fmu_dir() / "ForestryChassis.fmu"
+    assert chassis.is_file(), f"{chassis} does not exist: run `cargo run --release -p tools -- build`"
+    for block in chassis_blocks:
+        promised = [_first_number(line.split("#", 1)[1]) for line in block.splitlines()
+                    if line.lstrip().startswith("print(") and "#" in line]
+        assert promised, f"a chassis example prints nothing it promises:\n{block}"
+        code = block.replace('"target/fmu/ForestryChassis.fmu"', repr(str(chassis)))
+        output = io.StringIO()
+        with contextlib.redirect_stdout(output):
+            exec(compile(code, "README.md chassis example", "exec"), {"__name__": "readme_example"})
+        printed = [line for line in output.getvalue().splitlines() if not line.startswith("Warning:")]
+        assert [_first_number(line.split(":", 1)[1]) for line in printed] == promised, printed

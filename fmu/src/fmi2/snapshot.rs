@@ -13,9 +13,11 @@ use serde::{de::DeserializeOwned, Serialize};
 const MAGIC: [u8; 8] = *b"FCLWFMU\0";
 /// 2 since session 3: `LegPose` gained `along_leg` and `Chassis` its mass constants, so version-1
 /// payloads would decode at the wrong positions. 3 since issue 12: `ForestryChassis` carries the
-/// step-error tolerance an importer passed to fmi2SetupExperiment. 4 since issue 13: the chassis
-/// state carries the whole-body vibration meter (filter states and measures) and the parameters
-/// the seat point.
+/// step-error tolerance an importer passed to fmi2SetupExperiment. 4 since issues 13, 14 and 16 (one
+/// release): the chassis state carries the whole-body vibration meter, the wheel spins, the
+/// straddling sub-step and the last step's inputs, the inputs the port values, the parameters the
+/// seat, crane, spin-inertia and terrain values. postcard is positional: the `serde(default)` of
+/// new fields does not make older payloads decode, this version number refuses them.
 const FORMAT_VERSION: u32 = 4;
 
 /// FNV-1a, 64 bit: a cheap checksum against accidental corruption (not against tampering).

@@ -844,8 +844,8 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
 }
 
 /// The seat and the whole-body vibration outputs of issue 13 (docs/chassis-model.md, "Ride
-/// comfort (ISO 2631-1)"), declared after everything else so that the value references above
-/// keep their numbers.
+/// comfort (ISO 2631-1)"), declared after the variables of main before issues 13 and 14, so
+/// that the value references above keep their numbers.
 fn declare_comfort(table: &mut VariableTable<ForestryChassis>) {
     let seat: [(&str, f64, usize); 3] = [
         ("x", DEFAULT_SEAT.x, 0),
@@ -1172,6 +1172,22 @@ impl FmuModel for ForestryChassis {
                 specs.len(),
                 chassis.ground().memory_bytes()
             ));
+        }
+        let sloped = self.parameters.terrain_plane.grade != 0.0
+            || self.parameters.terrain_plane.cross_slope != 0.0;
+        if (sloped || !specs.is_empty()) && self.parameters.leg_mode == LegMode::TerrainFollowing {
+            // A documented limit, handled as designed: a notice (fmi2OK).
+            diagnostics.notice(
+                "legs.mode = 4 (terrain following) previews the obstacle's profile only: the base \
+                 plane's slopes, rough ground and terrain.file are not followed by the legs",
+            );
+        }
+        if sloped && self.parameters.drive == Drive::Torque {
+            diagnostics.notice(
+                "drive.mode = torque on a slope: the start is the vehicle's creep balance with \
+                 the wheel spins set from drive.speed; the spins' own equations are not part of \
+                 that balance, so the wheels accelerate from t0 under the input torques",
+            );
         }
         let state = chassis
             .equilibrium(&self.inputs)

@@ -1,6 +1,7 @@
 //! The variables of the chassis' physical ports (issue 14, docs/chassis-model.md "Ports"): the
-//! crane mount and the wheel-torque drive. Declared after every other variable so that the
-//! value references of the earlier ones keep their numbers.
+//! crane mount and the wheel-torque drive. Declared after the variables of main before issues
+//! 13 and 14 (the terrain and comfort ones are declared beside them, also at the end), so that
+//! the value references of the earlier ones keep their numbers.
 
 use modeldescription::Variability;
 

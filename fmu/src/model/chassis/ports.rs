@@ -272,8 +272,12 @@ impl Chassis {
             ) else {
                 continue;
             };
+            let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
             // The contacts again (a diagnostic, off the step path): each one's moment about the
-            // centre and the rate k·δ·δ̇ of its spring's energy, δ̇ = −Ẇ·n (MODEL.md §6.1).
+            // centre and the rate k·δ·δ̇ of its spring's energy. The disk lies in its wheel
+            // plane, which turns with the carrier: δ = r·|n − (n·a)·a| − n·(W − P) gives
+            // δ̇ = −n·(Ẇ + ω_c × (P − W)) (the second term vanishes for an upright disk on flat
+            // ground, MODEL.md §6.1's δ̇ = −Ẇ·n).
             let mut moment = Vector3::zeros();
             let mut gaps = [f64::INFINITY; SEGMENTS];
             self.terrain.for_each_contact_on(
@@ -286,12 +290,12 @@ impl Chassis {
                 |contact| {
                     let tyre = contact_force(&p.tyre, p.drive, contact, &wheel.velocity, *speed);
                     moment += (contact.point - wheel.centre).cross(&tyre.force);
-                    spring_power -= p.tyre.vertical_stiffness
-                        * contact.depth
-                        * wheel.velocity.dot(&contact.normal);
+                    let point_rate =
+                        wheel.velocity + carrier_rate.cross(&(contact.point - wheel.centre));
+                    spring_power -=
+                        p.tyre.vertical_stiffness * contact.depth * point_rate.dot(&contact.normal);
                 },
             );
-            let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
             // The carrier's own velocity at the wheel centre (without the legs' motion).
             let (rotation, body) = match wheel.carrier {
                 Carrier::Front => (&frames.front_rotation, &frames.front_velocity),

@@ -25,7 +25,8 @@ use crate::model::terrain::SEGMENTS;
 /// −1/(q + 1) for the order q = 3 of the embedded formula.
 const ERROR_EXPONENT: f64 = -0.25;
 
-/// Local error tolerance of the root mean square over the 26 integrated components, each
+/// Local error tolerance of the root mean square over the 26 integrated components (32 with
+/// the torque drive's wheel spins), each
 /// relative to 1 + |y| (SI units): one component alone may reach √26 ≈ 5.1 times it; with
 /// locked or terrain-following legs the eight cylinder components add no error.
 /// Validated in docs/chassis-model.md (energy drift, convergence of the §11 peaks).

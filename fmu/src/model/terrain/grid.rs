@@ -39,6 +39,9 @@ pub use write::{paper_obstacle_grid, write_profile_grid};
 /// The largest grid accepted (cells): 4 194 304 = 2048², 32 MiB of f64 heights (for example
 /// 2 km × 2 km of a 1 m LiDAR DEM, or 200 m × 200 m at 10 cm).
 pub const MAX_GRID_CELLS: usize = 2048 * 2048;
+/// The largest grid file read (bytes): every cell a value of up to 64 characters plus a
+/// separator, and 64 KiB for the header and line ends. Larger files are refused before reading.
+pub const MAX_GRID_FILE_BYTES: u64 = MAX_GRID_CELLS as u64 * 65 + 65_536;
 
 /// Where a grid lies in the world.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -152,15 +155,31 @@ impl MeasuredGrid {
     pub fn load(path: &Path, placement: GridPlacement) -> Result<MeasuredGrid, GridError> {
         let name = path.display().to_string();
         check_placement(&placement, &name)?;
-        let file = std::fs::File::open(path).map_err(|error| {
-            let problem = if error.kind() == std::io::ErrorKind::NotFound {
+        let refuse = |problem: String| GridError::new(GridErrorKind::Read, &name, None, problem);
+        // A regular file of bounded size only: a named pipe or a device would block the
+        // importer's call, and a huge file would make its cost grow with the input.
+        let metadata = std::fs::metadata(path).map_err(|error| {
+            refuse(if error.kind() == std::io::ErrorKind::NotFound {
                 "no such file".to_owned()
             } else {
-                format!("cannot open it: {error}")
-            };
-            GridError::new(GridErrorKind::Read, &name, None, problem)
+                format!("cannot read it: {error}")
+            })
         })?;
-        let raw = read::read_grid(std::io::BufReader::new(file), &name)?;
+        if !metadata.is_file() {
+            return Err(refuse("not a regular file".to_owned()));
+        }
+        if metadata.len() > MAX_GRID_FILE_BYTES {
+            return Err(refuse(format!(
+                "{} bytes is more than the {MAX_GRID_FILE_BYTES} a grid of at most \
+                 {MAX_GRID_CELLS} cells needs",
+                metadata.len()
+            )));
+        }
+        let file = std::fs::File::open(path)
+            .map_err(|error| refuse(format!("cannot open it: {error}")))?;
+        // `take`: a file that grows while it is read still stops at the bound.
+        let bounded = std::io::Read::take(file, MAX_GRID_FILE_BYTES);
+        let raw = read::read_grid(std::io::BufReader::new(bounded), &name)?;
         Ok(Self::place(raw, name, placement))
     }
 

@@ -112,12 +112,32 @@ fn driven_ports(t: f64) -> ChassisInputs {
 /// change of the mechanical energy plus what the tyres and the joint stops dissipate.
 #[test]
 fn port_work_balances_energy_and_dissipation() {
+    port_balance(0.0, 0.0);
+}
+
+/// The same balance on a base plane inclined both ways (issue 13's tilted-disk contact, whose
+/// depth also changes as the wheel plane turns with its carrier).
+#[test]
+fn port_work_balances_energy_and_dissipation_on_a_slope() {
+    port_balance(5.0, 5.0);
+}
+
+fn port_balance(grade_degrees: f64, cross_degrees: f64) {
     let mut parameters = ChassisParameters {
         obstacle: flat(),
         leg_mode: LegMode::Locked,
         drive: Drive::Torque,
+        terrain_plane: crate::model::terrain::BasePlane {
+            grade: grade_degrees.to_radians(),
+            cross_slope: cross_degrees.to_radians(),
+        },
         ..ChassisParameters::default()
     };
+    if grade_degrees != 0.0 || cross_degrees != 0.0 {
+        // The slope work's tyre (issue 13), so that the held start creeps slowly.
+        parameters.tyre.friction = 0.8;
+        parameters.tyre.cornering_stiffness = 20_000.0;
+    }
     parameters.crane.payload_mass = 300.0;
     parameters.crane.position = nalgebra::Vector3::new(-2.2, 0.2, 0.4);
     // A roll stop that the crane torque engages, so that its spring and damper take part.

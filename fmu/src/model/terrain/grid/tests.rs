@@ -324,3 +324,30 @@ fn the_shipped_obstacle_grid_is_current_and_is_the_paper_s_obstacle() {
         "{ramp:?}"
     );
 }
+
+/// A folder or a named pipe is not read (a pipe would block the importer's call), and a file
+/// over the size a grid of the largest accepted extent needs is refused before it is read.
+#[test]
+fn only_regular_files_of_bounded_size_are_read() {
+    let dir = std::env::temp_dir().join(format!("fmu-grid-kinds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let error = MeasuredGrid::load(&dir, GridPlacement::default()).unwrap_err();
+    assert!(error.to_string().contains("not a regular file"), "{error}");
+    #[cfg(unix)]
+    {
+        let pipe = dir.join("pipe.asc");
+        let _ = std::fs::remove_file(&pipe);
+        let made = std::process::Command::new("mkfifo").arg(&pipe).status();
+        if made.is_ok_and(|status| status.success()) {
+            let error = MeasuredGrid::load(&pipe, GridPlacement::default()).unwrap_err();
+            assert!(error.to_string().contains("not a regular file"), "{error}");
+        }
+    }
+    let huge = dir.join("huge.asc");
+    let file = std::fs::File::create(&huge).unwrap();
+    // A sparse file: its length is what counts, nothing is written.
+    file.set_len(MAX_GRID_FILE_BYTES + 1).unwrap();
+    let error = MeasuredGrid::load(&huge, GridPlacement::default()).unwrap_err();
+    assert!(error.to_string().contains("bytes is more than"), "{error}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
