@@ -160,6 +160,30 @@ type CreepUnknowns = SVector<f64, 7>;
 /// Halvings of a creep Newton step before it is taken anyway.
 const BACKTRACKS: usize = 12;
 
+/// How far (rad) the creep Newton may turn the rear frame's roll and pitch and the joint's pitch
+/// and roll from the start laid on the ground at J. The stable creep on the slopes accepted
+/// (≤ 45°) and on ISO 8608 ground lies within a few degrees of it; the other root of the same
+/// equations, the vehicle balanced on one side's (or one axle's) wheels at its tip-over angle
+/// (≈ 50° of roll for the default vehicle), lies far beyond. Rough ground makes contacts appear
+/// and vanish with the pose, so without this bound Newton can wander there (issue 13: class D
+/// seed 2 started balanced on its left wheels, rolled 50°, and fell over at 0.89 s).
+const CREEP_TRUST_ANGLE: f64 = 0.35;
+
+/// Whether the loaded tyres can hold the vehicle statically stable: tyres carry load on both
+/// sides (left wheels 1, 3, 5 at even indices) and on at least two axles (wheel pairs). Loaded
+/// tyres all on one side, or all on one axle, lie on one line: an equilibrium balanced on that
+/// line is the unstable tip-over point, not a start.
+fn supported_stably(normal_forces: &[f64]) -> bool {
+    let loaded = |index: &usize| normal_forces.get(*index).is_some_and(|&force| force > 0.0);
+    let left = (0..normal_forces.len()).step_by(2).any(|i| loaded(&i));
+    let right = (1..normal_forces.len()).step_by(2).any(|i| loaded(&i));
+    let axles = (0..normal_forces.len())
+        .step_by(2)
+        .filter(|&i| loaded(&i) || loaded(&(i + 1)))
+        .count();
+    left && right && axles >= 2
+}
+
 /// Moves z_J (the first unknown) by `step`.
 fn raise(unknowns: &mut CreepUnknowns, step: f64) {
     if let Some(z) = unknowns.get_mut(0) {
@@ -225,17 +249,25 @@ impl Chassis {
     pub fn creep_equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
         // Newton leaving the model's validity (a wheel sunk, a flipped frame) means there is no
         // creep near the start: the vehicle slides.
-        self.solve_creep(inputs).map_err(|error| match error {
-            ChassisError::Invalid { message, .. } => ChassisError::Equilibrium(format!(
-                "no steady creep on this ground: Newton left the model ({message}); the tyres \
+        // Two starts: laid on the wheels' footprint, then (where Newton finds no stable creep
+        // from there) laid on the ground's tangent plane at J.
+        self.solve_creep(inputs, true)
+            .or_else(|_| self.solve_creep(inputs, false))
+            .map_err(|error| match error {
+                ChassisError::Invalid { message, .. } => ChassisError::Equilibrium(format!(
+                    "no steady creep on this ground: Newton left the model ({message}); the tyres \
                  cannot hold the vehicle on the slope (see docs/chassis-model.md, \"Tyres on \
                  slopes\")"
-            )),
-            other => other,
-        })
+                )),
+                other => other,
+            })
     }
 
-    fn solve_creep(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
+    fn solve_creep(
+        &self,
+        inputs: &ChassisInputs,
+        on_footprint: bool,
+    ) -> Result<ChassisState, ChassisError> {
         let p = &self.parameters;
         let at_joint = self.ground.sample(self.initial_joint_x, 0.0);
         let normal = crate::model::terrain::surface_normal(at_joint.slope_x, at_joint.slope_y);
@@ -260,10 +292,24 @@ impl Chassis {
             raise(&mut unknowns, MAX_HEIGHT_STEP);
             first = self.creep_residual(inputs, &unknowns);
         }
-        let mut residual = first?;
+        first?;
+        if on_footprint {
+            self.lay_on_footprint(inputs, &mut unknowns)?;
+        }
+        let mut residual = self.creep_residual(inputs, &unknowns)?;
+        let start = unknowns;
         for _ in 0..MAX_ITERATIONS {
+            let turned = (unknowns - start).fixed_rows::<4>(1).amax();
+            if turned > CREEP_TRUST_ANGLE {
+                return Err(ChassisError::Equilibrium(format!(
+                    "no steady creep near the ground's pose: Newton turned the frames by \
+                     {:.1}° from it (more than {:.0}°)",
+                    turned.to_degrees(),
+                    CREEP_TRUST_ANGLE.to_degrees()
+                )));
+            }
             if residual.amax() < TOLERANCE {
-                return Ok(self.creep_state(inputs, &unknowns));
+                return self.stable_creep_state(inputs, &unknowns);
             }
             let mut jacobian = SMatrix::<f64, 7, 7>::zeros();
             for column in 0..7 {
@@ -314,13 +360,106 @@ impl Chassis {
             }
             residual = self.creep_residual(inputs, &unknowns)?;
         }
-        if residual.amax() < TOLERANCE {
-            return Ok(self.creep_state(inputs, &unknowns));
+        if residual.amax() < TOLERANCE
+            && (unknowns - start).fixed_rows::<4>(1).amax() <= CREEP_TRUST_ANGLE
+        {
+            return self.stable_creep_state(inputs, &unknowns);
         }
         Err(ChassisError::Equilibrium(format!(
             "no steady creep on this ground (residual {:.3e} N or N·m): the tyres cannot hold \
              the vehicle on the slope (see docs/chassis-model.md, \"Tyres on slopes\")",
             residual.amax()
         )))
+    }
+
+    /// The converged creep's state, refused when its tyres cannot hold it stably
+    /// ([`supported_stably`]).
+    fn stable_creep_state(
+        &self,
+        inputs: &ChassisInputs,
+        unknowns: &CreepUnknowns,
+    ) -> Result<ChassisState, ChassisError> {
+        let state = self.creep_state(inputs, unknowns);
+        let mut evaluation = Evaluation::blank(self);
+        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
+        if supported_stably(&evaluation.normal_forces) {
+            Ok(state)
+        } else {
+            Err(ChassisError::Equilibrium(format!(
+                "the only creep found balances the vehicle on one side's or one axle's wheels \
+                 (tyre loads {:?} N), its unstable tip-over point",
+                evaluation.normal_forces.map(|force| force.round())
+            )))
+        }
+    }
+
+    /// Lays the start on the ground under the wheels rather than at J alone: the rear frame's
+    /// roll and pitch from the least-squares plane through the ground heights below the six
+    /// wheel centres, then z_J by a damped secant on the vertical force alone. On rough ground
+    /// the tangent plane at J can tilt several degrees from the plane the wheels stand on, and
+    /// the full Newton from there (some tyres deep, others hanging) can run to the tip-over root
+    /// (issue 13, class D seed 2).
+    fn lay_on_footprint(
+        &self,
+        inputs: &ChassisInputs,
+        unknowns: &mut CreepUnknowns,
+    ) -> Result<(), ChassisError> {
+        let state = self.creep_state(inputs, unknowns);
+        let mut evaluation = Evaluation::blank(self);
+        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
+        // Normal equations of z = a + b·x + c·y over the wheel centres' ground points.
+        let mut normal_matrix = nalgebra::Matrix3::<f64>::zeros();
+        let mut right_side = Vector3::<f64>::zeros();
+        for wheel in &evaluation.wheels {
+            let (x, y) = (wheel.centre.x, wheel.centre.y);
+            let row = Vector3::new(1.0, x, y);
+            normal_matrix += row * row.transpose();
+            right_side += row * self.terrain.height_on(&self.ground, x, y);
+        }
+        let Some(plane) = normal_matrix.lu().solve(&right_side) else {
+            return Ok(());
+        };
+        let normal = crate::model::terrain::surface_normal(plane.y, plane.z);
+        if let Some(roll) = unknowns.get_mut(1) {
+            *roll = (-normal.y).asin();
+        }
+        if let Some(pitch) = unknowns.get_mut(2) {
+            *pitch = normal.x.atan2(normal.z);
+        }
+        // Keep J at the same height above the fitted plane as above the tangent plane at J.
+        let joint = state.configuration.joint_position;
+        raise(
+            unknowns,
+            plane.x + plane.y * joint.x + plane.z * joint.y - self.ground.height(joint.x, joint.y),
+        );
+        let vertical_force = |unknowns: &CreepUnknowns| {
+            self.creep_residual(inputs, unknowns)
+                .map(|residual| residual.get(2).copied().unwrap_or(0.0))
+        };
+        for _ in 0..MAX_ITERATIONS {
+            let force = match vertical_force(unknowns) {
+                Ok(force) => force,
+                Err(_) => {
+                    raise(unknowns, MAX_HEIGHT_STEP);
+                    continue;
+                }
+            };
+            if force.abs() < 1e-3 {
+                break;
+            }
+            let step = 1e-7;
+            let mut plus = *unknowns;
+            raise(&mut plus, step);
+            let slope = (vertical_force(&plus)? - force) / step;
+            // Raising the vehicle unloads the tyres (slope < 0); with no tyre touching the force
+            // is the weight alone (slope 0) and the vehicle is lowered.
+            let change = if slope < 0.0 {
+                (-force / slope).clamp(-MAX_HEIGHT_STEP, MAX_HEIGHT_STEP)
+            } else {
+                -MAX_HEIGHT_STEP
+            };
+            raise(unknowns, change);
+        }
+        Ok(())
     }
 }

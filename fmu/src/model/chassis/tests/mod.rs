@@ -4,6 +4,7 @@ mod energy;
 mod equilibrium;
 mod layers;
 mod roll;
+mod rough;
 mod scenarios;
 mod slopes;
 mod steps;
