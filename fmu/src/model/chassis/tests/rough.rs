@@ -80,22 +80,23 @@ fn class_d_at_1_m_per_s_for_10_s() {
         let chassis = build(&ChassisParameters::default());
         chassis.mass() * chassis.parameters().gravity
     };
+    let tyre_stiffness = ChassisParameters::default().tyre.vertical_stiffness;
     for seed in [1, 2, 3] {
-        let run = match drive(RoughnessClass::D, seed, 1.0, 10.0) {
-            Ok(run) => run,
-            Err(e) => {
-                println!("class D seed {seed}: {e}");
-                continue;
-            }
-        };
+        let started = std::time::Instant::now();
+        let run = drive(RoughnessClass::D, seed, 1.0, 10.0)
+            .unwrap_or_else(|e| panic!("class D seed {seed}: {e}"));
+        let elapsed = started.elapsed();
         println!(
             "class D seed {seed}: peak pitch {:.3}°, least clearance {:.4} m, peak tyre force \
-             {:.0} N ({:.2} of the weight), distance {:.2} m",
+             {:.0} N ({:.2} of the weight, deflection ≈ {:.1} mm), distance {:.2} m, {:.1} ms wall \
+             (equilibrium included; printed, not asserted)",
             run.peak_pitch.to_degrees(),
             run.least_clearance,
             run.peak_tyre_force,
             run.peak_tyre_force / weight,
-            run.distance
+            1e3 * run.peak_tyre_force / tyre_stiffness,
+            run.distance,
+            elapsed.as_secs_f64() * 1e3
         );
         assert!(run.least_clearance > 0.1, "{seed}: {run:?}");
         assert!(run.peak_tyre_force < weight, "{seed}: {run:?}");
