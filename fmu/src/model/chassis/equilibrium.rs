@@ -81,9 +81,11 @@ impl Chassis {
         }
         match self.creep_equilibrium(inputs) {
             Ok(state) => Ok(state),
-            Err(creep) if self.ground.plane().is_nearly_level() => {
-                self.vertical_equilibrium(inputs).map_err(|_| creep)
-            }
+            Err(creep) if self.ground.plane().is_nearly_level() => self
+                .vertical_equilibrium(inputs)
+                .ok()
+                .filter(|state| self.starts_stably(state, inputs))
+                .ok_or(creep),
             Err(creep) => Err(creep),
         }
     }
@@ -461,5 +463,14 @@ impl Chassis {
             raise(unknowns, change);
         }
         Ok(())
+    }
+
+    /// Whether the loaded tyres at `state` hold it stably ([`supported_stably`]); the fallback
+    /// start on nearly level rough ground is refused as well when it balances on a line.
+    fn starts_stably(&self, state: &ChassisState, inputs: &ChassisInputs) -> bool {
+        let mut evaluation = Evaluation::blank(self);
+        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)
+            .is_ok()
+            && supported_stably(&evaluation.normal_forces)
     }
 }
