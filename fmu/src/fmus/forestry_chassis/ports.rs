@@ -12,8 +12,8 @@ use crate::model::chassis::{ChassisParameters, WHEEL_COUNT};
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 /// Largest |crane.force.*| (N) and |crane.torque.*| (N·m) accepted (see `declare_ports`).
-const CRANE_FORCE_RANGE: f64 = 2.0e4;
-const CRANE_TORQUE_RANGE: f64 = 2.0e4;
+const CRANE_FORCE_RANGE: f64 = 1.0e4;
+const CRANE_TORQUE_RANGE: f64 = 1.0e4;
 
 /// The port inputs, by name: they reach the accelerations (hence `*.az`) within a
 /// communication point and the equilibrium at initialization.
@@ -63,10 +63,12 @@ pub(super) fn declare_ports(
         |m| m.parameters.wheel_spin_inertia,
         |m, v| m.parameters.wheel_spin_inertia = v,
     );
-    // The crane ports' declared range: about twice the vehicle's weight (≈ 1.2 t, 1.2·10⁴ N),
-    // as force and as moment about the mount. A forwarder crane's wrench on its base lies
-    // within it for this small prototype; beyond it the wheels lift or sink (the model's
-    // validity), and a declared range must say what the model handles.
+    // The crane ports' declared range: about the vehicle's weight (≈ 1.2 t, 1.2·10⁴ N), as
+    // force and as moment about the mount: a 1 t payload hung from the mount, or the base wrench
+    // of a crane of this small prototype's size. Beyond it the wheels lift or sink (the model's
+    // validity), and a declared range must say what the model handles. A horizontal force
+    // beyond the tyres' grip (μ·m·g ≈ 3.6·10³ N with the paper's μ = 0.3) has no static start:
+    // fmi2ExitInitializationMode then fails with the equilibrium's message.
     for (index, axis) in AXES.into_iter().enumerate() {
         table.real_input(
             &format!("crane.force.{axis}"),
