@@ -54,5 +54,7 @@ def test_the_readme_chassis_examples_print_the_numbers_their_comments_show():
         output = io.StringIO()
         with contextlib.redirect_stdout(output):
             exec(compile(code, "README.md chassis example", "exec"), {"__name__": "readme_example"})
-        printed = [line for line in output.getvalue().splitlines() if not line.startswith("Warning:")]
+        # fmpy prints the FMU's log messages (notices, "[OK] ...") to the same stdout.
+        printed = [line for line in output.getvalue().splitlines()
+                   if not line.startswith(("Warning:", "["))]
         assert [_first_number(line.split(":", 1)[1]) for line in printed] == promised, printed
