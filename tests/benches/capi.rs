@@ -19,6 +19,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use fmu_tests::description::VariableType;
+use fmu_tests::robust::outputs_of_type;
 use fmu_tests::{Fmu, Instance, Status};
 
 const CHASSIS: &str = "ForestryChassis";
@@ -79,29 +80,6 @@ fn summary(name: &str, unit: &'static str, mut values: Vec<f64>) -> Summary {
     }
 }
 
-/// The value references of every Real output.
-fn real_outputs(fmu: &Fmu) -> Vec<u32> {
-    fmu.description
-        .variables
-        .iter()
-        .filter(|v| v.causality == "output" && matches!(v.ty, VariableType::Real))
-        .map(|v| v.value_reference)
-        .collect()
-}
-
-/// One `fmi2GetReal` straight through the function pointer, into a preallocated buffer.
-fn get_real(instance: &Instance, vrs: &[u32], values: &mut [f64]) -> i32 {
-    // SAFETY: both arrays have `vrs.len()` elements; the component is alive.
-    unsafe {
-        (instance.fmu().library.get_real)(
-            instance.component(),
-            vrs.as_ptr(),
-            vrs.len(),
-            values.as_mut_ptr(),
-        )
-    }
-}
-
 /// P3 through the C API; returns (whole run, stepping loop only) in seconds.
 fn p3_capi(fmu: &Arc<Fmu>, vrs: &[u32], values: &mut [f64]) -> (f64, f64) {
     let start = Instant::now();
@@ -111,7 +89,7 @@ fn p3_capi(fmu: &Arc<Fmu>, vrs: &[u32], values: &mut [f64]) -> (f64, f64) {
     for index in 0..STEPS {
         let status = instance.do_step(index as f64 * STEP, STEP);
         assert_eq!(status, Status::Ok, "{}", instance.log().dump());
-        assert_eq!(get_real(&instance, vrs, values), 0);
+        assert_eq!(instance.get_real_into(vrs, values), 0);
     }
     let looped = loop_start.elapsed().as_secs_f64();
     instance.free();
@@ -147,7 +125,7 @@ fn main() {
         CHASSIS,
         load_average()
     );
-    let vrs = real_outputs(&fmu);
+    let vrs = outputs_of_type(&fmu, VariableType::Real);
     let mut values = vec![0.0; vrs.len()];
     let mut results = Vec::new();
 
@@ -162,7 +140,7 @@ fn main() {
     // same moment of a machine whose speed drifts (docs/performance.md).
     if let Some(tree) = std::env::var_os("CAPI_BASELINE_TREE") {
         let baseline = Fmu::load_tree(tree.into(), CHASSIS).unwrap_or_else(|e| panic!("{e}"));
-        let baseline_vrs = real_outputs(&baseline);
+        let baseline_vrs = outputs_of_type(&baseline, VariableType::Real);
         let mut baseline_values = vec![0.0; baseline_vrs.len()];
         println!("paired with {}", baseline.library_path().display());
         let pairs = 3 * runs;
@@ -195,7 +173,7 @@ fn main() {
     let chassis_get: Vec<f64> = (0..runs)
         .map(|_| {
             per_call(100_000, |_| {
-                get_real(&instance, &vrs, &mut values);
+                instance.get_real_into(&vrs, &mut values);
             })
         })
         .collect();
@@ -230,7 +208,7 @@ fn main() {
 
     // The shell's own cost: the probe, one addition per step.
     let probe = fmu_tests::robust::open_probe();
-    let probe_outputs = real_outputs(&probe);
+    let probe_outputs = outputs_of_type(&probe, VariableType::Real);
     let mut probe_values = vec![0.0; probe_outputs.len()];
     let mut instance = probe.instantiate("shell");
     instance.initialize(None);
@@ -248,7 +226,7 @@ fn main() {
     let probe_get: Vec<f64> = (0..runs)
         .map(|_| {
             per_call(200_000, |_| {
-                get_real(&instance, &probe_outputs, &mut probe_values);
+                instance.get_real_into(&probe_outputs, &mut probe_values);
             })
         })
         .collect();

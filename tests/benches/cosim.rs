@@ -29,6 +29,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use fmu_tests::description::VariableType;
+use fmu_tests::robust::outputs_of_type;
 use fmu_tests::{Fmu, Instance, Status};
 
 const CHASSIS: &str = "ForestryChassis";
@@ -81,29 +82,6 @@ impl Build {
             chassis: Fmu::load_tree(fmu_dir.join(CHASSIS), CHASSIS)?,
             leg: Fmu::load_tree(fmu_dir.join(LEG), LEG)?,
         })
-    }
-}
-
-/// The value references of every Real output.
-fn real_outputs(fmu: &Fmu) -> Vec<u32> {
-    fmu.description
-        .variables
-        .iter()
-        .filter(|v| v.causality == "output" && matches!(v.ty, VariableType::Real))
-        .map(|v| v.value_reference)
-        .collect()
-}
-
-/// `fmi2GetReal` straight through the function pointer, into a preallocated buffer.
-fn get_real(instance: &Instance, vrs: &[u32], values: &mut [f64]) -> i32 {
-    // SAFETY: both arrays have `vrs.len()` elements; the component is alive.
-    unsafe {
-        (instance.fmu().library.get_real)(
-            instance.component(),
-            vrs.as_ptr(),
-            vrs.len(),
-            values.as_mut_ptr(),
-        )
     }
 }
 
@@ -164,7 +142,7 @@ impl Figure {
 /// P3 through the C API: instantiate … stepping with every Real output read after each step …
 /// free; wall time of the whole run (s).
 fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool) -> f64 {
-    let vrs = real_outputs(fmu);
+    let vrs = outputs_of_type(fmu, VariableType::Real);
     let mut values = vec![0.0; vrs.len()];
     let speed = [fmu.vr("drive.speed")];
     let steps = (P3_STOP / step).round() as usize;
@@ -178,7 +156,7 @@ fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool) -> f64 {
         }
         let status = instance.do_step(index as f64 * step, step);
         assert_eq!(status, Status::Ok, "{}", instance.log().dump());
-        assert_eq!(get_real(&instance, &vrs, &mut values), 0);
+        assert_eq!(instance.get_real_into(&vrs, &mut values), 0);
     }
     let wall = start.elapsed().as_secs_f64();
     instance.free();
@@ -187,7 +165,7 @@ fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool) -> f64 {
 
 /// Every Real output of P3 at 7.5 ms after every step, for comparing two builds' results.
 fn p3_trace(fmu: &Arc<Fmu>) -> Vec<f64> {
-    let vrs = real_outputs(fmu);
+    let vrs = outputs_of_type(fmu, VariableType::Real);
     let mut values = vec![0.0; vrs.len()];
     let step = 0.0075;
     let mut trace = Vec::new();
@@ -195,7 +173,7 @@ fn p3_trace(fmu: &Arc<Fmu>) -> Vec<f64> {
     instance.initialize(Some(P3_STOP));
     for index in 0..(P3_STOP / step).round() as usize {
         assert_eq!(instance.do_step(index as f64 * step, step), Status::Ok);
-        assert_eq!(get_real(&instance, &vrs, &mut values), 0);
+        assert_eq!(instance.get_real_into(&vrs, &mut values), 0);
         trace.extend_from_slice(&values);
     }
     instance.free();
@@ -239,7 +217,7 @@ fn leg_force(fmu: &Arc<Fmu>) -> f64 {
         assert_eq!(set_real(&instance, &forces, &applied), 0);
         let status = instance.do_step(time, LEG_STEP);
         assert_eq!(status, Status::Ok, "{}", instance.log().dump());
-        assert_eq!(get_real(&instance, &lengths, &mut read), 0);
+        assert_eq!(instance.get_real_into(&lengths, &mut read), 0);
     }
     let per_step = start.elapsed().as_secs_f64() / steps as f64;
     instance.free();

@@ -197,6 +197,16 @@ impl Instance {
         (status, values)
     }
 
+    /// `fmi2GetReal` into the caller's buffer, the raw status returned: no allocation and no
+    /// status check, for the benchmarks' inner loops.
+    pub fn get_real_into(&self, vrs: &[u32], values: &mut [f64]) -> i32 {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays have `vrs.len()` elements; the component is alive while `self` is.
+        unsafe {
+            (self.lib().get_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+        }
+    }
+
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
         assert_eq!(vrs.len(), values.len());
         // SAFETY: both arrays have `vrs.len()` elements.

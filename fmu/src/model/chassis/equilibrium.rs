@@ -18,6 +18,15 @@ const TOLERANCE: f64 = 1e-8;
 /// The default vehicle settles in 5 steps, the shortest neutral cylinders of the strokes in ≈ 10.
 const MAX_HEIGHT_STEP: f64 = 0.02;
 
+/// The net generalized force of an equilibrium candidate: force and moment about J in world
+/// axes, and the two passive joint torques (N, N·m).
+struct Balance {
+    force: Vector3<f64>,
+    moment: Vector3<f64>,
+    pitch_torque: f64,
+    roll_torque: f64,
+}
+
 impl Chassis {
     /// The state at rest on the terrain for unknowns (z_J, rear roll, rear pitch, joint pitch,
     /// joint roll), moving forward horizontally at the drive speed.
@@ -46,6 +55,26 @@ impl Chassis {
         })
     }
 
+    /// The net generalized force at `state` at rest (velocities as the state has them), the
+    /// rear frame's wrench about J in world axes: what both equilibrium residuals balance.
+    fn balance(
+        &self,
+        state: &ChassisState,
+        inputs: &ChassisInputs,
+    ) -> Result<Balance, ChassisError> {
+        let mut evaluation = Evaluation::blank(self);
+        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
+        let q = &evaluation.generalized_forces;
+        let rotation = &evaluation.frames.rear_rotation;
+        let [_, _, _, _, _, _, pitch_torque, roll_torque]: [f64; 8] = (*q).into();
+        Ok(Balance {
+            force: rotation * q.fixed_rows::<3>(3),
+            moment: rotation * q.fixed_rows::<3>(0),
+            pitch_torque,
+            roll_torque,
+        })
+    }
+
     /// Vertical force, roll and pitch moments about J (world axes) and the joint torques.
     fn residual(
         &self,
@@ -53,13 +82,12 @@ impl Chassis {
         unknowns: &Unknowns,
     ) -> Result<Unknowns, ChassisError> {
         let state = self.pose_state(inputs, unknowns);
-        let mut evaluation = Evaluation::blank(self);
-        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
-        let q = &evaluation.generalized_forces;
-        let rotation = &evaluation.frames.rear_rotation;
-        let moment = rotation * q.fixed_rows::<3>(0);
-        let force = rotation * q.fixed_rows::<3>(3);
-        let [_, _, _, _, _, _, pitch_torque, roll_torque]: [f64; 8] = (*q).into();
+        let Balance {
+            force,
+            moment,
+            pitch_torque,
+            roll_torque,
+        } = self.balance(&state, inputs)?;
         Ok(Unknowns::new(
             force.z,
             moment.x,
@@ -225,13 +253,12 @@ impl Chassis {
         unknowns: &CreepUnknowns,
     ) -> Result<CreepUnknowns, ChassisError> {
         let state = self.creep_state(inputs, unknowns);
-        let mut evaluation = Evaluation::blank(self);
-        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
-        let q = &evaluation.generalized_forces;
-        let rotation = &evaluation.frames.rear_rotation;
-        let moment = rotation * q.fixed_rows::<3>(0);
-        let force = rotation * q.fixed_rows::<3>(3);
-        let [_, _, _, _, _, _, pitch_torque, roll_torque]: [f64; 8] = (*q).into();
+        let Balance {
+            force,
+            moment,
+            pitch_torque,
+            roll_torque,
+        } = self.balance(&state, inputs)?;
         Ok(CreepUnknowns::from([
             force.x,
             force.y,
