@@ -41,6 +41,20 @@ fn sine_from_cosine(cosine: f64) -> (f64, f64) {
     (clamped, (1.0 - clamped * clamped).sqrt())
 }
 
+/// The intermediate results of the leg's construction shared by its points and its Jacobians.
+struct Construction {
+    cos_theta1: f64,
+    sin_theta1: f64,
+    cos_psi: f64,
+    sin_psi: f64,
+    c_to_b: Vector2<f64>,
+    lbc_squared: f64,
+    lbc: f64,
+    cos_beta: f64,
+    sin_beta: f64,
+    points: LegPoints,
+}
+
 impl LegKinematics {
     pub fn new(geometry: &LegGeometry) -> Self {
         let (sin_bde, cos_bde) = geometry.angle_bde.sin_cos();
@@ -67,21 +81,31 @@ impl LegKinematics {
         self.pose_and_jacobian(lift_length, drop_length).0
     }
 
-    /// The pose's points alone, with no transcendental call (the same expressions as
-    /// [`pose_and_jacobian`](Self::pose_and_jacobian), so the same values): what the dynamics
-    /// of §4.4 needs at every Runge–Kutta stage of the force-driven leg.
+    /// The pose's points alone, with no transcendental call (the construction that
+    /// [`pose_and_jacobian`](Self::pose_and_jacobian) starts from, so the same values): what the
+    /// dynamics of §4.4 needs at every Runge–Kutta stage of the force-driven leg.
     pub fn points(&self, lift_length: f64, drop_length: f64) -> LegPoints {
+        self.construct(lift_length, drop_length).points
+    }
+
+    /// Eqs 1–5 without the angles: the points and the sines and cosines both the points and the
+    /// Jacobians are made of.
+    #[inline]
+    fn construct(&self, lift_length: f64, drop_length: f64) -> Construction {
         let g = &self.geometry;
         let od = g.fixed_side_od;
         let de = g.rotary_arm_de;
         let db = g.rotary_arm_db;
         let ca = g.leg_ca;
+        // Eq 1: θ1 = ∠ODE.
         let (cos_theta1, sin_theta1) =
             sine_from_cosine((od * od + de * de - lift_length * lift_length) / (2.0 * od * de));
         let e = self.d - de * Vector2::new(cos_theta1, sin_theta1);
+        // ψ = θ1 + ∠BDE.
         let cos_psi = cos_theta1 * self.cos_bde - sin_theta1 * self.sin_bde;
         let sin_psi = sin_theta1 * self.cos_bde + cos_theta1 * self.sin_bde;
         let b = self.d - db * Vector2::new(cos_psi, sin_psi);
+        // Eqs 2–5.
         let c_to_b = b - self.c;
         let lbc_squared = c_to_b.norm_squared();
         let lbc = lbc_squared.sqrt();
@@ -93,11 +117,22 @@ impl LegKinematics {
             toward_b.x * cos_beta - toward_b.y * sin_beta,
             toward_b.x * sin_beta + toward_b.y * cos_beta,
         );
-        LegPoints {
-            e,
-            b,
-            a: self.c + ca * along_leg,
-            along_leg,
+        Construction {
+            cos_theta1,
+            sin_theta1,
+            cos_psi,
+            sin_psi,
+            c_to_b,
+            lbc_squared,
+            lbc,
+            cos_beta,
+            sin_beta,
+            points: LegPoints {
+                e,
+                b,
+                a: self.c + ca * along_leg,
+                along_leg,
+            },
         }
     }
 
@@ -110,30 +145,22 @@ impl LegKinematics {
         let de = g.rotary_arm_de;
         let db = g.rotary_arm_db;
         let ca = g.leg_ca;
-        // Eq 1: θ1 = ∠ODE.
-        let (cos_theta1, sin_theta1) =
-            sine_from_cosine((od * od + de * de - lift_length * lift_length) / (2.0 * od * de));
+        let Construction {
+            cos_theta1,
+            sin_theta1,
+            cos_psi,
+            sin_psi,
+            c_to_b,
+            lbc_squared,
+            lbc,
+            cos_beta,
+            sin_beta,
+            points: LegPoints { e, b, a, along_leg },
+        } = self.construct(lift_length, drop_length);
         let theta1 = clamped_acos(cos_theta1);
-        let e = self.d - de * Vector2::new(cos_theta1, sin_theta1);
-        // ψ = θ1 + ∠BDE.
-        let cos_psi = cos_theta1 * self.cos_bde - sin_theta1 * self.sin_bde;
-        let sin_psi = sin_theta1 * self.cos_bde + cos_theta1 * self.sin_bde;
-        let b = self.d - db * Vector2::new(cos_psi, sin_psi);
-        // Eqs 2–5.
-        let c_to_b = b - self.c;
-        let lbc_squared = c_to_b.norm_squared();
-        let lbc = lbc_squared.sqrt();
         let alpha = -cross(&self.c_to_d, &c_to_b).atan2(self.c_to_d.dot(&c_to_b));
-        let (cos_beta, sin_beta) = sine_from_cosine(
-            (lbc_squared + ca * ca - drop_length * drop_length) / (2.0 * lbc * ca),
-        );
         let beta = clamped_acos(cos_beta);
         let gamma = beta - alpha;
-        let toward_b = c_to_b / lbc;
-        let along_leg = Vector2::new(
-            toward_b.x * cos_beta - toward_b.y * sin_beta,
-            toward_b.x * sin_beta + toward_b.y * cos_beta,
-        );
         let pose = LegPose {
             theta1,
             lbc,
@@ -143,7 +170,7 @@ impl LegKinematics {
             phi: gamma + self.direction_cd,
             e,
             b,
-            a: self.c + ca * along_leg,
+            a,
             wheel: self.c + g.leg_cf * along_leg,
             along_leg,
         };
