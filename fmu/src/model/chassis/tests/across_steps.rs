@@ -1,7 +1,9 @@
 //! Accuracy and reproducibility across communication steps (issue 16): short steps run on the
 //! integrator's own sub-steps and are served from their dense output (`continuation`).
 
-use super::scenarios::{reference_runs, scenario, ReferenceRun, OUTPUT_INTERVAL};
+use super::scenarios::{
+    converged_chassis, reference_runs, scenario, ReferenceRun, OUTPUT_INTERVAL,
+};
 use super::*;
 
 /// The communication steps of issue 16 (s).
@@ -45,8 +47,7 @@ fn the_peaks_on_the_paper_points_hold_for_every_communication_step() {
         .into_iter()
         .filter(|run| ["P1", "P3", "P4", "V1"].contains(&run.name.as_str()))
     {
-        let mut converged = build(&scenario(speed, mode, height, 0.0005));
-        converged.tolerance = 1e-12;
+        let converged = converged_chassis(speed, mode, height);
         let (reference, _, _) = peak_on_paper_points(&converged, speed, OUTPUT_INTERVAL);
         let chassis = build(&scenario(speed, mode, height, DEFAULT_MAX_STEP));
         for step in STEPS {

@@ -44,6 +44,14 @@ pub(super) fn scenario(speed: f64, mode: LegMode, height: f64, max_step: f64) ->
     }
 }
 
+/// The converged reference of a scenario (docs/chassis-model.md, convergence study): sub-steps
+/// of at most 0.5 ms and a local tolerance of 10⁻¹².
+pub(super) fn converged_chassis(speed: f64, mode: LegMode, height: f64) -> Chassis {
+    let mut chassis = build(&scenario(speed, mode, height, 0.0005));
+    chassis.tolerance = 1e-12;
+    chassis
+}
+
 pub(super) fn run(parameters: &ChassisParameters, speed: f64, end: f64) -> Summary {
     run_chassis(&build(parameters), speed, end)
 }
@@ -189,10 +197,9 @@ fn every_default_peak_is_within_0_012_degree_of_the_converged_solution() {
     {
         let parameters = scenario(speed, mode, height, DEFAULT_MAX_STEP);
         let default = run(&parameters, speed, 15.0).peak_pitch.to_degrees();
-        let converged_parameters = scenario(speed, mode, height, 0.0005);
-        let mut chassis = Chassis::new(&converged_parameters).unwrap_or_else(|e| panic!("{e}"));
-        chassis.tolerance = 1e-12;
-        let converged = run_chassis(&chassis, speed, 15.0).peak_pitch.to_degrees();
+        let converged = run_chassis(&converged_chassis(speed, mode, height), speed, 15.0)
+            .peak_pitch
+            .to_degrees();
         println!("{name}: default {default:.4}°, converged {converged:.4}°");
         assert!(
             (default - converged).abs() < 0.012,
