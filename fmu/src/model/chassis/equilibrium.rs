@@ -9,6 +9,8 @@ use super::model::{Chassis, LEG_COUNT};
 use super::state::{ChassisInputs, ChassisState, Configuration, Cylinders};
 use super::ChassisError;
 
+mod rest;
+
 type Unknowns = SVector<f64, 5>;
 
 const MAX_ITERATIONS: usize = 100;
@@ -104,19 +106,41 @@ impl Chassis {
     /// enough for Newton), the vehicle starts from the pose of the flat-ground Newton on that
     /// ground (vertical force and moments balanced at the drive speed) and settles from there in
     /// the first tenths of a second (docs/chassis-model.md, "Initial state on sloped ground").
+    /// Where neither is found on ground with a rough or grid layer, the start comes from the pose
+    /// at rest ([`Chassis::rest_start`]).
     pub fn equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
         if self.ground.is_flat() {
             return self.vertical_equilibrium(inputs);
         }
-        match self.creep_equilibrium(inputs) {
-            Ok(state) => Ok(state),
-            Err(creep) if self.ground.plane().is_nearly_level() => self
+        let creep = match self.creep_equilibrium(inputs) {
+            Ok(state) => return Ok(state),
+            Err(creep) => creep,
+        };
+        if self.ground.plane().is_nearly_level() {
+            if let Some(state) = self
                 .vertical_equilibrium(inputs)
                 .ok()
                 .filter(|state| self.starts_stably(state, inputs))
-                .ok_or(creep),
-            Err(creep) => Err(creep),
+            {
+                return Ok(state);
+            }
         }
+        if self.ground.layer_specs().next().is_none() {
+            return Err(creep);
+        }
+        self.rest_start(inputs).map_err(|rest| {
+            let explain = |error: ChassisError| match error {
+                ChassisError::Equilibrium(message) => message,
+                other => other.to_string(),
+            };
+            ChassisError::Equilibrium(format!(
+                "no start on this ground: {}; and from the pose at rest: {} (the layers: \
+                 terrain.roughness.class and .seed, terrain.file; the tyre: tyre.friction; see \
+                 docs/chassis-model.md, \"Initial state on sloped ground\")",
+                explain(creep),
+                explain(rest)
+            ))
+        })
     }
 
     /// Newton on (z_J, rear roll, rear pitch, joint pitch, joint roll) for the vertical force,
@@ -298,6 +322,16 @@ impl Chassis {
         inputs: &ChassisInputs,
         on_footprint: bool,
     ) -> Result<ChassisState, ChassisError> {
+        let mut unknowns = self.laid_start(inputs)?;
+        if on_footprint {
+            self.lay_on_footprint(inputs, &mut unknowns)?;
+        }
+        self.creep_newton(inputs, unknowns)
+    }
+
+    /// The design pose laid on the ground's tangent plane at J (body z along its normal), raised
+    /// until every wheel centre is above the ground; no creep velocity.
+    fn laid_start(&self, inputs: &ChassisInputs) -> Result<CreepUnknowns, ChassisError> {
         let p = &self.parameters;
         let at_joint = self.ground.sample(self.initial_joint_x, 0.0);
         let normal = crate::model::terrain::surface_normal(at_joint.slope_x, at_joint.slope_y);
@@ -323,11 +357,18 @@ impl Chassis {
             first = self.creep_residual(inputs, &unknowns);
         }
         first?;
-        if on_footprint {
-            self.lay_on_footprint(inputs, &mut unknowns)?;
-        }
+        Ok(unknowns)
+    }
+
+    /// Newton's method for the steady creep from `start`, bounded to [`CREEP_TRUST_ANGLE`] of
+    /// it, with backtracking.
+    fn creep_newton(
+        &self,
+        inputs: &ChassisInputs,
+        start: CreepUnknowns,
+    ) -> Result<ChassisState, ChassisError> {
+        let mut unknowns = start;
         let mut residual = self.creep_residual(inputs, &unknowns)?;
-        let start = unknowns;
         for _ in 0..MAX_ITERATIONS {
             let turned = (unknowns - start).fixed_rows::<4>(1).amax();
             if turned > CREEP_TRUST_ANGLE {

@@ -7,7 +7,7 @@ mod equilibrium;
 mod layers;
 mod ports;
 mod roll;
-mod rough;
+pub(super) mod rough;
 mod scenarios;
 mod slopes;
 mod steps;

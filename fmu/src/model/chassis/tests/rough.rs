@@ -104,8 +104,8 @@ fn class_d_at_1_m_per_s_for_10_s() {
     }
 }
 
-/// The vehicle starts in a stable creep on class E ground and drives off. (Seeds 0 and 2 of
-/// class E and seeds 1 and 2 of class F find no start yet: docs/chassis-model.md, "Limits".)
+/// The vehicle starts in a stable creep on class E ground and drives off (seeds 0 and 2 of
+/// class E start from the pose at rest: `it_starts_where_the_creep_search_stalled_and_drives_off`).
 #[test]
 #[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
 fn it_starts_on_class_e_ground() {
@@ -115,5 +115,73 @@ fn it_starts_on_class_e_ground() {
         println!("class {class:?} seed {seed}: {run:?}");
         assert!(run.least_clearance > 0.1, "{class:?} {seed}: {run:?}");
         assert!(run.distance > 0.9, "{class:?} {seed}: {run:?}");
+    }
+}
+
+/// The grounds where the creep Newton from the footprint and tangent-plane starts stalled
+/// (issue 13): the start from the pose at rest finds a steady creep on four of them and starts
+/// class F seed 1 from the pose at rest; all five drive off.
+pub(in crate::model::chassis) const STALLED_STARTS: [(RoughnessClass, i32); 5] = [
+    (RoughnessClass::D, 0),
+    (RoughnessClass::E, 0),
+    (RoughnessClass::E, 2),
+    (RoughnessClass::F, 1),
+    (RoughnessClass::F, 2),
+];
+
+pub(in crate::model::chassis) fn rough_chassis(
+    class: RoughnessClass,
+    seed: i32,
+    friction: f64,
+) -> Chassis {
+    let mut parameters = ChassisParameters {
+        obstacle: crate::model::terrain::Obstacle {
+            start_x: 1000.0,
+            ..flat()
+        },
+        leg_mode: LegMode::Locked,
+        ..ChassisParameters::default()
+    };
+    parameters.tyre.friction = friction;
+    build(&parameters)
+        .with_layers(&[LayerSpec::Rough { class, seed }])
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+fn it_starts_where_the_creep_search_stalled_and_drives_off() {
+    let weight = {
+        let chassis = build(&ChassisParameters::default());
+        chassis.mass() * chassis.parameters().gravity
+    };
+    let duration = 3.0;
+    for (class, seed) in STALLED_STARTS {
+        let run = drive(class, seed, 1.0, duration)
+            .unwrap_or_else(|e| panic!("class {class:?} seed {seed}: {e}"));
+        println!("class {class:?} seed {seed}: {run:?}");
+        assert!(run.least_clearance > 0.1, "{class:?} {seed}: {run:?}");
+        assert!(run.peak_tyre_force < weight, "{class:?} {seed}: {run:?}");
+        assert!(run.distance > 0.9 * duration, "{class:?} {seed}: {run:?}");
+    }
+}
+
+/// Where the tyres' friction cannot hold the vehicle at rest, no start exists and the error
+/// says so, naming the parameters.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+fn without_grip_for_the_pose_at_rest_the_error_names_the_parameters() {
+    let chassis = rough_chassis(RoughnessClass::F, 2, 0.005);
+    let error = chassis
+        .equilibrium(&ChassisInputs::driving(1.0))
+        .map(|_| ())
+        .expect_err("a start with μ = 0.005 on class F ground");
+    let message = error.to_string();
+    for needed in [
+        "no static start",
+        "tyre.friction",
+        "terrain.roughness.class",
+    ] {
+        assert!(message.contains(needed), "{message}");
     }
 }
