@@ -107,7 +107,7 @@ impl Chassis {
     /// ground (vertical force and moments balanced at the drive speed) and settles from there in
     /// the first tenths of a second (docs/chassis-model.md, "Initial state on sloped ground").
     /// Where neither is found on ground with a rough or grid layer, the start comes from the pose
-    /// at rest ([`Chassis::rest_start`]).
+    /// at rest (`Chassis::rest_start`).
     pub fn equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
         if self.ground.is_flat() {
             return self.vertical_equilibrium(inputs);

@@ -8,6 +8,7 @@ mod layers;
 mod ports;
 mod roll;
 pub(super) mod rough;
+mod roughness_checks;
 mod scenarios;
 mod slopes;
 mod steps;
