@@ -2,6 +2,7 @@
 
 mod across_steps;
 mod comfort;
+mod crane_on_slope;
 mod energy;
 mod equilibrium;
 mod layers;
