@@ -701,7 +701,11 @@ impl<M: FmuModel> Instance<M> {
     }
 
     pub fn deserialize(&self, bytes: &[u8]) -> Result<Simulation<M>, String> {
-        snapshot::decode(self.guid, bytes)
+        let mut simulation: Simulation<M> = snapshot::decode(self.guid, bytes)?;
+        simulation
+            .model
+            .after_deserialize(self.resource_folder.as_deref())?;
+        Ok(simulation)
     }
 
     // ----- stepping ---------------------------------------------------------------------------

@@ -113,6 +113,15 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
     /// `fmi2Reset`). A model that reads files from it keeps it; the default ignores it.
     fn use_resources(&mut self, _folder: Option<&std::path::Path>) {}
 
+    /// After a serialized FMU state was decoded by an instance whose resources folder is
+    /// `folder` (`None` when its importer gave none): a model whose state refers to files in a
+    /// resources folder finds them again there, since the state may have been saved by an
+    /// instance unzipped elsewhere, maybe into a folder since deleted. An error makes
+    /// fmi2DeSerializeFMUstate fail with it. The default keeps the state as decoded.
+    fn after_deserialize(&mut self, _folder: Option<&std::path::Path>) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Recompute outputs that depend directly on inputs or tunable parameters. The shell calls it
     /// before a getter reads, whenever a setter ran since the last update, and after each step
     /// (when the first getter after it reads, if [`Self::OUTPUTS_WHEN_READ`]).

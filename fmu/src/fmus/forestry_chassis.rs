@@ -1136,6 +1136,25 @@ impl FmuModel for ForestryChassis {
         self.resources = folder.map(std::path::Path::to_path_buf);
     }
 
+    /// A state records the grid's resolved path; when it was saved from an importer's temporary
+    /// unzip folder that path may be gone. A relative `terrain.file` is then resolved against
+    /// this instance's resources folder and the grid read from there, checked against the saved
+    /// fingerprint (docs/chassis-model.md, "Limits").
+    fn after_deserialize(&mut self, folder: Option<&std::path::Path>) -> Result<(), String> {
+        self.resources = folder.map(std::path::Path::to_path_buf);
+        let Some(chassis) = self.chassis.as_mut() else {
+            return Ok(());
+        };
+        let relocated = if self.terrain.file.trim().is_empty() {
+            None
+        } else {
+            resolve_terrain_file(&self.terrain.file, folder).ok()
+        };
+        chassis
+            .relocate_unbuilt_grid(relocated.as_deref())
+            .map_err(|e| format!("terrain.file: {e}"))
+    }
+
     fn use_tolerance(&mut self, tolerance: Option<f64>, diagnostics: &mut dyn Diagnostics) {
         let Some(tolerance) = tolerance else {
             // No tolerance defined by this (last) fmi2SetupExperiment: the default.

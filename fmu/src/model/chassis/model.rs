@@ -194,6 +194,12 @@ impl Chassis {
         &self.ground
     }
 
+    /// After deserialization: reads a terrain grid whose saved path is gone from `path`
+    /// ([`Ground::relocate_unbuilt_grid`]).
+    pub fn relocate_unbuilt_grid(&mut self, path: Option<&std::path::Path>) -> Result<(), String> {
+        self.ground.relocate_unbuilt_grid(path)
+    }
+
     /// The same chassis on the base plane plus the terrain layers built from `specs`
     /// (immutable data shared by every copy of the chassis; they replace any layers it had; a
     /// serialized chassis holds their specs and rebuilds them). Fails with the layer's message

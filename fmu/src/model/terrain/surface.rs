@@ -93,6 +93,31 @@ struct Layer {
     spec: LayerSpec,
     fingerprint: u64,
     field: Arc<dyn HeightField>,
+    /// Why a deserialized grid could not be read from its saved path (the state may come from
+    /// another instance's unzip folder): [`Ground::relocate_unbuilt_grid`] must read it from the
+    /// deserializing instance's folder before the ground is used; `field` is [`Unbuilt`] until
+    /// then.
+    unbuilt: Option<String>,
+}
+
+/// The stand-in field of a grid not yet rebuilt after deserialization: NaN everywhere, so that a
+/// ground used without [`Ground::relocate_unbuilt_grid`] fails its first evaluation ("a wheel
+/// centre has sunk below the terrain surface") instead of driving on a wrong surface.
+#[derive(Debug)]
+struct Unbuilt;
+
+impl HeightField for Unbuilt {
+    fn sample(&self, _x: f64, _y: f64) -> SurfaceSample {
+        SurfaceSample {
+            height: f64::NAN,
+            slope_x: f64::NAN,
+            slope_y: f64::NAN,
+        }
+    }
+
+    fn memory_bytes(&self) -> usize {
+        0
+    }
 }
 
 /// What a serialized ground holds: the plane and each layer's spec and fingerprint, no data.
@@ -138,24 +163,47 @@ impl TryFrom<StoredGround> for Ground {
     fn try_from(stored: StoredGround) -> Result<Self, String> {
         let mut layers = Vec::with_capacity(stored.layers.len());
         for (spec, saved) in stored.layers {
-            let (field, fingerprint) = spec.build().map_err(|e| {
-                format!("the terrain layer of the saved state cannot be rebuilt: {e}")
-            })?;
-            if fingerprint != saved {
-                return Err(format!(
-                    "the terrain layer {spec:?} rebuilt from the saved state's parameters differs \
-                     from the one the state was saved with (fingerprint {fingerprint:016x}, saved \
-                     {saved:016x}): a terrain file changed since"
-                ));
-            }
+            let (field, fingerprint) = match spec.build() {
+                Ok(built) => built,
+                // A grid whose saved path is gone: left to `relocate_unbuilt_grid`, which the
+                // deserializing FMU calls with its own resources folder.
+                Err(error) if matches!(spec, LayerSpec::Grid { .. }) => {
+                    layers.push(Layer {
+                        spec,
+                        fingerprint: saved,
+                        field: Arc::new(Unbuilt),
+                        unbuilt: Some(error),
+                    });
+                    continue;
+                }
+                Err(error) => {
+                    return Err(format!(
+                        "the terrain layer of the saved state cannot be rebuilt: {error}"
+                    ))
+                }
+            };
+            check_fingerprint(&spec, fingerprint, saved)?;
             layers.push(Layer {
                 spec,
                 fingerprint,
                 field,
+                unbuilt: None,
             });
         }
         Ok(Ground::new(stored.plane).with_built_layers(layers))
     }
+}
+
+/// A rebuilt layer must carry the data the state was saved with.
+fn check_fingerprint(spec: &LayerSpec, fingerprint: u64, saved: u64) -> Result<(), String> {
+    if fingerprint == saved {
+        return Ok(());
+    }
+    Err(format!(
+        "the terrain layer {spec:?} rebuilt from the saved state's parameters differs from the one \
+         the state was saved with (fingerprint {fingerprint:016x}, saved {saved:016x}): a terrain \
+         file changed since"
+    ))
 }
 
 impl PartialEq for Ground {
@@ -172,6 +220,38 @@ impl PartialEq for Ground {
 }
 
 impl Ground {
+    /// After deserialization: reads a grid whose saved path was gone from `path` instead (the
+    /// user's relative `terrain.file` resolved against the deserializing instance's resources
+    /// folder; `None` when there is none) and checks that it holds the saved data. A state
+    /// saved from an importer's temporary unzip folder so stays usable once that folder is gone.
+    /// Fails, with the saved path's error, when a grid stays unbuilt.
+    pub fn relocate_unbuilt_grid(&mut self, path: Option<&std::path::Path>) -> Result<(), String> {
+        for layer in &mut self.layers {
+            let Some(saved_error) = layer.unbuilt.take() else {
+                continue;
+            };
+            let (LayerSpec::Grid { placement, .. }, Some(path)) = (&layer.spec, path) else {
+                return Err(format!(
+                    "the terrain layer of the saved state cannot be rebuilt: {saved_error}"
+                ));
+            };
+            let spec = LayerSpec::Grid {
+                path: path.to_path_buf(),
+                placement: *placement,
+            };
+            let (field, fingerprint) = spec.build().map_err(|error| {
+                format!(
+                    "the terrain layer of the saved state cannot be rebuilt: {saved_error}; nor \
+                     from this instance's resources folder: {error}"
+                )
+            })?;
+            check_fingerprint(&spec, fingerprint, layer.fingerprint)?;
+            layer.spec = spec;
+            layer.field = field;
+        }
+        Ok(())
+    }
+
     /// The base plane alone (its slopes are validated by the chassis parameters).
     pub fn new(plane: BasePlane) -> Self {
         Self {
@@ -201,6 +281,7 @@ impl Ground {
                 spec: spec.clone(),
                 fingerprint,
                 field,
+                unbuilt: None,
             });
         }
         Ok(self.with_built_layers(layers))
