@@ -78,6 +78,69 @@ fn layers_are_shared_by_copies_and_rebuilt_from_a_serialized_state() {
     assert!(chassis.ground().memory_bytes() > 0);
 }
 
+/// A serialized state whose grid file is gone deserializes with the grid unbuilt (NaN, so an
+/// unrelocated ground cannot drive) and is relocated to the same grid elsewhere; without a
+/// path, or to a different grid, relocation fails (the FMU's `after_deserialize`, C-API test
+/// `terrain_state`).
+#[test]
+fn a_grid_whose_saved_path_is_gone_is_relocated_after_deserialization() {
+    let LayerSpec::Grid { path: shipped, .. } = obstacle_grid() else {
+        unreachable!("obstacle_grid is a grid")
+    };
+    let folder = std::env::temp_dir().join(format!("fmu-relocate-{}", std::process::id()));
+    std::fs::create_dir_all(&folder).unwrap_or_else(|e| panic!("{e}"));
+    let unzipped = folder.join("obstacle.asc");
+    std::fs::copy(&shipped, &unzipped).unwrap_or_else(|e| panic!("{e}"));
+    let chassis = build(&ChassisParameters {
+        obstacle: flat(),
+        ..ChassisParameters::default()
+    })
+    .with_layers(&[LayerSpec::Grid {
+        path: unzipped.clone(),
+        placement: GridPlacement::default(),
+    }])
+    .unwrap_or_else(|e| panic!("{e}"));
+    let bytes = postcard::to_stdvec(&chassis).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::remove_dir_all(&folder).unwrap_or_else(|e| panic!("{e}"));
+    let restore = || -> Chassis { postcard::from_bytes(&bytes).unwrap_or_else(|e| panic!("{e}")) };
+    let height = |c: &Chassis| c.terrain().height_on(c.ground(), 1.9, 0.0);
+    assert!(height(&restore()).is_nan());
+
+    let error = restore()
+        .relocate_unbuilt_grid(None)
+        .err()
+        .unwrap_or_default();
+    assert!(
+        error.contains("cannot be rebuilt") && error.contains("obstacle.asc"),
+        "{error}"
+    );
+    let flat_grid = std::env::temp_dir().join(format!("fmu-relocate-{}.asc", std::process::id()));
+    std::fs::write(
+        &flat_grid,
+        "ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n0 0\n0 0\n",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let error = restore()
+        .relocate_unbuilt_grid(Some(&flat_grid))
+        .err()
+        .unwrap_or_default();
+    let _ = std::fs::remove_file(&flat_grid);
+    assert!(error.contains("differs"), "{error}");
+
+    let mut relocated = restore();
+    relocated
+        .relocate_unbuilt_grid(Some(&shipped))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(height(&relocated).to_bits(), height(&chassis).to_bits());
+    assert!((height(&chassis) - 0.1).abs() < 1e-6);
+    // The relocated ground records its new path; a second relocation has nothing to do.
+    assert!(relocated
+        .ground()
+        .layer_specs()
+        .all(|spec| matches!(spec, LayerSpec::Grid { path, .. } if *path == shipped)));
+    assert!(relocated.relocate_unbuilt_grid(None).is_ok());
+}
+
 #[test]
 fn a_missing_grid_file_is_an_error_naming_it() {
     let missing = LayerSpec::Grid {
@@ -94,11 +157,13 @@ fn a_missing_grid_file_is_an_error_naming_it() {
 #[test]
 #[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
 fn the_vehicle_starts_on_rough_ground() {
-    // Class A is driven on for 5 s at 1 m/s (class D: tests/rough.rs). Class D seed 0 finds no
-    // stable start yet (docs/chassis-model.md, "Limits"); before the creep Newton was bounded
-    // it "found" one 22° away from the ground's pose, which the weight check alone let pass.
+    // Class A is driven on for 5 s at 1 m/s (class D: tests/rough.rs). Class D seed 0 starts
+    // from the pose at rest (docs/chassis-model.md, "Initial state on sloped ground"); before
+    // the creep Newton was bounded it "found" a creep 22° away from the ground's pose, which the
+    // weight check alone let pass.
     for (class, seed) in [
         (RoughnessClass::A, 0),
+        (RoughnessClass::D, 0),
         (RoughnessClass::D, 1),
         (RoughnessClass::D, 2),
     ] {
