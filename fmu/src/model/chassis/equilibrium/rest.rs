@@ -83,6 +83,8 @@ impl Chassis {
                 + self.front_inertia.mass
                     * height(&frames.front_rotation, &self.front_inertia.com));
         let (crane_mount, _) = self.crane_mount_motion(configuration, frames);
+        // The crane torque input has no potential in these unknowns and is left out: with one,
+        // the residual's norm alone accepts the steps.
         let energy = gravity + evaluation.spring_energy + self.port_and_stop_energy(configuration)
             - inputs.crane_force.dot(&crane_mount);
         Ok(Rest {
