@@ -84,7 +84,7 @@ impl Chassis {
                     * height(&frames.front_rotation, &self.front_inertia.com));
         let (crane_mount, _) = self.crane_mount_motion(configuration, frames);
         // The crane torque input has no potential in these unknowns and is left out: with one,
-        // the residual's norm alone accepts the steps.
+        // E is not exact and a step is accepted by the residual's norm as well.
         let energy = gravity + evaluation.spring_energy + self.port_and_stop_energy(configuration)
             - inputs.crane_force.dot(&crane_mount);
         Ok(Rest {
