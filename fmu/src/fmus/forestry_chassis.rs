@@ -22,9 +22,10 @@ use crate::fmi2::variables::{
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
 use crate::model::chassis::SEAT_REACH;
 use crate::model::chassis::{
-    integrator_description, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
+    integrator_description, scanner_offset, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
-    StopFlags, DEFAULT_SEAT, DEFAULT_TOLERANCE, LEG_COUNT, TOLERANCE_FLOOR, WHEEL_COUNT,
+    Scan, ScannerParameters, StopFlags, DEFAULT_SCANNER_RANGE, DEFAULT_SEAT, DEFAULT_TOLERANCE,
+    LEG_COUNT, MAX_SCANNER_NOISE, MAX_SCANNER_RANGE, SCANNER_POINTS, TOLERANCE_FLOOR, WHEEL_COUNT,
 };
 use crate::model::comfort::MeterValues;
 use crate::model::terrain::{
@@ -57,6 +58,9 @@ pub struct ForestryChassis {
     /// `terrain.file` is found. Not serialized: a state carries the resolved path.
     #[serde(skip)]
     resources: Option<std::path::PathBuf>,
+    /// `scanner.*` (issue 18) and the last scan, computed with the outputs.
+    scanner: ScannerParameters,
+    scan: Scan,
 }
 
 /// `terrain.roughness.class`, `.seed`, `terrain.file` and its placement.
@@ -1006,7 +1010,57 @@ fn table() -> VariableTable<ForestryChassis> {
     declare_comfort(&mut table);
     ports::declare_ports(&mut table, &depends);
     declare_terrain(&mut table);
+    declare_scanner(&mut table);
     table
+}
+
+/// The terrain scanner's parameters and its 32 heights (issue 18; docs/chassis-model.md,
+/// "Terrain scanner"), declared after every earlier variable.
+fn declare_scanner(table: &mut VariableTable<ForestryChassis>) {
+    table.real_parameter(
+        "scanner.range",
+        "Terrain scanner: distance from the front axle to the farthest of its 16 points per wheel track, along the front frame's heading projected on the horizontal plane (default 3 m, about the chassis' length; docs/chassis-model.md)",
+        Variability::Fixed,
+        metres(DEFAULT_SCANNER_RANGE).max(MAX_SCANNER_RANGE),
+        |m| m.scanner.range,
+        |m, v| m.scanner.range = v,
+    );
+    table.real_parameter(
+        "scanner.noise",
+        "Terrain scanner: r.m.s. of the measurement noise added to each height (0 = exact), counter-based from scanner.noiseSeed, the time and the point (reproducible)",
+        Variability::Fixed,
+        metres(0.0).min(0.0).max(MAX_SCANNER_NOISE),
+        |m| m.scanner.noise,
+        |m, v| m.scanner.noise = v,
+    );
+    table.integer_parameter(
+        "scanner.noiseSeed",
+        "Terrain scanner: seed of the measurement noise",
+        0,
+        i32::MIN,
+        i32::MAX,
+        |m| m.scanner.noise_seed,
+        |m, v| m.scanner.noise_seed = v,
+    );
+    let depends = ChassisDependencies::of(table);
+    for (side, wheel_name) in [("left", "front-left"), ("right", "front-right")] {
+        for point in 0..SCANNER_POINTS {
+            let index = point + 1;
+            let share = scanner_offset(1.0, point);
+            let get: fn(&Scan) -> &[f64; SCANNER_POINTS] = if side == "left" {
+                |scan| &scan.left
+            } else {
+                |scan| &scan.right
+            };
+            table.real_output(
+                &format!("scanner.{side}.height[{index}]"),
+                &format!("Terrain scanner, {side} wheel track: world-z height of the surface (every terrain layer and the obstacle) {share:.4} x scanner.range ahead of the {wheel_name} wheel's centre along the front frame's horizontal heading, plus scanner.noise"),
+                real_unset().unit("m", "mm"),
+                depends.pose(),
+                move |m| get(&m.scan).get(point).copied().unwrap_or(0.0),
+            );
+        }
+    }
 }
 
 /// Which cylinder reached a stop: a notice (held there as designed, fmi2OK; docs/fmi-shell.md).
@@ -1129,6 +1183,8 @@ impl FmuModel for ForestryChassis {
             step_tolerance: DEFAULT_TOLERANCE,
             terrain: TerrainLayerParameters::default(),
             resources: None,
+            scanner: ScannerParameters::default(),
+            scan: Scan::default(),
         }
     }
 
@@ -1159,6 +1215,9 @@ impl FmuModel for ForestryChassis {
 
     fn initialize(&mut self, diagnostics: &mut dyn Diagnostics) -> Result<(), ModelError> {
         let specs = self.terrain.specs(self.resources.as_deref())?;
+        self.scanner
+            .validate()
+            .map_err(|e| ModelError::Invalid(e.to_string()))?;
         let chassis = Chassis::new(&self.parameters)
             .map_err(|e| ModelError::Invalid(e.to_string()))?
             .with_tolerance(self.step_tolerance)
@@ -1257,6 +1316,7 @@ impl FmuModel for ForestryChassis {
         if let (Some(chassis), Some(state)) = (&self.chassis, &self.state) {
             if let Ok(outputs) = chassis.outputs(state, &self.inputs) {
                 self.outputs = outputs;
+                self.scan = chassis.scan(&outputs, state.configuration.time, &self.scanner);
             }
         }
     }
@@ -1265,3 +1325,7 @@ impl FmuModel for ForestryChassis {
 #[cfg(test)]
 #[path = "forestry_chassis_comfort_tests.rs"]
 mod comfort_tests;
+
+#[cfg(test)]
+#[path = "forestry_chassis_scanner_tests.rs"]
+mod scanner_tests;

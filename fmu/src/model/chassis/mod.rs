@@ -25,6 +25,7 @@ mod model;
 mod outputs;
 mod parameters;
 mod ports;
+mod scanner;
 mod state;
 mod step;
 
@@ -39,6 +40,10 @@ pub use parameters::{
     DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, SEAT_REACH,
 };
 pub use ports::PowerFlows;
+pub use scanner::{
+    scanner_offset, Scan, ScannerParameters, DEFAULT_SCANNER_RANGE, MAX_SCANNER_NOISE,
+    MAX_SCANNER_RANGE, SCANNER_POINTS,
+};
 pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
 pub use step::{
     integrator_description, max_attempts, substep_count, StepReport, DEFAULT_TOLERANCE,

@@ -18,6 +18,8 @@ pub use grid::{
     paper_obstacle_grid, resolve_terrain_file, write_profile_grid, GridError, GridErrorKind,
     GridPlacement, MeasuredGrid, MAX_GRID_CELLS,
 };
+/// The rough ground's seeded generator, also the scanner's counter-based noise (issue 18).
+pub(crate) use roughness::SplitMix64;
 pub use roughness::{
     RoughGround, RoughnessClass, HIGHEST_FREQUENCY, LOWEST_FREQUENCY, REFERENCE_SPATIAL_FREQUENCY,
     WAVINESS,

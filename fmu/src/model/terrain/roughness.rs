@@ -44,7 +44,7 @@ use super::field::{HeightField, SurfaceSample};
 use super::fingerprint::Fingerprint;
 use fft::{Complex, Direction, Fft};
 use serde::{Deserialize, Serialize};
-use splitmix::SplitMix64;
+pub(crate) use splitmix::SplitMix64;
 
 /// ISO 8608's reference spatial frequency n0 (cycle/m).
 pub const REFERENCE_SPATIAL_FREQUENCY: f64 = 0.1;
