@@ -11,7 +11,8 @@
 //! 3. writes its outputs, computed from them, to the chassis' cylinder-velocity inputs.
 //!
 //! At t_0 nothing is exchanged: the controller is instantiated and initialized with the
-//! terrain preview's obstacle copied from the chassis' own `obstacle.*` parameters, and the
+//! terrain preview's obstacle and `scanner.range` copied from the chassis' own parameters (the
+//! default preview reads the chassis' 32 scanner heights, wired by name like the rest), and the
 //! chassis starts with its cylinder velocities at their start value 0.
 //!
 //! [`simulate::run`]: crate::simulate::run
@@ -24,12 +25,15 @@ use crate::simulate::{Controller, Fmu, Port};
 /// The controller FMU's model identifier (names its unpacked folder).
 pub const CONTROLLER: &str = "LevelingController";
 
-/// Obstacle parameters the terrain preview copies from the chassis (same names in both FMUs).
-const OBSTACLE_REALS: [&str; 4] = [
+/// Parameters the terrain preview copies from the chassis (same names in both FMUs): the
+/// obstacle's (for `preview.source` = obstacle) and where the scanner's points lie (for the
+/// default scanner preview).
+const OBSTACLE_REALS: [&str; 5] = [
     "obstacle.height",
     "obstacle.x",
     "obstacle.topLength",
     "obstacle.rampAngle",
+    "scanner.range",
 ];
 
 /// The running controller FMU and its wiring.

@@ -462,7 +462,7 @@ fn closed_loop_comparison(out: &mut String, runs: &[Run]) {
         (
             "P1",
             "P1cp",
-            "100 mm, 0.42 m/s, closed loop, terrain preview",
+            "100 mm, 0.42 m/s, closed loop, terrain preview from the chassis scanner",
             None,
         ),
         (
@@ -474,7 +474,7 @@ fn closed_loop_comparison(out: &mut String, runs: &[Run]) {
         (
             "V1",
             "V1cp",
-            "100 mm, 2 m/s, closed loop, terrain preview",
+            "100 mm, 2 m/s, closed loop, terrain preview from the chassis scanner",
             Some(40.0),
         ),
     ];

@@ -21,10 +21,10 @@ use serde::{Deserialize, Serialize};
 use super::info::{enumeration, project_model_info};
 use crate::fmi2::variables::{real, real_unset, RealAttributesExt};
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
-use crate::model::chassis::{Cylinders, LEG_COUNT};
+use crate::model::chassis::{Cylinders, LEG_COUNT, SCANNER_POINTS};
 use crate::model::controller::law::Evaluation;
 use crate::model::controller::{
-    Commands, LevelingController as Law, LevelingParameters, Measurements,
+    Commands, LevelingController as Law, LevelingParameters, Measurements, PreviewSource,
 };
 use crate::model::terrain::ObstacleShape;
 
@@ -127,7 +127,9 @@ fn declare_parameters(t: &mut VariableTable<LevelingController>) {
     t.real_parameter("target.joint.pitch", "Joint-pitch target when target.latch = false", tunable, radians(d.joint_pitch_target).range(-0.5, 0.5), |m: &M| m.parameters.joint_pitch_target, |m, v| m.parameters.joint_pitch_target = v);
     t.boolean_parameter("wheelbasePreview.enabled", "Replay the front axle's measured path (from rearFrame.vz, the attitudes and the joint angles, against distance) for each leg: feed-forward without terrain knowledge; used when preview.enabled = false", d.wheelbase_preview, |m: &M| m.parameters.wheelbase_preview, |m, v| m.parameters.wheelbase_preview = v);
     let p = d.preview;
-    t.boolean_parameter("preview.enabled", "Terrain preview: the obstacle below is known in advance and the legs follow it (MODEL.md §7.4 c) as feed-forward", p.enabled, |m: &M| m.parameters.preview.enabled, |m, v| m.parameters.preview.enabled = v);
+    t.boolean_parameter("preview.enabled", "Terrain preview: the ground ahead is known (from the chassis' scanner or the obstacle's parameters, preview.source) and the legs follow it (MODEL.md §7.4 c) as feed-forward", p.enabled, |m: &M| m.parameters.preview.enabled, |m, v| m.parameters.preview.enabled = v);
+    t.enumeration_parameter("preview.source", "Terrain preview's ground: 0 the chassis' terrain scanner (the scanner.*.height[k] inputs, mapped against distance; any terrain), 1 the obstacle.* parameters known exactly (the paper's one obstacle on flat ground only)", "PreviewSource", 0, |m: &M| match m.parameters.preview.source { PreviewSource::Scanner => 0, PreviewSource::Obstacle => 1 }, |m, v| m.parameters.preview.source = if v == 1 { PreviewSource::Obstacle } else { PreviewSource::Scanner });
+    t.real_parameter("scanner.range", "The chassis' scanner.range (set both alike): distance from the front axle to the farthest scanner point", fixed, metres(p.scanner_range).max(crate::model::chassis::MAX_SCANNER_RANGE), |m: &M| m.parameters.preview.scanner_range, |m, v| m.parameters.preview.scanner_range = v);
     t.real_parameter("preview.horizon", "Half-width of the window over which the rate-limited feed-forward plans (it starts early enough to centre each leg's motion on the terrain's)", tunable, real(p.horizon).unit("s", "ms").range(0.0, 2.0), |m: &M| m.parameters.preview.horizon, |m, v| m.parameters.preview.horizon = v);
     t.real_parameter("preview.rateShare", "Share of each leg's top wheel speed (cylinder.maxSpeed through the leg Jacobian) the feed-forward plans with; the rest is left to the feedback", tunable, real(p.rate_share).unit_only("1").range(1e-3, 1.0), |m: &M| m.parameters.preview.rate_share, |m, v| m.parameters.preview.rate_share = v);
     t.real_parameter("preview.frontAxleStart", "World x of the front axle at t = 0 (the chassis starts with it at 0)", fixed, metres(p.front_axle_start_x).range(-1e5, 1e5), |m: &M| m.parameters.preview.front_axle_start_x, |m, v| m.parameters.preview.front_axle_start_x = v);
@@ -156,6 +158,33 @@ fn declare_inputs(t: &mut VariableTable<LevelingController>) {
     }
     t.real_input("distance", "ForestryChassis output distance: travelled by J since t = 0 (wheelbase and terrain preview)", metres(0.0), |m: &M| m.inputs.distance, |m, v| { m.inputs.distance = v; m.inputs_set = true; });
     t.real_input("speed", "ForestryChassis output speed: forward speed of J (preview look-ahead)", real(0.0).unit("m/s", "mm/s"), |m: &M| m.inputs.speed, |m, v| { m.inputs.speed = v; m.inputs_set = true; });
+    for (side, left) in [("left", true), ("right", false)] {
+        for point in 0..SCANNER_POINTS {
+            let index = point + 1;
+            t.real_input(&format!("scanner.{side}.height[{index}]"), &format!("ForestryChassis output scanner.{side}.height[{index}]: terrain height (world z) at scanner point {index} of the {side} wheel track (scanner preview)"), metres(0.0), move |m: &M| scan_height(m, left, point), move |m, v| set_scan_height(m, left, point, v));
+        }
+    }
+}
+
+fn scan_height(m: &LevelingController, left: bool, point: usize) -> f64 {
+    let line = if left {
+        &m.inputs.scan_left
+    } else {
+        &m.inputs.scan_right
+    };
+    line.get(point).copied().unwrap_or(0.0)
+}
+
+fn set_scan_height(m: &mut LevelingController, left: bool, point: usize, value: f64) {
+    m.inputs_set = true;
+    let line = if left {
+        &mut m.inputs.scan_left
+    } else {
+        &mut m.inputs.scan_right
+    };
+    if let Some(height) = line.get_mut(point) {
+        *height = value;
+    }
 }
 
 #[rustfmt::skip]
@@ -198,11 +227,21 @@ impl FmuModel for LevelingController {
             "Closed-loop leveling of the FC-3DOF&LW rear frame with its four luffing wheel-legs: reads the ForestryChassis attitude outputs, drives its cylinder velocity inputs (legs.mode = 1)",
             15.0,
             0.0075,
-            vec![enumeration(
-                "ObstacleShape",
-                "Obstacle cross-section",
-                &[("trapezoid", "Ramps and a plateau"), ("box", "Vertical faces")],
-            )],
+            vec![
+                enumeration(
+                    "ObstacleShape",
+                    "Obstacle cross-section",
+                    &[("trapezoid", "Ramps and a plateau"), ("box", "Vertical faces")],
+                ),
+                enumeration(
+                    "PreviewSource",
+                    "Ground of the terrain preview",
+                    &[
+                        ("scanner", "The chassis' terrain scanner, mapped against distance"),
+                        ("obstacle", "The obstacle's parameters, known exactly"),
+                    ],
+                ),
+            ],
         )
     }
 
@@ -319,8 +358,10 @@ held, so the chassis' stroke stops are not pushed in either order.</p>
 <code>filter.frequency</code>): rear-frame pitch θ by rotating the rear frame about the front axle
 (θ̇* = −K_θ(θ − θ_t) − D_θ θ̇), rear-frame roll φ about the centre line, and the joint pitch ψ by
 heaving J (ψ̇* = −K_ψ(ψ − ψ_t) − D_ψ ψ̇, ż_J* = L_f (ψ̇* + θ̇*)). Leg i lowers its wheel at
-ḋ_i = ż_J* − x_i θ̇* + y_i φ̇* plus a feed-forward: the terrain preview of MODEL.md §7.4 c when
-the obstacle is known (<code>preview.enabled</code>), otherwise the wheelbase preview, the front
+ḋ_i = ż_J* − x_i θ̇* + y_i φ̇* plus a feed-forward: the terrain preview of MODEL.md §7.4 c
+(<code>preview.enabled</code>) on the ground the chassis' scanner measured (the 32
+<code>scanner.*.height[k]</code> inputs, <code>preview.source</code> = scanner, default) or on
+the obstacle known from its parameters (<code>preview.source</code> = obstacle), otherwise the wheelbase preview, the front
 axle's measured path replayed for each leg by distance. One cylinder per leg moves at a time
 (dropping cylinder above neutral, lifting cylinder below, MODEL.md §7.4 c); the fastest cylinder
 is held to <code>cylinder.maxSpeed</code> by scaling all legs together, and no rod is commanded

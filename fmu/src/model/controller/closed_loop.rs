@@ -11,11 +11,12 @@
 use super::law::{Commands, LevelingController, Measurements};
 use super::parameters::LevelingParameters;
 use crate::model::chassis::{
-    Chassis, ChassisInputs, ChassisOutputs, ChassisParameters, Cylinders, LegMode, LEG_COUNT,
+    Chassis, ChassisInputs, ChassisOutputs, ChassisParameters, Cylinders, LegMode, Scan,
+    ScannerParameters, LEG_COUNT,
 };
 
 /// The chassis outputs the controller reads.
-pub fn measurements(outputs: &ChassisOutputs) -> Measurements {
+pub fn measurements(outputs: &ChassisOutputs, scan: &Scan) -> Measurements {
     Measurements {
         rear_pitch: outputs.rear_frame.pitch,
         rear_roll: outputs.rear_frame.roll,
@@ -33,6 +34,8 @@ pub fn measurements(outputs: &ChassisOutputs) -> Measurements {
         }),
         distance: outputs.distance,
         speed: outputs.speed,
+        scan_left: scan.left,
+        scan_right: scan.right,
     }
 }
 
@@ -159,6 +162,11 @@ pub fn run_in_order(
     let mut inputs = ChassisInputs::driving(drive_speed);
     let mut state = chassis.equilibrium(&inputs).map_err(|e| e.to_string())?;
     let mut law = LevelingController::new(*controller).map_err(|e| e.to_string())?;
+    // The chassis' scanner as the controller expects it (exact heights).
+    let scanner = ScannerParameters {
+        range: controller.preview.scanner_range,
+        ..ScannerParameters::default()
+    };
     let steps = (stop_time / step).round() as usize;
     let mut samples = Vec::with_capacity(steps + 1);
     let outputs = chassis
@@ -180,8 +188,9 @@ pub fn run_in_order(
         let outputs = chassis
             .outputs(&state, &inputs)
             .map_err(|e| e.to_string())?;
+        let scan = chassis.scan(&outputs, state.configuration.time, &scanner);
         let previous = law.commands().cylinder_velocities;
-        let commands = law.step(&measurements(&outputs), step);
+        let commands = law.step(&measurements(&outputs, &scan), step);
         held = match order {
             MasterOrder::GaussSeidel => commands.cylinder_velocities,
             MasterOrder::Jacobi => previous,

@@ -33,7 +33,7 @@ use super::allocation::{allocate, wheel_drop, InFlight};
 use super::filter::{FilterState, LowPass};
 use super::parameters::{InvalidParameter, LevelingParameters};
 use super::preview::{leg_x, side, Preview};
-use crate::model::chassis::{Cylinders, LEG_COUNT};
+use crate::model::chassis::{Cylinders, LEG_COUNT, SCANNER_POINTS};
 
 /// What the controller reads (SI; the names of the chassis outputs in brackets).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -55,6 +55,10 @@ pub struct Measurements {
     pub distance: f64,
     /// `speed` of J along the heading (m/s), for the preview.
     pub speed: f64,
+    /// `scanner.left.height[1..16]`, `scanner.right.height[1..16]` (m, world z), for the
+    /// scanner preview.
+    pub scan_left: [f64; SCANNER_POINTS],
+    pub scan_right: [f64; SCANNER_POINTS],
 }
 
 /// What the controller commands for the next interval, and why.
@@ -293,6 +297,7 @@ impl LevelingController {
     pub fn commit(&mut self, evaluation: &Evaluation) {
         if let Some(preview) = self.preview.as_mut() {
             preview.commit(
+                &self.parameters,
                 &evaluation.measured,
                 evaluation.elapsed,
                 evaluation.feed_forward.as_ref(),

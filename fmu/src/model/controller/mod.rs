@@ -16,12 +16,16 @@ pub mod filter;
 pub mod law;
 pub mod parameters;
 pub mod preview;
+pub mod scan_map;
 pub mod trail;
 
+#[cfg(test)]
+mod scanner_tests;
 #[cfg(test)]
 mod tests;
 
 pub use law::{Commands, LevelingController, Measurements, Targets};
 pub use parameters::{
-    InvalidParameter, LevelingParameters, ModeGains, PreviewParameters, VehicleLayout,
+    InvalidParameter, LevelingParameters, ModeGains, PreviewParameters, PreviewSource,
+    VehicleLayout,
 };

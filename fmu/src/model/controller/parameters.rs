@@ -52,6 +52,10 @@ impl Default for VehicleLayout {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PreviewParameters {
     pub enabled: bool,
+    /// Where the terrain preview's ground comes from (issue 18).
+    pub source: PreviewSource,
+    /// `scanner.range` of the chassis (m): where its 16 points per track lie.
+    pub scanner_range: f64,
     pub obstacle: Obstacle,
     /// Tyre radius of the wheel-centre envelope (m).
     pub tyre_radius: f64,
@@ -73,6 +77,8 @@ impl Default for PreviewParameters {
     fn default() -> Self {
         Self {
             enabled: false,
+            source: PreviewSource::Scanner,
+            scanner_range: crate::model::chassis::DEFAULT_SCANNER_RANGE,
             obstacle: Obstacle::default(),
             tyre_radius: 0.1785,
             front_axle_start_x: 0.0,
@@ -81,6 +87,17 @@ impl Default for PreviewParameters {
             follow_front_axle: true,
         }
     }
+}
+
+/// The terrain preview's source of the ground ahead (`preview.source`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PreviewSource {
+    /// The chassis' terrain scanner (`scanner.*.height[k]` inputs), mapped against `distance`:
+    /// any terrain, measured as a machine measures it (default).
+    Scanner,
+    /// The obstacle's parameters (`obstacle.*`), known exactly in advance: the paper's one
+    /// obstacle on flat ground only; an upper bound of what a perfect sensor could give.
+    Obstacle,
 }
 
 /// Every parameter of the control law.
@@ -308,6 +325,9 @@ impl LevelingParameters {
         )?;
         check("preview.horizon", p.horizon, "[0, 2] s", |v| {
             (0.0..=2.0).contains(&v)
+        })?;
+        check("scanner.range", p.scanner_range, "(0, 50] m", |v| {
+            v > 0.0 && v <= crate::model::chassis::MAX_SCANNER_RANGE
         })?;
         check("preview.rateShare", p.rate_share, "(0, 1]", |v| {
             v > 0.0 && v <= 1.0

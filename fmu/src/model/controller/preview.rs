@@ -25,7 +25,8 @@ use serde::{Deserialize, Serialize};
 
 use super::allocation::wheel_travel_per_stroke;
 use super::law::Measurements;
-use super::parameters::LevelingParameters;
+use super::parameters::{LevelingParameters, PreviewSource};
+use super::scan_map::ScanMap;
 use super::trail::{Trail, TrailGeometry, TrailSample};
 use crate::model::chassis::LEG_COUNT;
 use crate::model::terrain::Terrain;
@@ -38,6 +39,40 @@ const MAX_WINDOW: i64 = 267;
 enum Source {
     Terrain(Terrain),
     Trail(Trail),
+    Scanner(Scanned),
+}
+
+/// The scanner preview: the mapped ground and each leg's reference at the first sample, which
+/// is subtracted (the feedback's targets are latched there too), so that a constant grade or
+/// cross slope, which the rigid vehicle already lies on, asks nothing of the legs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Scanned {
+    map: ScanMap,
+    start: Option<[f64; LEG_COUNT]>,
+}
+
+/// Track of leg `leg` in the scan map: 0 the left (legs 1, 3), 1 the right (legs 2, 4).
+fn track(leg: usize) -> usize {
+    leg % 2
+}
+
+/// The scanner preview's reference before the start is subtracted (see [`Preview::reference`]).
+fn scanned_reference(
+    parameters: &LevelingParameters,
+    map: &ScanMap,
+    distance: f64,
+) -> [f64; LEG_COUNT] {
+    let radius = parameters.preview.tyre_radius;
+    let front_u = distance + parameters.layout.front_axle_x;
+    std::array::from_fn(|leg| {
+        let leg_z =
+            map.wheel_centre_envelope(track(leg), distance + leg_x(parameters, leg), radius);
+        if parameters.preview.follow_front_axle {
+            map.wheel_centre_envelope(track(leg), front_u, radius) - leg_z
+        } else {
+            -leg_z
+        }
+    })
 }
 
 /// The preview's model and the feed-forward displacement delivered so far per leg.
@@ -67,10 +102,22 @@ pub fn leg_x(parameters: &LevelingParameters, leg: usize) -> f64 {
 }
 
 impl Preview {
-    /// The preview the parameters ask for (terrain preview first), or none.
+    /// The preview the parameters ask for (terrain preview first, from the scanner or the
+    /// obstacle's parameters), or none.
     pub fn new(parameters: &LevelingParameters) -> Option<Self> {
         let source = if parameters.preview.enabled {
-            Source::Terrain(Terrain::new(&parameters.preview.obstacle))
+            match parameters.preview.source {
+                PreviewSource::Obstacle => {
+                    Source::Terrain(Terrain::new(&parameters.preview.obstacle))
+                }
+                PreviewSource::Scanner => Source::Scanner(Scanned {
+                    map: ScanMap::new(
+                        parameters.preview.scanner_range,
+                        parameters.layout.front_axle_x,
+                    ),
+                    start: None,
+                }),
+            }
         } else if parameters.wheelbase_preview {
             let l = &parameters.layout;
             Source::Trail(Trail::new(TrailGeometry {
@@ -113,6 +160,17 @@ impl Preview {
                 let behind = layout.front_axle_x - leg_x(parameters, leg);
                 -trail.ground(distance - behind, side(leg))
             }),
+            Source::Scanner(scanned) => match &scanned.start {
+                // Before the first scan is filed the ground is unknown: nothing to follow.
+                None => [0.0; LEG_COUNT],
+                Some(start) => {
+                    let raw = scanned_reference(parameters, &scanned.map, distance);
+                    std::array::from_fn(|leg| {
+                        raw.get(leg).copied().unwrap_or(0.0)
+                            - start.get(leg).copied().unwrap_or(0.0)
+                    })
+                }
+            },
         }
     }
 
@@ -163,12 +221,25 @@ impl Preview {
     /// and what was actually commanded of `request` (the allocation's `scale`) is booked.
     pub fn commit(
         &mut self,
+        parameters: &LevelingParameters,
         measured: &Measurements,
         elapsed: f64,
         request: Option<&[f64; LEG_COUNT]>,
         scale: f64,
         step: f64,
     ) {
+        if let Source::Scanner(scanned) = &mut self.source {
+            scanned
+                .map
+                .record(measured.distance, &measured.scan_left, &measured.scan_right);
+            if scanned.start.is_none() {
+                scanned.start = Some(scanned_reference(
+                    parameters,
+                    &scanned.map,
+                    measured.distance,
+                ));
+            }
+        }
         if let Source::Trail(trail) = &mut self.source {
             // At most the ring's capacity + 1 grid points (see `Trail::record`).
             let _filled = trail.record(
@@ -203,6 +274,7 @@ mod tests {
     fn parameters_with_obstacle_at(x: f64) -> LevelingParameters {
         let mut p = LevelingParameters::default();
         p.preview.enabled = true;
+        p.preview.source = PreviewSource::Obstacle;
         p.preview.obstacle = Obstacle {
             start_x: x,
             ..Obstacle::default()
@@ -262,12 +334,12 @@ mod tests {
         };
         let request = preview.request(&p, &measured, step);
         // Half delivered: the next request asks for the other half.
-        preview.commit(&measured, step, Some(&request), 0.5, step);
+        preview.commit(&p, &measured, step, Some(&request), 0.5, step);
         let again = preview.request(&p, &measured, step);
         for (first, second) in request.iter().zip(again) {
             assert!((second - first / 2.0).abs() < 1e-9);
         }
-        preview.commit(&measured, step, Some(&again), 1.0, step);
+        preview.commit(&p, &measured, step, Some(&again), 1.0, step);
         for delivered in preview.delivered() {
             assert!((delivered - 0.1).abs() < 1e-12);
         }
@@ -289,7 +361,7 @@ mod tests {
             measured.rear_vz = if (100..110).contains(&k) { 0.5 } else { 0.0 };
             measured.speed = 1.0;
             last = preview.request(&p, &measured, h);
-            preview.commit(&measured, h, Some(&last), 1.0, h);
+            preview.commit(&p, &measured, h, Some(&last), 1.0, h);
         }
         let _ = last;
         // At 4.0 m the front legs' wheels (1.18 m behind) are well past 1.1 m: retracted by
@@ -325,7 +397,7 @@ mod tests {
         for k in 0..steps {
             measured.distance = speed * h * k as f64;
             let request = preview.request(&p, &measured, h);
-            preview.commit(&measured, h, Some(&request), 1.0, h);
+            preview.commit(&p, &measured, h, Some(&request), 1.0, h);
             delivered.push(preview.delivered()[0]);
             reference.push(preview.reference(&p, measured.distance + speed * h)[0]);
         }

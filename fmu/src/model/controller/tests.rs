@@ -23,6 +23,7 @@ fn at_rest() -> Measurements {
         cylinders: neutral_lengths(),
         distance: 0.0,
         speed: 0.42,
+        ..Measurements::default()
     }
 }
 
@@ -227,6 +228,7 @@ impl SimplePlant {
             cylinders: self.lengths,
             distance: 0.0,
             speed: 0.0,
+            ..Measurements::default()
         }
     }
 
@@ -422,7 +424,10 @@ fn tuning() {
                             rear_cg_z: l.rear_cg_z,
                         });
                         for s in &run.samples {
-                            let m = closed_loop::measurements(&s.outputs);
+                            let m = closed_loop::measurements(
+                                &s.outputs,
+                                &crate::model::chassis::Scan::default(),
+                            );
                             trail.record(
                                 &super::trail::TrailSample {
                                     distance: m.distance,
@@ -525,7 +530,8 @@ fn identify() {
             let Ok(outputs) = chassis.outputs(&state, &inputs) else {
                 panic!("outputs")
             };
-            let measured = closed_loop::measurements(&outputs);
+            let measured =
+                closed_loop::measurements(&outputs, &crate::model::chassis::Scan::default());
             // Gauss–Seidel here: the last command is already in the measured lengths.
             let allocation = super::allocation::allocate(
                 &controller,
