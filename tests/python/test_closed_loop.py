@@ -165,3 +165,37 @@ def test_p1_never_pushes_a_stroke_end_and_cuts_75_percent_under_both_master_orde
     assert np.any(lengths >= np.array(tops) - closed_loop.AT_STOP)
     shifted = dict(result, lengths=lengths + 1e-3)
     assert closed_loop.stroke_pushes(shifted) > 0
+
+
+@pytest.mark.parametrize("order", closed_loop.ORDERS)
+def test_the_scanner_preview_cuts_at_least_as_much_as_the_obstacle_parameters(locked, order):
+    """Issue 18: the terrain preview from the chassis' scanner (the 32 scanner.*.height[k]
+    outputs wired by name into the controller) cuts the peak joint pitch against locked legs at
+    least as much as the obstacle-parameter preview did (docs/controller.md: P1 -91.4 / -89.5 %,
+    V1 -49.9 / -48.5 %, Gauss-Seidel / Jacobi), and pushes no stroke end."""
+    goals = {"gauss-seidel": (91.0, 50.0), "jacobi": (89.0, 48.0)}[order]
+    cuts = {}
+    for speed, goal in zip((0.42, 2.0), goals):
+        for source in closed_loop.SOURCES:
+            chassis_values, controller_values = closed_loop.scenario(speed, True, source)
+            result = closed_loop.run_closed_loop(chassis_values, controller_values, order=order)
+            assert closed_loop.stroke_pushes(result) == 0, (speed, source)
+            cuts[speed, source] = reduction(result, locked[speed])
+        assert cuts[speed, "scanner"] >= goal, cuts
+    print(order, cuts)
+
+
+def test_the_scanner_heights_reach_the_controller():
+    """The wiring is by name: every scanner output of the chassis is a controller input, and the
+    preview follows the ground it reads (a scanner that reads 0 everywhere, scanner.range = 50 m
+    while the controller expects 3 m, makes a different run)."""
+    chassis = {v.name: v for v in fmpy.read_model_description(str(fmu_path("ForestryChassis"))).modelVariables}
+    to_controller = [v.name for v in fmpy.read_model_description(str(fmu_path("LevelingController"))).modelVariables
+                     if v.causality == "input" and chassis[v.name].causality == "output"]
+    scanner = [f"scanner.{side}.height[{k}]" for side in ("left", "right") for k in range(1, 17)]
+    assert set(scanner) <= set(to_controller)
+    chassis_values, controller_values = closed_loop.scenario(0.42, True)
+    matched = closed_loop.run_closed_loop(chassis_values, controller_values, stop_time=7.5)
+    mismatched = closed_loop.run_closed_loop(dict(chassis_values, **{"scanner.range": 50.0}),
+                                             controller_values, stop_time=7.5)
+    assert np.max(np.abs(matched["joint.pitch"] - mismatched["joint.pitch"])) > 1e-3

@@ -12,7 +12,8 @@ Master algorithm (fixed communication step h, default 7.5 ms; Gauss–Seidel, ch
         4. controller -> chassis           chassis inputs <- controller outputs, which the
                                            controller computes from the inputs just set
 
-The FMUs are wired by name: every controller input is named after the chassis output it reads,
+The FMUs are wired by name: every controller input is named after the chassis output it reads
+(the attitudes, cylinder lengths, distance, speed and the 32 terrain-scanner heights),
 every controller output `leg[i].*Cylinder.velocity` after the chassis input it drives. The
 controller's outputs depend directly on its inputs (it evaluates each sample as it arrives and
 commits it at its next doStep), so passing the chassis outputs first (3) and the controller's
@@ -36,7 +37,8 @@ drive a cylinder at a stroke end further out.
 
 Usage:
     python tools/python/closed_loop.py --speed 0.42            # P1, no terrain preview
-    python tools/python/closed_loop.py --speed 2.0 --preview   # V1 with the obstacle known
+    python tools/python/closed_loop.py --speed 2.0 --preview   # V1, preview from the scanner
+    python tools/python/closed_loop.py --speed 2.0 --preview --source obstacle   # obstacle known
     python tools/python/closed_loop.py --jacobi                # P1 under a Jacobi master
 """
 
@@ -95,11 +97,17 @@ def obstacle_x(speed: float) -> float:
     return speed * 3.8 + 0.0478
 
 
-def scenario(speed: float, preview: bool) -> tuple[dict, dict]:
-    """Start values of chassis and controller for one closed-loop scenario."""
+# LevelingController's preview.source: the chassis' terrain scanner (default; its 32 heights are
+# wired by name like every other input) or the obstacle's parameters known exactly.
+SOURCES = {"scanner": 0, "obstacle": 1}
+
+
+def scenario(speed: float, preview: bool, source: str = "scanner") -> tuple[dict, dict]:
+    """Start values of chassis and controller for one closed-loop scenario (`source`: where the
+    terrain preview's ground comes from, "scanner" or "obstacle")."""
     x = obstacle_x(speed)
     chassis = {"legs.mode": 1, "drive.speed": speed, "obstacle.x": x}
-    controller = {"preview.enabled": preview, "obstacle.x": x}
+    controller = {"preview.enabled": preview, "preview.source": SOURCES[source], "obstacle.x": x}
     return chassis, controller
 
 
@@ -286,12 +294,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--speed", type=float, default=0.42, help="drive speed (m/s)")
     parser.add_argument("--preview", action="store_true", help="terrain preview on")
+    parser.add_argument("--source", choices=sorted(SOURCES), default="scanner",
+                        help="the terrain preview's ground: the chassis' scanner or the obstacle's parameters")
     parser.add_argument("--stop", type=float, default=STOP)
     parser.add_argument("--jacobi", action="store_true",
                         help="parallel (Jacobi) master instead of Gauss–Seidel")
     parser.add_argument("--csv", type=Path, help="write the closed-loop outputs here")
     args = parser.parse_args()
-    chassis_values, controller_values = scenario(args.speed, args.preview)
+    chassis_values, controller_values = scenario(args.speed, args.preview, args.source)
     order = "jacobi" if args.jacobi else "gauss-seidel"
     closed = run_closed_loop(chassis_values, controller_values, stop_time=args.stop, order=order)
     locked = run_locked(args.speed, stop_time=args.stop)

@@ -6,8 +6,9 @@ the chassis output it reads, every cylinder-velocity output after the chassis in
 The container exposes:
 
 * parameters `legs.mode` (start 1 = external, so that the chassis listens to the controller),
-  `obstacle.x` (set in both FMUs: the chassis' terrain and the controller's preview) and
-  `preview.enabled`;
+  `obstacle.x` and `scanner.range` (each set in both FMUs: the chassis' terrain and scanner, the
+  controller's preview), `preview.enabled` and `preview.source` (0 the chassis' scanner, whose
+  32 heights are connected by name like every other input; 1 the obstacle's parameters);
 * the input `drive.speed` (to the chassis);
 * outputs: the chassis' attitude, heights and distance, and the controller's commands.
 
@@ -92,6 +93,11 @@ def configuration(directory: Path) -> Configuration:
            chassis_vars["obstacle.x"].start)
     expose("preview.enabled", "parameter", "fixed", "Boolean",
            [(controller, controller_vars["preview.enabled"])], "false")
+    expose("preview.source", "parameter", "fixed", "Integer",
+           [(controller, controller_vars["preview.source"])], "0")
+    expose("scanner.range", "parameter", "fixed", "Real",
+           [(chassis, chassis_vars["scanner.range"]), (controller, controller_vars["scanner.range"])],
+           chassis_vars["scanner.range"].start)
     expose("drive.speed", "input", "continuous", "Real", [(chassis, chassis_vars["drive.speed"])],
            chassis_vars["drive.speed"].start)
     for name in CHASSIS_OUTPUTS:

@@ -948,10 +948,10 @@ mod tests {
             .iter()
             .filter(|v| v.causality == Causality::Input)
             .count();
-        // 5 attitude/velocity inputs, 8 cylinder lengths, distance and speed; 8 velocity outputs;
-        // the system's drive.speed, steering.angle, the 12 port inputs of issue 14 and legs.mode
-        // into the chassis.
-        assert_eq!(inputs, 15);
+        // 5 attitude/velocity inputs, 8 cylinder lengths, distance, speed and the 32 terrain-
+        // scanner heights (issue 18); 8 velocity outputs; the system's drive.speed,
+        // steering.angle, the 12 port inputs of issue 14 and legs.mode into the chassis.
+        assert_eq!(inputs, 15 + 32);
         assert_eq!(system.connections.len(), inputs + 8 + 3 + PORT_INPUTS.len());
         for c in &system.connections {
             assert_eq!(c.start_connector, c.end_connector);
