@@ -8,6 +8,7 @@ pub mod cargo;
 pub mod csv;
 pub mod describe;
 pub mod docs;
+pub mod field;
 pub mod figures;
 pub mod fmus;
 pub mod importer;

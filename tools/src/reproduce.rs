@@ -1,6 +1,6 @@
 //! `tools reproduce`: run every scenario of [`crate::scenarios`] through the ForestryChassis FMU
-//! (in parallel threads, with a progress bar), then write one CSV per run, the figures and
-//! REPORT.md into the output folder.
+//! (in parallel threads, with a progress bar), then the field studies of [`crate::field`]
+//! (issue 18), and write one CSV per run, the figures and REPORT.md into the output folder.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::csv;
+use crate::field;
 use crate::figures::{self, RunResult};
 use crate::importer::LogMessage;
 use crate::metrics::{self, Metrics, ObstacleGeometry};
@@ -151,14 +152,19 @@ pub fn reproduce(fmu_dir: &Path, out: &Path, threads: usize) -> Result<Outcome, 
             metrics: &r.metrics,
         })
         .collect();
-    let figures = figures::write_all(out, &results)?;
+    let mut figures = figures::write_all(out, &results)?;
+    // The field studies of issue 18 (rough ground, side slope), after the paper's scenarios.
+    let field_results = field::run_all(&fmu, threads)?;
+    csv_files.extend(field::write_csvs(out, &field_results)?);
+    figures.extend(field::figures(out, &field_results)?);
     let report = out.join("REPORT.md");
-    let text = report::markdown(&report::Context {
+    let mut text = report::markdown(&report::Context {
         fmu: &fmu,
         runs: &runs,
         figures: &figures,
         wall_time: started.elapsed(),
     });
+    text.push_str(&field::markdown(&field_results));
     std::fs::write(&report, text).map_err(|e| format!("cannot write {}: {e}", report.display()))?;
     Ok(Outcome {
         runs,

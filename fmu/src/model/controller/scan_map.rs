@@ -39,6 +39,10 @@ pub const BEHIND: f64 = 8.0;
 /// f64 far beyond it. A vehicle past it (after 10⁹ km) maps nothing new; reads are clamped.
 pub const MAX_PATH: f64 = 1e12;
 
+/// Largest |height| filed (m): a scan beyond it on a track is not terrain (a broken input), and
+/// its sums could overflow.
+pub const MAX_HEIGHT: f64 = 1e6;
+
 /// Weight of the straight line between a scan's consecutive points, against 1 for a point.
 pub const INTERPOLATION_WEIGHT: f64 = 1e-4;
 
@@ -160,7 +164,7 @@ impl ScanMap {
             return;
         }
         for (track, heights) in [left, right].into_iter().enumerate() {
-            if !heights.iter().all(|h| h.is_finite()) {
+            if !heights.iter().all(|h| h.abs() <= MAX_HEIGHT) {
                 continue;
             }
             for (&u, &height) in positions.iter().zip(heights) {
@@ -197,7 +201,7 @@ impl ScanMap {
                 let points: Vec<(f64, f64)> = positions
                     .iter()
                     .zip(heights)
-                    .map(|(&u, &h)| (u, if h.is_finite() { h } else { 0.0 }))
+                    .map(|(&u, &h)| (u, if h.abs() <= MAX_HEIGHT { h } else { 0.0 }))
                     .collect();
                 line_fit(&points)
             };
