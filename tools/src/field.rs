@@ -8,7 +8,9 @@
 //!   a_wz, the peak joint pitch, the r.m.s. rear-frame pitch and roll; a bar chart per class;
 //! * side slope: 10° and 15° cross slope (uphill on the left) with the paper's obstacle under the
 //!   uphill (left) wheels only, at 0.42 m/s, tyres for slope work (μ = 0.8, C_α = 20 000 N/rad):
-//!   rear-frame roll and the lateral load transfer over time, the margin 1 − max|LTR|.
+//!   rear-frame roll and the lateral load transfer over time, the margin 1 − max|LTR|;
+//! * measured patch: `terrain.file` = the FMU's example `obstacle.asc`, 0.42 m/s, locked vs
+//!   closed loop (the closed loop sees the grid through the scanner only).
 //!
 //! Seeds: class D seed 0 and class E seeds 0 and 2 do not start today (the equilibrium search
 //! stalls, docs/chassis-model.md); every class here uses seed 1, which starts for C, D and E.
@@ -43,6 +45,8 @@ pub enum Study {
     Rough(&'static str),
     /// Cross slope (degrees).
     SideSlope(f64),
+    /// The measured patch `obstacle.asc` of the FMU's resources.
+    Patch,
 }
 
 /// One run of a study.
@@ -55,8 +59,15 @@ pub struct FieldRun {
     pub start_values: Vec<(String, StartValue)>,
 }
 
-/// Every field run, in report order.
-pub fn runs() -> Vec<FieldRun> {
+/// The example grid the chassis FMU ships (the paper's obstacle as an ESRI ASCII grid).
+pub const PATCH: &str = "obstacle.asc";
+pub const PATCH_SPEED: f64 = 0.42;
+pub const PATCH_STOP: f64 = 15.0;
+
+/// Every field run, in report order. `resources`: the unpacked chassis FMU's resources folder,
+/// where the measured patch is read from (the runner passes no resource location, so the path
+/// is absolute).
+pub fn runs(resources: &Path) -> Vec<FieldRun> {
     let mut runs = Vec::new();
     for (class, index) in ROUGH_CLASSES {
         for closed_loop in [false, true] {
@@ -104,6 +115,23 @@ pub fn runs() -> Vec<FieldRun> {
                 ],
             });
         }
+    }
+    let patch = resources.join(PATCH).display().to_string();
+    for closed_loop in [false, true] {
+        runs.push(FieldRun {
+            id: format!("patch{}", if closed_loop { "_closed" } else { "_locked" }),
+            study: Study::Patch,
+            closed_loop,
+            stop_time: PATCH_STOP,
+            start_values: vec![
+                ("drive.speed".into(), PATCH_SPEED.into()),
+                // The grid is the obstacle: the built-in one is removed.
+                ("obstacle.height".into(), 0.0.into()),
+                ("terrain.file".into(), StartValue::Text(patch.clone())),
+                ("tyre.contactRule".into(), 1.into()),
+                ("legs.mode".into(), i32::from(closed_loop).into()),
+            ],
+        });
     }
     runs
 }
@@ -206,7 +234,7 @@ fn run_one(fmu: &Fmu, run: &FieldRun) -> Result<FieldResult, String> {
 
 /// Runs every field run on `threads` threads (report order kept).
 pub fn run_all(fmu: &Fmu, threads: usize) -> Result<Vec<FieldResult>, String> {
-    let runs = runs();
+    let runs = runs(&fmu.dir.join("resources"));
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<FieldResult, String>>>> =
         Mutex::new((0..runs.len()).map(|_| None).collect());
@@ -389,6 +417,52 @@ pub fn figures(out: &Path, results: &[FieldResult]) -> Result<Vec<PathBuf>, Stri
         plot::draw(&figure, &path)?;
         written.push(path);
     }
+    if let Some((locked, closed)) = pair(results, Study::Patch) {
+        let mut panels = Vec::new();
+        for (column, y_label) in [
+            ("joint.pitch", "joint pitch − its start (deg)"),
+            ("rearFrame.pitch", "rear-frame pitch − its start (deg)"),
+        ] {
+            let series = [
+                (locked, "legs locked", PALETTE[0]),
+                (closed, "closed loop, scanner preview", PALETTE[2]),
+            ]
+            .iter()
+            .map(|(r, label, color)| {
+                let values = r.trajectory.require(column)?;
+                let start = values.first().copied().unwrap_or(0.0);
+                Ok(Series {
+                    label: (*label).to_owned(),
+                    color: *color,
+                    width: 2,
+                    points: r
+                        .trajectory
+                        .time()
+                        .iter()
+                        .zip(values)
+                        .map(|(t, v)| (*t, (v - start).to_degrees()))
+                        .collect(),
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+            panels.push(Panel {
+                title: format!("{PATCH} (the paper's obstacle as a grid), {PATCH_SPEED} m/s"),
+                x_label: "time (s)".to_owned(),
+                y_label: y_label.to_owned(),
+                series,
+                ..Panel::default()
+            });
+        }
+        let figure = Figure {
+            title: "Measured patch: legs locked vs closed loop".to_owned(),
+            panels,
+            columns: 2,
+            size: (1500, 560),
+        };
+        let path = out.join("field_patch.png");
+        plot::draw(&figure, &path)?;
+        written.push(path);
+    }
     Ok(written)
 }
 
@@ -511,6 +585,39 @@ pub fn markdown(results: &[FieldResult]) -> String {
         "\nFigure: `field_side_slope.png` (roll and LTR over time).\n"
     );
     let _ = writeln!(out, "{}", side_reading(results));
+    let _ = writeln!(out, "### Measured patch\n");
+    let _ = writeln!(
+        out,
+        "`terrain.file` = `{PATCH}` from the chassis FMU's resources (the paper's 100 mm obstacle \
+         written as an ESRI ASCII grid, 2 mm cells; built-in obstacle removed, \
+         `tyre.contactRule` = voronoi, with which the grid gives P1's peak within 0.011°), \
+         {PATCH_SPEED} m/s, 15 s. The closed loop sees it only through the scanner: the \
+         obstacle-parameter preview would know nothing of a grid. Figure: `field_patch.png`.\n"
+    );
+    let _ = writeln!(
+        out,
+        "| legs | peak joint pitch (°) | r.m.s. rear pitch (°) | seat a_v (m/s²) | seat a_wz (m/s²) | seat VDV_z |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|---|---|");
+    if let Some((locked, closed)) = pair(results, Study::Patch) {
+        for (r, what) in [(locked, "locked"), (closed, "closed loop")] {
+            let m = &r.metrics;
+            let _ = writeln!(
+                out,
+                "| {what} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} |",
+                m.peak_joint_pitch, m.rms_rear_pitch, m.seat_av, m.seat_awz, m.seat_vdvz
+            );
+        }
+        let (a, b) = (&locked.metrics, &closed.metrics);
+        let _ = writeln!(
+            out,
+            "\n**Reading.** On the measured grid the scanner preview cuts the peak joint pitch by \
+             {:.1} % against locked legs (the built-in obstacle's P1: see P1cp above), so the \
+             closed loop needs no terrain parameters; the seat's a_wz changes by {}.\n",
+            cut(a.peak_joint_pitch, b.peak_joint_pitch),
+            change(a.seat_awz, b.seat_awz)
+        );
+    }
     out
 }
 
@@ -630,8 +737,11 @@ mod tests {
 
     #[test]
     fn every_study_has_a_locked_and_a_closed_loop_run_with_distinct_ids() {
-        let runs = runs();
-        assert_eq!(runs.len(), 2 * (ROUGH_CLASSES.len() + SIDE_SLOPES.len()));
+        let runs = runs(Path::new("/resources"));
+        assert_eq!(
+            runs.len(),
+            2 * (ROUGH_CLASSES.len() + SIDE_SLOPES.len() + 1)
+        );
         let mut ids: Vec<&str> = runs.iter().map(|r| r.id.as_str()).collect();
         ids.sort_unstable();
         ids.dedup();

@@ -155,6 +155,20 @@ impl<'a> Instance<'a> {
         self.check("fmi2SetInteger", status)
     }
 
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Result<Outcome, String> {
+        let owned: Vec<CString> = values
+            .iter()
+            .map(|v| CString::new(*v).map_err(|_| "a String value contains NUL".to_owned()))
+            .collect::<Result<_, _>>()?;
+        let raw: Vec<fmi2::FmiString> = owned.iter().map(|c| c.as_ptr()).collect();
+        let n = vrs.len().min(raw.len());
+        // SAFETY: both arrays hold at least `n` elements, and the strings `raw` points to
+        // (`owned`) outlive the call; the FMU copies them (FMI 2.0 §2.1.7).
+        let status =
+            unsafe { (self.library.set_string)(self.component, vrs.as_ptr(), n, raw.as_ptr()) };
+        self.check("fmi2SetString", status)
+    }
+
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<Outcome, String> {
         let raw: Vec<Boolean> = values.iter().map(|&b| Boolean::from(b)).collect();
         let n = vrs.len().min(raw.len());

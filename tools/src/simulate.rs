@@ -187,11 +187,12 @@ impl std::fmt::Display for StartValue {
 }
 
 /// A start value converted to the variable's FMI type.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 enum Typed {
     Real(f64),
     Integer(i32),
     Boolean(bool),
+    Text(String),
 }
 
 fn resolve(fmu: &Fmu, name: &str, value: &StartValue) -> Result<(u32, Typed), String> {
@@ -215,9 +216,14 @@ fn resolve(fmu: &Fmu, name: &str, value: &StartValue) -> Result<(u32, Typed), St
             let t = t.trim();
             match t.parse() {
                 Ok(v) => Typed::Integer(v),
-                Err(_) => Typed::Integer(fmu.enumeration_value(&e.declared_type, t).ok_or_else(
-                    || wrong(&format!("an Enumeration {} (an item name or its value)", e.declared_type)),
-                )?),
+                Err(_) => {
+                    Typed::Integer(fmu.enumeration_value(&e.declared_type, t).ok_or_else(|| {
+                        wrong(&format!(
+                            "an Enumeration {} (an item name or its value)",
+                            e.declared_type
+                        ))
+                    })?)
+                }
             }
         }
         (VariableType::Boolean(_), StartValue::Boolean(v)) => Typed::Boolean(v),
@@ -226,11 +232,8 @@ fn resolve(fmu: &Fmu, name: &str, value: &StartValue) -> Result<(u32, Typed), St
             "false" | "0" => false,
             _ => return Err(wrong("a Boolean (true, false, 1 or 0)")),
         }),
-        (VariableType::String(_), _) => {
-            return Err(format!(
-                "{name} is a String variable; this runner sets Real, Integer, Enumeration and Boolean variables"
-            ))
-        }
+        (VariableType::String(_), StartValue::Text(t)) => Typed::Text(t),
+        (VariableType::String(_), _) => return Err(wrong("a String")),
         (VariableType::Real(_), _) => return Err(wrong("a Real")),
         (VariableType::Integer(_), _) => return Err(wrong("an Integer")),
         (VariableType::Enumeration(_), _) => return Err(wrong("an Enumeration")),
@@ -534,6 +537,7 @@ pub fn run(fmu: &Fmu, experiment: &Experiment, hooks: Hooks<'_>) -> Result<Traje
             Typed::Real(v) => instance.set_real(&[vr], &[v]),
             Typed::Integer(v) => instance.set_integer(&[vr], &[v]),
             Typed::Boolean(v) => instance.set_boolean(&[vr], &[v]),
+            Typed::Text(v) => instance.set_string(&[vr], &[v.as_str()]),
         };
         set.map_err(|e| format!("cannot set {name}: {e} (the FMU's message is above)"))?;
     }
