@@ -64,14 +64,16 @@ fn scanned_reference(
 ) -> [f64; LEG_COUNT] {
     let radius = parameters.preview.tyre_radius;
     let front_u = distance + parameters.layout.front_axle_x;
+    // One front-wheel envelope per track, shared by that side's two legs.
+    let front: [f64; 2] = if parameters.preview.follow_front_axle {
+        std::array::from_fn(|side| map.wheel_centre_envelope(side, front_u, radius))
+    } else {
+        [0.0; 2]
+    };
     std::array::from_fn(|leg| {
         let leg_z =
             map.wheel_centre_envelope(track(leg), distance + leg_x(parameters, leg), radius);
-        if parameters.preview.follow_front_axle {
-            map.wheel_centre_envelope(track(leg), front_u, radius) - leg_z
-        } else {
-            -leg_z
-        }
+        front.get(track(leg)).copied().unwrap_or(0.0) - leg_z
     })
 }
 
