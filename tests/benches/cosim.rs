@@ -9,7 +9,14 @@
 //!   peaks show, so the run is still P3);
 //! * LuffingWheelLeg in force mode (the hydraulic coupling of tools/python/hydraulic_leg.py) at
 //!   0.1 ms for 1 s, both applied forces set before every step, the two cylinder lengths read
-//!   after it (what that master reads), per `fmi2DoStep`.
+//!   after it (what that master reads), per `fmi2DoStep`;
+//! * real time (hardware in the loop): P3 at 1 ms with `drive.speed` changed before every step
+//!   and every Real output read after it, each step timed on its own, in both `solver.mode`s
+//!   (the baseline's only mode where it has no `solver.mode`): the median, the 99.9th
+//!   percentile and the maximum over every step of every run, of `fmi2DoStep` alone and of the
+//!   whole cycle (set, step, get). A rig runs its plant at real-time priority; as root,
+//!   `chrt -f 10 cargo bench …` does that here (not the default: it takes a core from whatever
+//!   else runs).
 //!
 //! `cargo bench -p fmu-tests --bench cosim` measures this build (`target/fmu`, after
 //! `cargo run --release -p tools -- build`). With `-- --baseline <git revision>` (a branch, tag
@@ -161,6 +168,171 @@ fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool) -> f64 {
     let wall = start.elapsed().as_secs_f64();
     instance.free();
     wall
+}
+
+/// The per-step wall times (s) of P3 at 1 ms in `solver.mode` = `mode` (`None`: the build's
+/// default, for a build without the parameter), `drive.speed` set anew before every step and
+/// every Real output read after it: (`fmi2DoStep` alone, the whole set-step-get cycle).
+fn p3_step_times(fmu: &Arc<Fmu>, mode: Option<i32>) -> StepTimes {
+    let step = REAL_TIME_STEP;
+    let vrs = outputs_of_type(fmu, VariableType::Real);
+    let mut values = vec![0.0; vrs.len()];
+    let speed = [fmu.vr("drive.speed")];
+    let steps = (P3_STOP / step).round() as usize;
+    let (mut stepping, mut cycles) = (Vec::with_capacity(steps), Vec::with_capacity(steps));
+    let mut instance = fmu.instantiate("real-time");
+    instance.initialize_with(Some(P3_STOP), |i| {
+        if let Some(mode) = mode {
+            assert_eq!(i.set_integer(&[i.vr("solver.mode")], &[mode]), Status::Ok);
+        }
+    });
+    for index in 0..steps {
+        let value = if index % 2 == 0 { 0.42 + 1e-9 } else { 0.42 };
+        let cycle = Instant::now();
+        assert_eq!(set_real(&instance, &speed, &[value]), 0);
+        let started = Instant::now();
+        let status = instance.do_step(index as f64 * step, step);
+        let stepped = started.elapsed();
+        assert_eq!(instance.get_real_into(&vrs, &mut values), 0);
+        let whole = cycle.elapsed();
+        assert_eq!(status, Status::Ok, "{}", instance.log().dump());
+        stepping.push(stepped.as_secs_f64());
+        cycles.push(whole.as_secs_f64());
+    }
+    instance.free();
+    (stepping, cycles)
+}
+
+/// One run's per-step (`fmi2DoStep`, set-step-get cycle) times (s).
+type StepTimes = (Vec<f64>, Vec<f64>);
+/// Which of a run's per-step times.
+type TimesOf = fn(&StepTimes) -> &Vec<f64>;
+
+fn do_step_of(run: &StepTimes) -> &Vec<f64> {
+    &run.0
+}
+
+fn cycle_of(run: &StepTimes) -> &Vec<f64> {
+    &run.1
+}
+
+/// The communication step of the real-time figures (s).
+const REAL_TIME_STEP: f64 = 0.001;
+
+/// The `q`-quantile (0 … 1) of `values` by the nearest rank.
+fn quantile(values: &[f64], q: f64) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+/// Median, 99.9th percentile and maximum of per-step times (s).
+fn spread(values: &[f64]) -> (f64, f64, f64) {
+    (
+        median(values),
+        quantile(values, 0.999),
+        values.iter().copied().fold(f64::NAN, f64::max),
+    )
+}
+
+/// The real-time figures: P3 at 1 ms per step in both solver modes of this build and in the
+/// baseline's default mode, `runs` runs each by turns, every step of every run pooled. Returns
+/// the JSON fragment.
+fn real_time(current: &Build, baseline: Option<&Build>, runs: usize) -> String {
+    let has_mode = |build: &Build| build.chassis.description.variable("solver.mode").is_some();
+    let mut cases: Vec<(String, &Build, Option<i32>)> = Vec::new();
+    for build in std::iter::once(current).chain(baseline) {
+        let name = if std::ptr::eq(build, current) {
+            "this build"
+        } else {
+            "baseline"
+        };
+        if has_mode(build) {
+            cases.push((format!("{name}, variable step"), build, Some(0)));
+            cases.push((format!("{name}, fixed step"), build, Some(1)));
+        } else {
+            cases.push((format!("{name} (no solver.mode)"), build, None));
+        }
+    }
+    // A warm-up run of each, then the runs by turns.
+    for (_, build, mode) in &cases {
+        p3_step_times(&build.chassis, *mode);
+    }
+    // Per case: each run's (fmi2DoStep, cycle) times, step by step.
+    let mut measured: Vec<Vec<StepTimes>> = vec![Vec::new(); cases.len()];
+    for _ in 0..runs {
+        for ((_, build, mode), runs_of_case) in cases.iter().zip(measured.iter_mut()) {
+            runs_of_case.push(p3_step_times(&build.chassis, *mode));
+        }
+    }
+    println!(
+        "real time: P3 at 1 ms, drive.speed changed before every step, all Real outputs read \
+         after it, {runs} runs × {} steps (goal in fixed step: max ≤ 3× median, p99.9 ≤ 50 µs); \
+         \"every step\": all steps of all runs pooled; \"per-step minimum\": each step's least \
+         time over the runs (the runs make the same calls, so a step's work is the same in each; \
+         what the minimum removes is what did not hit that step in every run: preemption, \
+         interrupts, the host)",
+        (P3_STOP / REAL_TIME_STEP).round()
+    );
+    let mut json = String::from("  \"real_time_1ms\": {\n");
+    for (index, ((name, _, _), runs_of_case)) in cases.iter().zip(&measured).enumerate() {
+        let pooled = |part: TimesOf| -> Vec<f64> {
+            runs_of_case
+                .iter()
+                .flat_map(|run| part(run).iter().copied())
+                .collect()
+        };
+        let least = |part: TimesOf| -> Vec<f64> {
+            let steps = runs_of_case.first().map_or(0, |run| part(run).len());
+            (0..steps)
+                .map(|step| {
+                    runs_of_case
+                        .iter()
+                        .filter_map(|run| part(run).get(step).copied())
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .collect()
+        };
+        let mut fields = Vec::new();
+        for (label, key, values) in [
+            ("fmi2DoStep, every step", "do_step", pooled(do_step_of)),
+            (
+                "fmi2DoStep, per-step minimum",
+                "do_step_least",
+                least(do_step_of),
+            ),
+            ("set+step+get, every step", "cycle", pooled(cycle_of)),
+            (
+                "set+step+get, per-step minimum",
+                "cycle_least",
+                least(cycle_of),
+            ),
+        ] {
+            let (middle, tail, most) = spread(&values);
+            println!(
+                "  {name:<30} {label:<31} median {:>10}  p99.9 {:>10}  max {:>10}  \
+                 (max/median {:.1})",
+                show(middle),
+                show(tail),
+                show(most),
+                most / middle
+            );
+            fields.push(format!(
+                "\"{key}_median\": {middle:e}, \"{key}_p99_9\": {tail:e}, \"{key}_max\": {most:e}"
+            ));
+        }
+        json.push_str(&format!(
+            "    \"{name}\": {{ {}, \"runs\": {runs} }}{}\n",
+            fields.join(", "),
+            if index + 1 < cases.len() { "," } else { "" }
+        ));
+    }
+    json.push_str("  },\n");
+    json
 }
 
 /// Every Real output of P3 at 7.5 ms after every step, for comparing two builds' results.
@@ -494,8 +666,26 @@ fn main() {
         rows.push(row);
     }
     if once {
+        if only
+            .as_ref()
+            .is_some_and(|part| "real_time".contains(part.as_str()))
+        {
+            real_time(&current, None, 1);
+        }
         return;
     }
+    let real_time_json = if only
+        .as_ref()
+        .is_none_or(|part| "real_time".contains(part.as_str()))
+    {
+        real_time(
+            &current,
+            baseline.as_ref().map(|(_, b)| b),
+            if quick { 2 } else { 5 },
+        )
+    } else {
+        String::new()
+    };
     // The issue's goals, as ratios between figures of the same build.
     let relative = |name: &str, of_baseline: bool| {
         rows.iter().find(|r| r.name == name).map_or(f64::NAN, |r| {
@@ -511,8 +701,18 @@ fn main() {
         ("p3_0.1ms_inputs_unchanged", 12.0),
         ("p3_1ms_input_changed_every_step", 4.0),
     ];
-    println!("cost relative to P3 at 7.5 ms, each run over a 7.5 ms run right after it (goal):");
-    for (name, goal) in goals {
+    if goals
+        .iter()
+        .any(|(name, _)| rows.iter().any(|r| r.name == *name))
+    {
+        println!(
+            "cost relative to P3 at 7.5 ms, each run over a 7.5 ms run right after it (goal):"
+        );
+    }
+    for (name, goal) in goals
+        .iter()
+        .filter(|(name, _)| rows.iter().any(|r| r.name == *name))
+    {
         let (ours, theirs) = (relative(name, false), relative(name, true));
         println!("  {name:<42} this build {ours:>6.2}×  baseline {theirs:>6.2}×  (goal ≤ {goal}×)");
     }
@@ -538,7 +738,9 @@ fn main() {
             if index + 1 < rows.len() { "," } else { "" }
         ));
     }
-    json.push_str("  }\n}\n");
+    json.push_str("  },\n");
+    json.push_str(&real_time_json);
+    json.push_str(&format!("  \"pairs_of_figures\": {}\n}}\n", rows.len()));
     let dir = target_dir().join("bench");
     let path = dir.join("cosim.json");
     match std::fs::create_dir_all(&dir).and_then(|()| std::fs::write(&path, json)) {

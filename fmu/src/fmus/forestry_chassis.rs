@@ -24,7 +24,8 @@ use crate::model::chassis::SEAT_REACH;
 use crate::model::chassis::{
     integrator_description, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
-    StopFlags, DEFAULT_SEAT, DEFAULT_TOLERANCE, LEG_COUNT, TOLERANCE_FLOOR, WHEEL_COUNT,
+    SolverMode, StopFlags, DEFAULT_SEAT, DEFAULT_TOLERANCE, LEG_COUNT, TOLERANCE_FLOOR,
+    WHEEL_COUNT,
 };
 use crate::model::comfort::MeterValues;
 use crate::model::terrain::{
@@ -548,9 +549,10 @@ fn declare_inputs(table: &mut VariableTable<ForestryChassis>) {
 
 /// Parameters only the time step reads: they do not enter the state or the outputs at the end of
 /// initialization (the outputs are evaluated with the steering joint at rest).
-const STEP_ONLY_PARAMETERS: [&str; 5] = [
+const STEP_ONLY_PARAMETERS: [&str; 6] = [
     "steering.maxRate",
     "solver.maxStep",
+    "solver.mode",
     // The seat is read by the vibration meter, which the steps feed; its outputs are 0 at t0.
     "seat.x",
     "seat.y",
@@ -1006,7 +1008,25 @@ fn table() -> VariableTable<ForestryChassis> {
     declare_comfort(&mut table);
     ports::declare_ports(&mut table, &depends);
     declare_terrain(&mut table);
+    declare_solver_mode(&mut table);
     table
+}
+
+/// `solver.mode` (issue 16), declared after every earlier variable so that their value
+/// references keep their numbers.
+fn declare_solver_mode(table: &mut VariableTable<ForestryChassis>) {
+    table.enumeration_parameter(
+        "solver.mode",
+        "0 variable step: RK4 sub-steps under the step-size control, contact onsets and leg-schedule boundaries located, short communication steps continued along the integrator's sub-steps; 1 fixed step (real time, hardware in the loop): every fmi2DoStep is ceil(step / solver.maxStep) equal RK4 sub-steps, no rejections, no event location, bounded work per step at a documented accuracy loss (docs/chassis-model.md, fixed-step mode)",
+        "SolverMode",
+        0,
+        |m| m.parameters.solver_mode.index(),
+        |m, v| {
+            if let Some(mode) = SolverMode::from_index(v) {
+                m.parameters.solver_mode = mode;
+            }
+        },
+    );
 }
 
 /// Which cylinder reached a stop: a notice (held there as designed, fmi2OK; docs/fmi-shell.md).
@@ -1094,6 +1114,10 @@ impl FmuModel for ForestryChassis {
                 enumeration("ContactRule", "Tyre-terrain contact rule", &[
                     ("closestPointPerSegment", "MODEL.md §6.1: closest point of every segment, shared vertices merged"),
                     ("voronoi", "Each penetration counted once"),
+                ]),
+                enumeration("SolverMode", "Time integration", &[
+                    ("variableStep", "RK4 under step-size control, events located"),
+                    ("fixedStep", "Fixed RK4 sub-steps, bounded work per step (real time)"),
                 ]),
             ],
         );

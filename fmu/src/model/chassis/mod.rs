@@ -36,13 +36,13 @@ pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
     ChassisParameters, CraneMount, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
-    DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, SEAT_REACH,
+    SolverMode, DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, SEAT_REACH,
 };
 pub use ports::PowerFlows;
 pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
 pub use step::{
-    integrator_description, max_attempts, substep_count, StepReport, DEFAULT_TOLERANCE,
-    TOLERANCE_FLOOR,
+    fixed_step_evaluation_bound, integrator_description, max_attempts, substep_count, StepReport,
+    DEFAULT_TOLERANCE, TOLERANCE_FLOOR,
 };
 
 /// Default `solver.maxStep` (s), from the convergence study in docs/chassis-model.md: one

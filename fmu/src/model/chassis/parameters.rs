@@ -37,6 +37,40 @@ impl LegMode {
     }
 }
 
+/// How a time step is integrated (`solver.mode`, docs/chassis-model.md "Fixed-step mode").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SolverMode {
+    /// 0: sub-steps under the step-size control (rejected and retried shorter when their error
+    /// estimate exceeds the tolerance), contact onsets and leg-schedule boundaries located as
+    /// events, short communication steps continued along the integrator's own sub-steps.
+    #[default]
+    VariableStep,
+    /// 1: for real time (hardware in the loop): every step is ⌈dt / `solver.maxStep`⌉ equal
+    /// classical RK4 sub-steps ending on the communication point, each accepted as it is: no
+    /// rejections, no event relocation, no continuation, so the work per step is bounded by the
+    /// step's length alone (4 model evaluations per sub-step, one more after a stroke clamp,
+    /// one more at the start when an input changed).
+    FixedStep,
+}
+
+impl SolverMode {
+    /// The enumeration value of `solver.mode`.
+    pub fn from_index(index: i32) -> Option<Self> {
+        Some(match index {
+            0 => Self::VariableStep,
+            1 => Self::FixedStep,
+            _ => return None,
+        })
+    }
+
+    pub fn index(self) -> i32 {
+        match self {
+            Self::VariableStep => 0,
+            Self::FixedStep => 1,
+        }
+    }
+}
+
 /// Which clock runs the paper schedule (`legs.clock`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LegClock {
@@ -179,6 +213,9 @@ pub struct ChassisParameters {
     /// `drive.mode` = torque only.
     #[serde(default = "default_wheel_spin_inertia")]
     pub wheel_spin_inertia: f64,
+    /// `solver.mode`: variable sub-steps under error control (default) or fixed sub-steps.
+    #[serde(default)]
+    pub solver_mode: SolverMode,
 }
 
 fn default_wheel_spin_inertia() -> f64 {
@@ -231,6 +268,7 @@ impl Default for ChassisParameters {
             seat: DEFAULT_SEAT,
             crane: CraneMount::default(),
             wheel_spin_inertia: DEFAULT_WHEEL_SPIN_INERTIA,
+            solver_mode: SolverMode::VariableStep,
         }
     }
 }

@@ -7,7 +7,7 @@ use super::continuation::Straddle;
 use super::dynamics::Evaluation;
 use super::legs::first_schedule_boundary;
 use super::model::{Chassis, WHEEL_COUNT};
-use super::parameters::LegMode;
+use super::parameters::{LegMode, SolverMode};
 use super::state::{
     ChassisInputs, ChassisState, Configuration, DerivativeCache, Packed, StepDrive, StopFlags,
     BASE_PACKED, PACKED,
@@ -99,6 +99,13 @@ pub fn max_attempts(dt: f64, shortest: f64) -> u64 {
     attempts.min(u64::MAX as f64) as u64
 }
 
+/// The most model evaluations one [`Chassis::step`] of length `dt` makes in `solver.mode` = fixed
+/// step with sub-steps of at most `max_step` (see `integrate_fixed`): 5 per sub-step (4 stages
+/// and a re-evaluation after a stroke clamp) and one first stage.
+pub fn fixed_step_evaluation_bound(dt: f64, max_step: f64) -> u64 {
+    5 * substep_count(dt, max_step) + 1
+}
+
 /// `base + factor·rate`, component by component.
 fn advanced(base: &Packed, factor: f64, rate: &Packed) -> Packed {
     let mut out = *base;
@@ -156,12 +163,17 @@ pub struct StepReport {
     /// (k₂…k₅).
     pub substeps: u32,
     pub rejected: u32,
+    /// Model evaluations (right-hand sides) the step made, every kind counted: the stages of
+    /// every attempt, a start's first stage when no cached derivative serves it, the
+    /// re-evaluation after a stroke clamp.
+    pub evaluations: u32,
 }
 
 impl StepReport {
     fn merge(&mut self, other: &StepReport) {
         self.substeps += other.substeps;
         self.rejected += other.rejected;
+        self.evaluations += other.evaluations;
         for (mine, theirs) in self
             .new_stops
             .lift
@@ -253,6 +265,8 @@ struct Attempt {
     next: Configuration,
     derivative: Packed,
     error: f64,
+    /// Model evaluations made by the attempts written here (counted before each is made).
+    evaluations: u32,
 }
 
 impl Chassis {
@@ -394,8 +408,11 @@ impl Chassis {
             yaw_rate,
             inputs: *inputs,
         };
+        let fixed = self.parameters.solver_mode == SolverMode::FixedStep;
         let target = StepTarget {
-            open: dt <= 0.5 * self.parameters.max_step && state.last_drive == Some(this_drive),
+            open: !fixed
+                && dt <= 0.5 * self.parameters.max_step
+                && state.last_drive == Some(this_drive),
             ..target
         };
         // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
@@ -419,7 +436,12 @@ impl Chassis {
         let cache = state
             .cache
             .get_or_insert_with(|| DerivativeCache::unset(self, &start.configuration, inputs));
-        match self.integrate(&start, yaw_rate, inputs, &target, &mut cache.evaluation) {
+        let integrated = if fixed {
+            self.integrate_fixed(&start, yaw_rate, inputs, &target, &mut cache.evaluation)
+        } else {
+            self.integrate(&start, yaw_rate, inputs, &target, &mut cache.evaluation)
+        };
+        match integrated {
             Ok(mut end) => {
                 cache.configuration = end.configuration;
                 cache.yaw_rate = yaw_rate;
@@ -480,9 +502,13 @@ impl Chassis {
         let max_step = self.parameters.max_step;
         let mut current = start.configuration;
         let mut first = [0.0; PACKED];
+        let mut first_evaluations = 0;
         match start.first {
             Some(derivative) => first = derivative,
-            None => self.derivative(&current, yaw_rate, inputs, work, &mut first)?,
+            None => {
+                first_evaluations = 1;
+                self.derivative(&current, yaw_rate, inputs, work, &mut first)?;
+            }
         }
         // The vibration meter reads every accepted sub-step's end (`work` is the evaluation
         // there), linear in between; this step's first piece starts at the start's evaluation.
@@ -492,6 +518,7 @@ impl Chassis {
             next: current,
             derivative: first,
             error: 0.0,
+            evaluations: first_evaluations,
         };
         // On its own grid (open) the integrator's sub-steps do not depend on the step's length.
         let shortest = if open {
@@ -619,6 +646,7 @@ impl Chassis {
                     let integrated = next.cylinders;
                     let flags = self.settle_cylinders(&mut next.cylinders, &work.legs);
                     if lengths_from_state && next.cylinders != integrated {
+                        candidate.evaluations += 1;
                         self.derivative(next, yaw_rate, inputs, work, &mut candidate.derivative)?;
                     }
                     // No growth right after a rejection by the error estimate (Hairer, Nørsett &
@@ -686,6 +714,7 @@ impl Chassis {
             }
             h = h.max(shortest);
         }
+        report.evaluations = candidate.evaluations;
         Ok(StepEnd {
             configuration: current,
             derivative: first,
@@ -694,6 +723,98 @@ impl Chassis {
             report,
             comfort,
             straddle: last_start,
+        })
+    }
+
+    /// The sub-steps of one `step` in `solver.mode` = fixed step (real time): ⌈dt /
+    /// `solver.maxStep`⌉ equal RK4 sub-steps from `start` to `target`, each taken as it is. No
+    /// error control (the embedded estimate is computed by `attempt` and ignored), no event
+    /// location (a touchdown or a schedule boundary inside a sub-step is integrated across, the
+    /// accuracy loss docs/chassis-model.md measures), no continuation past the target, no retry:
+    /// a sub-step that leaves the model's validity fails the step. The work is therefore fixed by
+    /// dt alone: 4 evaluations per sub-step (k₂, k₃, k₄ and k₅ = f(y₁), the next sub-step's k₁
+    /// and the evaluation the outputs read), one more after a sub-step whose cylinders were
+    /// clamped to a stroke stop (moving legs only), and one at the start when no cached derivative
+    /// serves it (an input changed): [`fixed_step_evaluation_bound`].
+    fn integrate_fixed(
+        &self,
+        start: &StepStart,
+        yaw_rate: f64,
+        inputs: &ChassisInputs,
+        target: &StepTarget,
+        work: &mut Evaluation,
+    ) -> Result<StepEnd, ChassisError> {
+        let count = substep_count(target.dt, self.parameters.max_step);
+        let h = target.dt / count as f64;
+        let origin = start.configuration;
+        let mut current = origin;
+        let mut first = [0.0; PACKED];
+        let mut evaluations = 0;
+        match start.first {
+            Some(derivative) => first = derivative,
+            None => {
+                evaluations = 1;
+                self.derivative(&current, yaw_rate, inputs, work, &mut first)?;
+            }
+        }
+        let mut comfort = start.comfort;
+        comfort.restart(current.time, &self.comfort_input(work));
+        let mut candidate = Attempt {
+            next: current,
+            derivative: first,
+            error: 0.0,
+            evaluations,
+        };
+        let lengths_from_state = !matches!(
+            self.parameters.leg_mode,
+            LegMode::Locked | LegMode::TerrainFollowing
+        );
+        let mut stops = start.stops;
+        let mut report = StepReport::default();
+        for index in 1..=count {
+            // Each sub-step's end from the step's start (no sum of rounded lengths), the last
+            // exactly on the target.
+            let end = if index == count {
+                (target.time, target.joint_yaw)
+            } else {
+                let offset = index as f64 * h;
+                (origin.time + offset, origin.joint_yaw + yaw_rate * offset)
+            };
+            self.attempt(
+                &current,
+                &first,
+                end,
+                yaw_rate,
+                inputs,
+                h,
+                work,
+                &mut candidate,
+            )?;
+            let next = &mut candidate.next;
+            let integrated = next.cylinders;
+            let flags = self.settle_cylinders(&mut next.cylinders, &work.legs);
+            if lengths_from_state && next.cylinders != integrated {
+                candidate.evaluations += 1;
+                self.derivative(next, yaw_rate, inputs, work, &mut candidate.derivative)?;
+            }
+            report.merge(&StepReport::new_stops(&flags, &stops));
+            report.substeps += 1;
+            stops = flags;
+            current = candidate.next;
+            first = candidate.derivative;
+            comfort.accept(current.time, &self.comfort_input(work));
+        }
+        report.evaluations = candidate.evaluations;
+        Ok(StepEnd {
+            configuration: current,
+            derivative: first,
+            stops,
+            // The variable-step proposal is untouched, so that nothing of this mode carries
+            // into a state that is later stepped otherwise.
+            suggested_step: start.suggested_step,
+            report,
+            comfort,
+            straddle: None,
         })
     }
 
@@ -728,8 +849,11 @@ impl Chassis {
             };
         let k1 = first;
         let (mut k2, mut k3, mut k4) = ([0.0; PACKED], [0.0; PACKED], [0.0; PACKED]);
+        out.evaluations += 1;
         evaluate_stage(0.5, 0.5, k1, work, &mut k2)?;
+        out.evaluations += 1;
         evaluate_stage(0.5, 0.5, &k2, work, &mut k3)?;
+        out.evaluations += 1;
         evaluate_stage(1.0, 1.0, &k3, work, &mut k4)?;
         let mut y1 = y0;
         let sixth = h / 6.0;
@@ -743,6 +867,7 @@ impl Chassis {
                 "the state became non-finite",
             ));
         }
+        out.evaluations += 1;
         self.derivative(&out.next, yaw_rate, inputs, work, &mut out.derivative)?;
         let tolerance = self.tolerance;
         let mut squares = 0.0_f64;
