@@ -1,14 +1,16 @@
 //! One paper scenario at model level, for profilers (`valgrind --tool=callgrind`, `perf`):
-//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1] [max_step_s] [runs]
+//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1|D1|D2|D3] [max_step_s] [runs]
 //! [communication_step_s]`.
 //! Every run: equilibrium, 15 s in steps of the communication step (7.5 ms by default) with all
 //! outputs read after each (issue 6's P3 when the scenario is P3); prints the peak joint pitch
-//! read on the 7.5 ms points, the sub-step counts and the wall time.
+//! read on the 7.5 ms points, the sub-step counts and the wall time. `D1`…`D3` are issue 13's
+//! cost figure instead: 30 s at 1 m/s on ISO 8608 class D ground of seed 1…3, legs locked, no
+//! obstacle.
 
 use fmu::model::chassis::{
     Chassis, ChassisInputs, ChassisParameters, LegClock, LegMode, DEFAULT_MAX_STEP,
 };
-use fmu::model::terrain::Obstacle;
+use fmu::model::terrain::{LayerSpec, Obstacle, RoughnessClass};
 
 const OUTPUT_INTERVAL: f64 = 0.0075;
 
@@ -18,13 +20,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let max_step: f64 = args.next().map_or(Ok(DEFAULT_MAX_STEP), |s| s.parse())?;
     let runs: usize = args.next().map_or(Ok(1), |s| s.parse())?;
     let communication_step: f64 = args.next().map_or(Ok(OUTPUT_INTERVAL), |s| s.parse())?;
-    let steps = (15.0 / communication_step).round() as usize;
+    let rough_seed = name
+        .strip_prefix('D')
+        .and_then(|seed| seed.parse::<i32>().ok());
+    let duration = if rough_seed.is_some() { 30.0 } else { 15.0 };
+    let steps = (duration / communication_step).round() as usize;
     // Every how many steps a 7.5 ms point is reached (1 when the step does not divide 7.5 ms).
     let per_point = ((OUTPUT_INTERVAL / communication_step).round() as usize).max(1);
     let (speed, mode) = match name.as_str() {
         "P1" => (0.42, LegMode::Locked),
         "P4" => (0.42, LegMode::TerrainFollowing),
         "V1" => (2.0, LegMode::Locked),
+        _ if rough_seed.is_some() => (1.0, LegMode::Locked),
         _ => (0.42, LegMode::ScheduleWheel),
     };
     let parameters = ChassisParameters {
@@ -37,7 +44,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         max_step,
         ..ChassisParameters::default()
     };
-    let chassis = Chassis::new(&parameters)?;
+    let parameters = match rough_seed {
+        Some(_) => ChassisParameters {
+            obstacle: Obstacle {
+                height: 0.0,
+                start_x: 1000.0,
+                ..Obstacle::default()
+            },
+            ..parameters
+        },
+        None => parameters,
+    };
+    let mut chassis = Chassis::new(&parameters)?;
+    if let Some(seed) = rough_seed {
+        chassis = chassis.with_layers(&[LayerSpec::Rough {
+            class: RoughnessClass::D,
+            seed,
+        }])?;
+    }
     let inputs = ChassisInputs::driving(speed);
     for _ in 0..runs {
         let start = std::time::Instant::now();

@@ -48,7 +48,7 @@ impl Stencil {
         let last = (n - 1) as f64;
         let (u, clamped) = match edges {
             Edges::Periodic => {
-                let wrapped = u.rem_euclid(n as f64);
+                let wrapped = wrap(u, n);
                 // rem_euclid can round up to n itself for a tiny negative u.
                 (if wrapped >= n as f64 { 0.0 } else { wrapped }, false)
             }
@@ -62,10 +62,10 @@ impl Stencil {
                 }
             }
         };
-        let base = u.floor();
-        let t = u - base;
-        // `base` lies in [0, n − 1] here, so the conversion is exact.
-        let base = base as i64;
+        // u ∈ [0, n) here, so the truncation is the floor (exact; `f64::floor` is a libm call on
+        // the x86-64 baseline, and this runs for every tyre-section sample).
+        let base = u as i64;
+        let t = u - base as f64;
         let index = |offset: i64| -> usize { node_index(base + offset, n, edges) };
         let nodes = [index(-1), index(0), index(1), index(2)];
         let t2 = t * t;
@@ -96,10 +96,41 @@ impl Stencil {
     }
 }
 
+/// `u.rem_euclid(n)`, bit for bit. For a power-of-two `n` (the rough ground's 1024 nodes)
+/// without `fmod`: u/n and k·n are then exact, so u − ⌊u/n⌋·n is one rounding of the exact
+/// Euclidean remainder, which is what `rem_euclid` returns (fmod is exact; a negative remainder
+/// plus n is rounded once). Other `n` take `rem_euclid` itself.
+fn wrap(u: f64, n: usize) -> f64 {
+    let period = n as f64;
+    if n.is_power_of_two() && u.abs() < 4503599627370496.0 {
+        // |u| < 2⁵²: the quotient's truncation is exact, and the floor is it or one below.
+        let quotient = u / period;
+        let truncated = quotient as i64 as f64;
+        let floor = if truncated > quotient {
+            truncated - 1.0
+        } else {
+            truncated
+        };
+        let remainder = u - floor * period;
+        // fmod's zero has the sign of u, and rem_euclid keeps it.
+        if remainder == 0.0 {
+            0.0_f64.copysign(u)
+        } else {
+            remainder
+        }
+    } else {
+        u.rem_euclid(period)
+    }
+}
+
 /// The node that stands for index `i` (possibly outside [0, n)) on an axis of `n ≥ 1` nodes.
+#[inline]
 fn node_index(i: i64, n: usize, edges: Edges) -> usize {
     let n_signed = n as i64;
     let mapped = match edges {
+        // A power-of-two period (the rough ground's 1024 nodes): the two's-complement mask is
+        // the Euclidean remainder, without a division.
+        Edges::Periodic if n.is_power_of_two() => i & (n_signed - 1),
         Edges::Periodic => i.rem_euclid(n_signed),
         Edges::MirroredEdge => {
             let mirrored = if i < 0 {
@@ -159,6 +190,64 @@ impl<T: Copy + Into<f64>> GridView<'_, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The division-free periodic wrap and node index are `rem_euclid`'s, bit for bit.
+    #[test]
+    fn the_fast_periodic_wrap_is_rem_euclid_bit_for_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let specials = [
+            0.0,
+            -0.0,
+            -1e-300,
+            -1e-17,
+            1e-17,
+            1_023.999_999_999_999_9,
+            1024.0,
+            -1024.0,
+            -2048.5,
+            4.5e15,
+            -4.5e15,
+            1e300,
+            -1e300,
+        ];
+        for n in [1_usize, 2, 1024, 1000, 7] {
+            let period = n as f64;
+            for &u in &specials {
+                assert_eq!(
+                    wrap(u, n).to_bits(),
+                    u.rem_euclid(period).to_bits(),
+                    "{u} mod {n}"
+                );
+            }
+            for _ in 0..100_000 {
+                let bits = next();
+                // Uniform over ±3n and over the whole exponent range.
+                let uniform = ((bits >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 6.0 * period;
+                let any = f64::from_bits(bits);
+                for u in [uniform, any] {
+                    if u.is_finite() {
+                        assert_eq!(
+                            wrap(u, n).to_bits(),
+                            u.rem_euclid(period).to_bits(),
+                            "{u} mod {n}"
+                        );
+                    }
+                }
+                let i = (bits % (4 * n as u64 + 8)) as i64 - 2 * n as i64 - 4;
+                assert_eq!(
+                    node_index(i, n, Edges::Periodic),
+                    i.rem_euclid(n as i64) as usize,
+                    "{i} mod {n}"
+                );
+            }
+        }
+    }
 
     fn view(heights: &[f64], columns: usize, rows: usize, edges: Edges) -> GridView<'_, f64> {
         GridView {
