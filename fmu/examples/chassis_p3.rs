@@ -68,14 +68,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut state = chassis.equilibrium(&inputs)?;
         let first = chassis.outputs(&state, &inputs)?.joint_pitch;
         let (mut peak, mut substeps, mut rejected) = (0.0_f64, 0, 0);
+        // CHASSIS_TRACE_HASH=1: a hash of every output after every step (for comparing builds).
+        let mut trace = std::env::var_os("CHASSIS_TRACE_HASH").map(|_| 0xcbf2_9ce4_8422_2325_u64);
         for index in 0..steps {
             let report = chassis.advance(&mut state, &inputs, communication_step)?;
             substeps += report.substeps;
             rejected += report.rejected;
             let outputs = chassis.outputs(&state, &inputs)?;
+            if let Some(hash) = trace.as_mut() {
+                // FNV-1a over every output's shortest round-trip form: equal hashes, equal bits.
+                for byte in format!("{outputs:?}").bytes() {
+                    *hash = (*hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
+                }
+            }
             if (index + 1) % per_point == 0 {
                 peak = peak.max((outputs.joint_pitch - first).abs());
             }
+        }
+        if let Some(hash) = trace {
+            println!("{name} outputs trace hash {hash:016x}");
         }
         println!(
             "{name} max_step {:.4} ms, communication step {:.4} ms: peak joint pitch {:.4}°, \

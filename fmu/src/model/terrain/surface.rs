@@ -357,8 +357,10 @@ pub(crate) fn disk_on_ground(
         (Vector3::new(x, y, z), sample, s - (centre.z - z) * slope)
     };
     let mut smallest_gap = f64::INFINITY;
-    let touch = |s: f64, visit: &mut dyn FnMut(&Contact), smallest_gap: &mut f64| {
-        let (point, sample, _) = at(s);
+    // The contact at a section point (`at`'s point and sample there).
+    let touch = |(point, sample): (Vector3<f64>, SurfaceSample),
+                 visit: &mut dyn FnMut(&Contact),
+                 smallest_gap: &mut f64| {
         let normal = surface_normal(sample.slope_x, sample.slope_y);
         let (gap, contact) = disk_on_plane(centre, axle, radius, &point, &normal);
         *smallest_gap = smallest_gap.min(gap);
@@ -377,21 +379,37 @@ pub(crate) fn disk_on_ground(
             continue;
         }
         let mut root = high;
+        // The section point at the last root (no refinement runs when REFINEMENTS is 0).
+        let mut at_root = None;
         for _ in 0..REFINEMENTS {
             let span = high_value - low_value;
-            root = if span > 0.0 {
+            let next = if span > 0.0 {
                 low - low_value * (high - low) / span
             } else {
                 0.5 * (low + high)
             };
-            let value = at(root).2;
+            if at_root.is_some() && next.to_bits() == root.to_bits() {
+                // A fixed point: the same root gives the same value, which replaces the same
+                // end of the bracket with itself, so every further step gives this root again.
+                break;
+            }
+            root = next;
+            let (point, sample, value) = at(root);
+            at_root = Some((point, sample));
             if value < 0.0 {
                 (low, low_value) = (root, value);
             } else {
                 (high, high_value) = (root, value);
             }
         }
-        touch(root, &mut visit, &mut smallest_gap);
+        let section_point = match at_root {
+            Some(found) => found,
+            None => {
+                let (point, sample, _) = at(root);
+                (point, sample)
+            }
+        };
+        touch(section_point, &mut visit, &mut smallest_gap);
     }
     if smallest_gap == f64::INFINITY {
         // No closest point inside the reach (a wheel high above steep ground): the gap to the
