@@ -157,25 +157,35 @@ impl<T: Copy + Into<f64>> GridView<'_, T> {
             return SurfaceSample::default();
         };
         let mut sample = SurfaceSample::default();
+        // Away from a wrap or an edge the four columns are adjacent: one slice per row (one
+        // bounds check instead of four); the same nodes in the same order either way.
+        let [first_column, .., last_column] = along_x.nodes;
+        let adjacent = last_column == first_column + 3;
         for ((&row, &weight_y), &derivative_y) in along_y
             .nodes
             .iter()
             .zip(&along_y.value)
             .zip(&along_y.derivative)
         {
+            let row_start = row * self.columns;
+            let nodes: [f64; 4] = match self
+                .heights
+                .get(row_start + first_column..row_start + first_column + 4)
+                .filter(|_| adjacent)
+            {
+                Some(&[a, b, c, d]) => [a.into(), b.into(), c.into(), d.into()],
+                _ => along_x.nodes.map(|column| {
+                    self.heights
+                        .get(row_start + column)
+                        .copied()
+                        .map_or(0.0, Into::into)
+                }),
+            };
             let mut row_value = 0.0;
             let mut row_slope = 0.0;
-            for ((&column, &weight_x), &derivative_x) in along_x
-                .nodes
-                .iter()
-                .zip(&along_x.value)
-                .zip(&along_x.derivative)
+            for ((&node, &weight_x), &derivative_x) in
+                nodes.iter().zip(&along_x.value).zip(&along_x.derivative)
             {
-                let node: f64 = self
-                    .heights
-                    .get(row * self.columns + column)
-                    .copied()
-                    .map_or(0.0, Into::into);
                 row_value += weight_x * node;
                 row_slope += derivative_x * node;
             }
