@@ -24,8 +24,9 @@ use crate::model::chassis::SEAT_REACH;
 use crate::model::chassis::{
     integrator_description, scanner_offset, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
-    Scan, ScannerParameters, StopFlags, DEFAULT_SCANNER_RANGE, DEFAULT_SEAT, DEFAULT_TOLERANCE,
-    LEG_COUNT, MAX_SCANNER_NOISE, MAX_SCANNER_RANGE, SCANNER_POINTS, TOLERANCE_FLOOR, WHEEL_COUNT,
+    Scan, ScannerParameters, SolverMode, StopFlags, DEFAULT_SCANNER_RANGE, DEFAULT_SEAT,
+    DEFAULT_TOLERANCE, LEG_COUNT, MAX_SCANNER_NOISE, MAX_SCANNER_RANGE, SCANNER_POINTS,
+    TOLERANCE_FLOOR, WHEEL_COUNT,
 };
 use crate::model::comfort::MeterValues;
 use crate::model::terrain::{
@@ -552,9 +553,10 @@ fn declare_inputs(table: &mut VariableTable<ForestryChassis>) {
 
 /// Parameters only the time step reads: they do not enter the state or the outputs at the end of
 /// initialization (the outputs are evaluated with the steering joint at rest).
-const STEP_ONLY_PARAMETERS: [&str; 5] = [
+const STEP_ONLY_PARAMETERS: [&str; 6] = [
     "steering.maxRate",
     "solver.maxStep",
+    "solver.mode",
     // The seat is read by the vibration meter, which the steps feed; its outputs are 0 at t0.
     "seat.x",
     "seat.y",
@@ -1011,6 +1013,7 @@ fn table() -> VariableTable<ForestryChassis> {
     ports::declare_ports(&mut table, &depends);
     declare_terrain(&mut table);
     declare_scanner(&mut table);
+    declare_solver_mode(&mut table);
     table
 }
 
@@ -1061,6 +1064,23 @@ fn declare_scanner(table: &mut VariableTable<ForestryChassis>) {
             );
         }
     }
+}
+
+/// `solver.mode` (issue 16), declared after every earlier variable so that their value
+/// references keep their numbers.
+fn declare_solver_mode(table: &mut VariableTable<ForestryChassis>) {
+    table.enumeration_parameter(
+        "solver.mode",
+        "0 variable step: RK4 sub-steps under the step-size control, contact onsets and leg-schedule boundaries located, short communication steps continued along the integrator's sub-steps; 1 fixed step (real time, hardware in the loop): every fmi2DoStep is ceil(step / solver.maxStep) equal RK4 sub-steps, no rejections, no event location, bounded work per step at a documented accuracy loss (docs/chassis-model.md, fixed-step mode)",
+        "SolverMode",
+        0,
+        |m| m.parameters.solver_mode.index(),
+        |m, v| {
+            if let Some(mode) = SolverMode::from_index(v) {
+                m.parameters.solver_mode = mode;
+            }
+        },
+    );
 }
 
 /// Which cylinder reached a stop: a notice (held there as designed, fmi2OK; docs/fmi-shell.md).
@@ -1148,6 +1168,10 @@ impl FmuModel for ForestryChassis {
                 enumeration("ContactRule", "Tyre-terrain contact rule", &[
                     ("closestPointPerSegment", "MODEL.md §6.1: closest point of every segment, shared vertices merged"),
                     ("voronoi", "Each penetration counted once"),
+                ]),
+                enumeration("SolverMode", "Time integration", &[
+                    ("variableStep", "RK4 under step-size control, events located"),
+                    ("fixedStep", "Fixed RK4 sub-steps, bounded work per step (real time)"),
                 ]),
             ],
         );

@@ -5,6 +5,7 @@ mod comfort;
 mod crane_on_slope;
 mod energy;
 mod equilibrium;
+mod fixed_step;
 mod layers;
 mod ports;
 mod roll;
