@@ -1,10 +1,10 @@
 //! Declarations → checked [`FmiModelDescription`].
 
-use crate::decl::{CoSimulationCapabilities, ModelInfo, VariableDecl};
+use crate::decl::{CoSimulationCapabilities, ModelExchangeDecl, ModelInfo, VariableDecl};
 use crate::error::DescriptionError;
 use crate::guid::guid_of;
 use crate::schema::{
-    Category, CoSimulation, DefaultExperiment, FmiModelDescription, LogCategories,
+    Category, CoSimulation, DefaultExperiment, FmiModelDescription, LogCategories, ModelExchange,
     VariableNamingConvention,
 };
 use crate::variables::{model_variables, non_empty, type_definitions};
@@ -31,7 +31,13 @@ pub fn build(
         license: non_empty(&info.license),
         generation_tool: non_empty(&info.generation_tool),
         variable_naming_convention: Some(VariableNamingConvention::Structured),
-        number_of_event_indicators: Some(0),
+        number_of_event_indicators: Some(
+            info.model_exchange
+                .map_or(0, |me| me.number_of_event_indicators),
+        ),
+        model_exchange: info
+            .model_exchange
+            .map(|me| model_exchange(&info.model_identifier, &me)),
         co_simulation: co_simulation(&info.model_identifier, &info.capabilities),
         unit_definitions: units::unit_definitions(variables),
         type_definitions: type_definitions(&info.enumeration_types),
@@ -75,6 +81,21 @@ fn co_simulation(model_identifier: &str, capabilities: &CoSimulationCapabilities
         can_get_and_set_fmu_state: capabilities.can_get_and_set_fmu_state,
         can_serialize_fmu_state: capabilities.can_serialize_fmu_state,
         provides_directional_derivative: capabilities.provides_directional_derivative,
+        source_files: None,
+    }
+}
+
+fn model_exchange(model_identifier: &str, declared: &ModelExchangeDecl) -> ModelExchange {
+    ModelExchange {
+        model_identifier: model_identifier.to_owned(),
+        needs_execution_tool: declared.needs_execution_tool,
+        completed_integrator_step_not_needed: declared.completed_integrator_step_not_needed,
+        can_be_instantiated_only_once_per_process: declared
+            .can_be_instantiated_only_once_per_process,
+        can_not_use_memory_management_functions: declared.can_not_use_memory_management_functions,
+        can_get_and_set_fmu_state: declared.can_get_and_set_fmu_state,
+        can_serialize_fmu_state: declared.can_serialize_fmu_state,
+        provides_directional_derivative: declared.provides_directional_derivative,
         source_files: None,
     }
 }

@@ -136,6 +136,11 @@ pub struct VariableDecl {
     /// from parameters during initialization, so an output that reads only the state at run time
     /// still depends on parameters initially. Ignored for variables that are no initial unknown.
     pub initial_dependencies: Dependencies,
+    /// For a state derivative (Model Exchange): the name of the continuous state it is the
+    /// derivative of (written as the `derivative` attribute, the state's index). Such a variable
+    /// is listed in `<Derivatives>` with [`Self::dependencies`] naming the states and inputs it
+    /// depends on; its state becomes a known of `<Outputs>` and `<Derivatives>`.
+    pub derivative_of: Option<String>,
 }
 
 /// One item of an enumeration type.
@@ -185,6 +190,21 @@ pub struct CoSimulationCapabilities {
     pub provides_directional_derivative: bool,
 }
 
+/// The `<ModelExchange>` element of a model that offers Model Exchange: its capability flags
+/// (FMI 2.0 section 3.3) and the number of event indicators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModelExchangeDecl {
+    pub needs_execution_tool: bool,
+    pub completed_integrator_step_not_needed: bool,
+    pub can_be_instantiated_only_once_per_process: bool,
+    pub can_not_use_memory_management_functions: bool,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+    pub provides_directional_derivative: bool,
+    /// `numberOfEventIndicators` of the model description.
+    pub number_of_event_indicators: u32,
+}
+
 /// Everything about a model that is not a variable.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelInfo {
@@ -197,6 +217,8 @@ pub struct ModelInfo {
     pub license: String,
     pub generation_tool: String,
     pub capabilities: CoSimulationCapabilities,
+    /// `Some` for a model that also offers Model Exchange (then the XML has both elements).
+    pub model_exchange: Option<ModelExchangeDecl>,
     pub log_categories: Vec<LogCategoryDecl>,
     pub default_experiment: Option<DefaultExperimentDecl>,
     pub enumeration_types: Vec<EnumerationType>,

@@ -135,6 +135,11 @@ pub enum VariableProblem {
     ControlCharacter {
         attribute: &'static str,
     },
+    /// A state derivative names a state that is no continuous Real variable (or is itself a
+    /// derivative, or the derivative is not continuous Real).
+    NotAContinuousState {
+        state: String,
+    },
 }
 
 /// What is wrong with one enumeration type.
@@ -280,6 +285,11 @@ impl fmt::Display for VariableProblem {
             P::DependencyNotAKnown { dependency, list } => {
                 write!(f, "dependency `{dependency}` is not a legal known for <{list}>")
             }
+            P::NotAContinuousState { state } => write!(
+                f,
+                "the derivative of `{state}`: both must be continuous Real variables, and \
+                 `{state}` must be a variable that is no derivative itself"
+            ),
             P::ControlCharacter { attribute } => {
                 write!(f, "{attribute} contains a control character")
             }

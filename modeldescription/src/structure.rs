@@ -1,4 +1,4 @@
-//! `<ModelStructure>` of a Co-Simulation FMU that exposes no state derivatives.
+//! `<ModelStructure>`: outputs, state derivatives (Model Exchange) and initial unknowns.
 //!
 //! How the FMI 2.0 standard (section 2.2.8 and the annotations of fmi2ModelDescription.xsd and
 //! fmi2VariableDependency.xsd) is read:
@@ -12,13 +12,17 @@
 //! * `<Outputs>`: exactly the variables with causality="output", ordered by index. Their
 //!   `dependencies` are the *direct* ones at a communication point: which knowns, when set, change
 //!   the output without an fmi2DoStep in between. The knowns there are "inputs, continuous states
-//!   and the independent variable"; this FMU exposes no states, so a [`Dependencies::On`] name in
-//!   [`VariableDecl::dependencies`] must be an input or the independent variable. An output that
-//!   reads only the (hidden) state is `On(vec![])`, written `dependencies=""`.
-//! * `<Derivatives>`: omitted; a Co-Simulation FMU need not expose its state derivatives.
-//! * `<InitialUnknowns>`: exactly (1) the outputs with initial="approx" or "calculated" and
-//!   (2) the calculated parameters; (3), the states and derivatives, is empty without
-//!   `<Derivatives>`. Ordered by index. Their `dependencies` name the knowns of Initialization
+//!   and the independent variable": a [`Dependencies::On`] name in [`VariableDecl::dependencies`]
+//!   must be an input, the independent variable or a continuous state (a variable some
+//!   derivative names in [`VariableDecl::derivative_of`]). In a model without states an output
+//!   that reads only the (hidden) state is `On(vec![])`, written `dependencies=""`; a model that
+//!   exposes its states names them.
+//! * `<Derivatives>`: every variable with [`VariableDecl::derivative_of`], in index order (which
+//!   is the order of the state vector, FMI 2.0 section 2.2.8), with the same knowns as
+//!   `<Outputs>`. A model without states (Co-Simulation only) has none: the element is omitted.
+//! * `<InitialUnknowns>`: exactly (1) the outputs with initial="approx" or "calculated",
+//!   (2) the calculated parameters and (3) the states and derivatives with initial="approx" or
+//!   "calculated". Ordered by index. Their `dependencies` name the knowns of Initialization
 //!   Mode: "inputs, variables with initial=exact, and the independent variable" (a parameter
 //!   with initial="exact" is one, a calculated parameter or an output is not). They are declared
 //!   separately, in [`VariableDecl::initial_dependencies`], and written exactly as declared:
@@ -40,7 +44,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use crate::decl::{Causality, Dependencies, Initial, VariableDecl};
+use crate::decl::{Causality, Dependencies, Initial, ScalarType, Variability, VariableDecl};
 use crate::error::{DescriptionError, VariableProblem};
 use crate::schema::{IndexList, ModelStructure, Unknown, UnknownList};
 
@@ -57,6 +61,7 @@ pub(crate) fn model_structure(
         .iter()
         .map(|&(index, variable, _)| (variable.name.as_str(), (index, variable)))
         .collect();
+    let states = continuous_states(variables, &index_of)?;
     let initial_knowns: BTreeSet<u32> = numbered
         .iter()
         .filter(|(_, variable, initial)| {
@@ -68,7 +73,12 @@ pub(crate) fn model_structure(
         .map(|(index, _, _)| *index)
         .collect();
 
+    let run_time_known = |index: u32, known: &VariableDecl| {
+        matches!(known.causality, Causality::Input | Causality::Independent)
+            || states.contains(&index)
+    };
     let mut outputs = Vec::new();
+    let mut derivatives = Vec::new();
     let mut initial_unknowns = Vec::new();
     for &(index, variable, initial) in &numbered {
         let is_output = variable.causality == Causality::Output;
@@ -78,12 +88,26 @@ pub(crate) fn model_structure(
                 &variable.dependencies,
                 &index_of,
                 "Outputs",
-                &|_, known| matches!(known.causality, Causality::Input | Causality::Independent),
+                &run_time_known,
             )?;
             outputs.push(unknown(index, dependencies));
         }
+        let is_derivative = variable.derivative_of.is_some();
+        if is_derivative {
+            let dependencies = resolve_dependencies(
+                variable,
+                &variable.dependencies,
+                &index_of,
+                "Derivatives",
+                &run_time_known,
+            )?;
+            derivatives.push(unknown(index, dependencies));
+        }
         let calculated = matches!(initial, Some(Initial::Approx | Initial::Calculated));
-        if (is_output && calculated) || variable.causality == Causality::CalculatedParameter {
+        let state_or_derivative = is_derivative || states.contains(&index);
+        if ((is_output || state_or_derivative) && calculated)
+            || variable.causality == Causality::CalculatedParameter
+        {
             let dependencies = resolve_dependencies(
                 variable,
                 &variable.initial_dependencies,
@@ -96,9 +120,40 @@ pub(crate) fn model_structure(
     }
     Ok(ModelStructure {
         outputs: non_empty(outputs),
-        derivatives: None,
+        derivatives: non_empty(derivatives),
         initial_unknowns: non_empty(initial_unknowns),
     })
+}
+
+/// The indices of the continuous states: the variables the derivatives name, each a continuous
+/// Real variable that is no derivative itself (and each derivative a continuous Real).
+fn continuous_states(
+    variables: &[VariableDecl],
+    index_of: &HashMap<&str, (u32, &VariableDecl)>,
+) -> Result<BTreeSet<u32>, DescriptionError> {
+    let continuous_real = |v: &VariableDecl| {
+        v.variability == Variability::Continuous && matches!(v.ty, ScalarType::Real(_))
+    };
+    let mut states = BTreeSet::new();
+    for derivative in variables {
+        let Some(state) = derivative.derivative_of.as_deref() else {
+            continue;
+        };
+        let valid = index_of
+            .get(state)
+            .filter(|(_, s)| continuous_real(s) && s.derivative_of.is_none())
+            .filter(|_| continuous_real(derivative));
+        let Some(&(index, _)) = valid else {
+            return Err(DescriptionError::variable_error(
+                &derivative.name,
+                VariableProblem::NotAContinuousState {
+                    state: state.to_owned(),
+                },
+            ));
+        };
+        states.insert(index);
+    }
+    Ok(states)
 }
 
 /// The indices named by `dependencies` (declared by `variable`), each checked with `is_known`,

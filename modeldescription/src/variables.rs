@@ -14,20 +14,35 @@ pub(crate) fn non_empty(text: &str) -> Option<String> {
 
 /// `initial` is written explicitly (the effective value, so no reader needs the default table);
 /// inputs and the independent variable have none.
+/// A state derivative's `derivative` attribute is its state's 1-based index (names resolved and
+/// checked by [`crate::structure`] before this runs).
 pub(crate) fn model_variables(
     variables: &[VariableDecl],
     initials: &[Option<Initial>],
 ) -> ModelVariables {
+    let index_of = |name: &str| {
+        (1u32..)
+            .zip(variables)
+            .find(|(_, v)| v.name == name)
+            .map(|(index, _)| index)
+    };
     ModelVariables {
         variables: variables
             .iter()
             .zip(initials)
-            .map(|(variable, initial)| scalar_variable(variable, *initial))
+            .map(|(variable, initial)| {
+                let derivative = variable.derivative_of.as_deref().and_then(index_of);
+                scalar_variable(variable, *initial, derivative)
+            })
             .collect(),
     }
 }
 
-fn scalar_variable(variable: &VariableDecl, initial: Option<Initial>) -> ScalarVariable {
+fn scalar_variable(
+    variable: &VariableDecl,
+    initial: Option<Initial>,
+    derivative: Option<u32>,
+) -> ScalarVariable {
     ScalarVariable {
         name: variable.name.clone(),
         value_reference: variable.value_reference,
@@ -36,13 +51,14 @@ fn scalar_variable(variable: &VariableDecl, initial: Option<Initial>) -> ScalarV
         variability: variable.variability,
         initial,
         can_handle_multiple_set_per_time_instant: None,
-        ty: variable_type(&variable.ty),
+        ty: variable_type(&variable.ty, derivative),
     }
 }
 
-fn variable_type(ty: &ScalarType) -> VariableType {
+fn variable_type(ty: &ScalarType, derivative: Option<u32>) -> VariableType {
     match ty {
         ScalarType::Real(real) => VariableType::Real(RealVariable {
+            derivative,
             unit: real.unit.clone(),
             display_unit: real.display_unit.clone(),
             min: real.min,

@@ -93,6 +93,7 @@ mod broken {
                 license: String::new(),
                 generation_tool: "tests".to_owned(),
                 capabilities: CAPABILITIES,
+                model_exchange: None,
                 log_categories: Vec::new(),
                 default_experiment: None,
                 enumeration_types: Vec::new(),

@@ -54,6 +54,7 @@ pub fn sample() -> FmuDescription {
         ty,
         dependencies: Dependencies::Unknown,
         initial_dependencies: Dependencies::Unknown,
+        derivative_of: None,
     };
     FmuDescription {
         info: ModelInfo {
@@ -77,6 +78,7 @@ pub fn sample() -> FmuDescription {
                 can_serialize_fmu_state: true,
                 provides_directional_derivative: false,
             },
+            model_exchange: None,
             log_categories: vec![LogCategoryDecl {
                 name: "logAll".to_owned(),
                 description: "everything".to_owned(),

@@ -18,7 +18,7 @@ use super::instance::{Header, Instance, INSTANCE_MAGIC};
 use super::logging::{Category, Logger};
 use super::model::FmuModel;
 use super::simulation::Simulation;
-use super::state::Call;
+use super::state::{Call, Interface};
 use super::uri::resource_folder;
 
 /// `fmi2GetTypesPlatform`.
@@ -185,11 +185,24 @@ pub unsafe fn instantiate<M: FmuModel>(
         let Some(name) = name.filter(|n| !n.is_empty()) else {
             return refuse("instanceName must be a non-empty UTF-8 string".to_owned());
         };
-        if fmu_type != FMI2_CO_SIMULATION {
-            return refuse(format!(
-                "fmuType {fmu_type} is not provided: `{name}` is a Co-Simulation FMU only (fmi2CoSimulation = 1)"
-            ));
-        }
+        let identifier = M::info().model_identifier;
+        let interface = match fmu_type {
+            FMI2_CO_SIMULATION => Interface::CoSimulation,
+            FMI2_MODEL_EXCHANGE if M::model_exchange().is_some() => Interface::ModelExchange,
+            FMI2_MODEL_EXCHANGE => {
+                return refuse(format!(
+                    "fmuType fmi2ModelExchange (0) is not provided: {identifier} offers \
+                     Co-Simulation only ({}); instantiate it with fmi2CoSimulation (1)",
+                    M::co_simulation_only_reason()
+                ))
+            }
+            other => {
+                return refuse(format!(
+                    "fmuType {other} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1) \
+                     (instance `{name}`)"
+                ))
+            }
+        };
         // SAFETY: NUL-terminated per the standard when non-NULL.
         let guid = unsafe { text(fmu_guid) };
         match guid {
@@ -219,7 +232,7 @@ pub unsafe fn instantiate<M: FmuModel>(
                 }
             },
         };
-        let instance = Box::new(Instance::<M>::new(own_guid, logger, folder));
+        let instance = Box::new(Instance::<M>::new(own_guid, interface, logger, folder));
         Box::into_raw(instance) as fmi2Component
     }));
     outcome.unwrap_or(std::ptr::null_mut())
@@ -589,10 +602,7 @@ pub unsafe fn set_fmu_state<M: FmuModel>(
     unsafe {
         with_instance::<M>(component, Call::SetFmuState, |instance| {
             match state_box::<M>(state) {
-                Some(saved) => {
-                    instance.restore(&saved.simulation);
-                    fmi2Status::OK
-                }
+                Some(saved) => instance.restore(Call::SetFmuState, &saved.simulation),
                 None => instance.fail(
                     Call::SetFmuState,
                     "FMUstate is NULL or not a state of this FMU",
@@ -871,5 +881,201 @@ pub unsafe fn get_string_status<M: FmuModel>(
         get_status_value::<M, _>(component, Call::GetStringStatus, kind, value, |_, _| {
             None::<*const c_char>
         })
+    }
+}
+
+// ----- Model Exchange -----------------------------------------------------------------------
+
+fn boolean(value: bool) -> fmi2Boolean {
+    if value {
+        FMI2_TRUE
+    } else {
+        FMI2_FALSE
+    }
+}
+
+pub unsafe fn enter_event_mode<M: FmuModel>(component: fmi2Component) -> fmi2Status {
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`.
+    unsafe {
+        with_instance::<M>(component, Call::EnterEventMode, |instance| {
+            instance.enter_event_mode()
+        })
+    }
+}
+
+pub unsafe fn enter_continuous_time_mode<M: FmuModel>(component: fmi2Component) -> fmi2Status {
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`.
+    unsafe {
+        with_instance::<M>(component, Call::EnterContinuousTimeMode, |instance| {
+            instance.enter_continuous_time_mode()
+        })
+    }
+}
+
+pub unsafe fn new_discrete_states<M: FmuModel>(
+    component: fmi2Component,
+    event_info: *mut fmi2EventInfo,
+) -> fmi2Status {
+    let call = Call::NewDiscreteStates;
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`, and `event_info` is NULL or points to a writable fmi2EventInfo.
+    unsafe {
+        with_instance::<M>(component, call, |instance| {
+            if event_info.is_null() {
+                return null_argument(instance, call, "fmi2EventInfo");
+            }
+            match instance.new_discrete_states() {
+                Ok((update, status)) => {
+                    *event_info = fmi2EventInfo {
+                        new_discrete_states_needed: boolean(update.new_discrete_states_needed),
+                        terminate_simulation: FMI2_FALSE,
+                        nominals_of_continuous_states_changed: FMI2_FALSE,
+                        values_of_continuous_states_changed: boolean(
+                            update.values_of_continuous_states_changed,
+                        ),
+                        next_event_time_defined: boolean(update.next_event_time.is_some()),
+                        next_event_time: update.next_event_time.unwrap_or(0.0),
+                    };
+                    status
+                }
+                Err(status) => status,
+            }
+        })
+    }
+}
+
+pub unsafe fn completed_integrator_step<M: FmuModel>(
+    component: fmi2Component,
+    _no_set_fmu_state_prior_to_current_point: fmi2Boolean,
+    enter_event_mode: *mut fmi2Boolean,
+    terminate_simulation: *mut fmi2Boolean,
+) -> fmi2Status {
+    let call = Call::CompletedIntegratorStep;
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`, and the two out-pointers are NULL or writable.
+    unsafe {
+        with_instance::<M>(component, call, |instance| {
+            if enter_event_mode.is_null() {
+                return null_argument(instance, call, "enterEventMode");
+            }
+            if terminate_simulation.is_null() {
+                return null_argument(instance, call, "terminateSimulation");
+            }
+            // No step events: every switch of the models is a state event located by the
+            // importer (completedIntegratorStepNotNeeded = true).
+            *enter_event_mode = FMI2_FALSE;
+            *terminate_simulation = FMI2_FALSE;
+            fmi2Status::OK
+        })
+    }
+}
+
+pub unsafe fn set_time<M: FmuModel>(component: fmi2Component, time: fmi2Real) -> fmi2Status {
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`.
+    unsafe { with_instance::<M>(component, Call::SetTime, |instance| instance.set_time(time)) }
+}
+
+pub unsafe fn set_continuous_states<M: FmuModel>(
+    component: fmi2Component,
+    x: *const fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    let call = Call::SetContinuousStates;
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`, and `x` is NULL or points to `nx` values.
+    unsafe {
+        with_instance::<M>(component, call, |instance| match slice(x, nx) {
+            Some(values) => instance.set_continuous_states(values),
+            None => null_argument(instance, call, "x"),
+        })
+    }
+}
+
+/// The common shape of the four Model Exchange getters of a vector.
+unsafe fn get_vector<M: FmuModel>(
+    component: fmi2Component,
+    call: Call,
+    name: &str,
+    out: *mut fmi2Real,
+    count: usize,
+    read: impl FnOnce(&mut Instance<M>, &mut [f64]) -> fmi2Status,
+) -> fmi2Status {
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`, and `out` is NULL or points to `count` writable values.
+    unsafe {
+        with_instance::<M>(component, call, |instance| match slice_mut(out, count) {
+            Some(values) => read(instance, values),
+            None => null_argument(instance, call, name),
+        })
+    }
+}
+
+pub unsafe fn get_derivatives<M: FmuModel>(
+    component: fmi2Component,
+    derivatives: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    // SAFETY: forwarded contract (see `get_vector`).
+    unsafe {
+        get_vector::<M>(
+            component,
+            Call::GetDerivatives,
+            "derivatives",
+            derivatives,
+            nx,
+            |i, v| i.get_derivatives(v),
+        )
+    }
+}
+
+pub unsafe fn get_event_indicators<M: FmuModel>(
+    component: fmi2Component,
+    indicators: *mut fmi2Real,
+    ni: usize,
+) -> fmi2Status {
+    // SAFETY: forwarded contract (see `get_vector`).
+    unsafe {
+        get_vector::<M>(
+            component,
+            Call::GetEventIndicators,
+            "eventIndicators",
+            indicators,
+            ni,
+            |i, v| i.get_event_indicators(v),
+        )
+    }
+}
+
+pub unsafe fn get_continuous_states<M: FmuModel>(
+    component: fmi2Component,
+    x: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    // SAFETY: forwarded contract (see `get_vector`).
+    unsafe {
+        get_vector::<M>(component, Call::GetContinuousStates, "x", x, nx, |i, v| {
+            i.get_continuous_states(v)
+        })
+    }
+}
+
+pub unsafe fn get_nominals_of_continuous_states<M: FmuModel>(
+    component: fmi2Component,
+    nominals: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    // SAFETY: forwarded contract (see `get_vector`).
+    unsafe {
+        get_vector::<M>(
+            component,
+            Call::GetNominalsOfContinuousStates,
+            "x_nominal",
+            nominals,
+            nx,
+            |i, v| i.get_nominals(v),
+        )
     }
 }

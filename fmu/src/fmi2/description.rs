@@ -5,7 +5,9 @@
 //! The cdylib's build script calls [`guid`] and compiles the result in; `tools build` writes
 //! [`model_description_xml`]. Both come from the same function, so they cannot disagree.
 
-use modeldescription::{CoSimulationCapabilities, FmiModelDescription, ModelInfo};
+use modeldescription::{
+    CoSimulationCapabilities, FmiModelDescription, ModelExchangeDecl, ModelInfo,
+};
 
 use super::logging::Category;
 use super::model::FmuModel;
@@ -24,10 +26,29 @@ pub const CAPABILITIES: CoSimulationCapabilities = CoSimulationCapabilities {
     provides_directional_derivative: false,
 };
 
-/// The model's info with the shell's capability flags and log categories.
+/// The Model Exchange flags of this shell, for a model with an ODE form. The shell's
+/// fmi2CompletedIntegratorStep has nothing to do (no model projects its states between steps
+/// yet: stops are handled in Event Mode), so the importer need not call it.
+pub const MODEL_EXCHANGE_CAPABILITIES: ModelExchangeDecl = ModelExchangeDecl {
+    needs_execution_tool: false,
+    completed_integrator_step_not_needed: true,
+    can_be_instantiated_only_once_per_process: false,
+    can_not_use_memory_management_functions: true,
+    can_get_and_set_fmu_state: true,
+    can_serialize_fmu_state: true,
+    provides_directional_derivative: false,
+    number_of_event_indicators: 0,
+};
+
+/// The model's info with the shell's capability flags and log categories, and the
+/// `<ModelExchange>` element for a model with an ODE form.
 pub fn model_info<M: FmuModel>() -> ModelInfo {
     let mut info = M::info();
     info.capabilities = CAPABILITIES;
+    info.model_exchange = M::model_exchange().map(|ode| ModelExchangeDecl {
+        number_of_event_indicators: ode.event_indicators as u32,
+        ..MODEL_EXCHANGE_CAPABILITIES
+    });
     info.log_categories = Category::declarations();
     info
 }

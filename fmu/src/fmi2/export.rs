@@ -1,5 +1,8 @@
-//! [`export_fmu!`]: emits every `fmi2*` function of the FMI 2.0 Co-Simulation API (and the common
-//! API) for one model type, with the standard's unprefixed names. A cdylib invokes it once.
+//! [`export_fmu!`]: emits every `fmi2*` function of FMI 2.0 (the common API, Co-Simulation and
+//! Model Exchange: the whole of `fmi2Functions.h`) for one model type, with the standard's
+//! unprefixed names, so that importers that bind the full API load every FMU. A cdylib invokes
+//! it once. For a model without an ODE form the Model Exchange functions answer fmi2Error with a
+//! message (see `Instance::admit`).
 
 /// `export_fmu!(ModelType, GUID)` — `GUID` is the `&'static str` the build derived from the model
 /// description (see `fmu::fmi2::description`).
@@ -363,7 +366,98 @@ macro_rules! export_fmu {
                 // SAFETY: as the standard defines the arguments (checked inside).
                 unsafe { capi::get_string_status::<$model>(c, kind, value) }
             }
+
+            /// # Safety
+            /// See fmi2Instantiate.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+                // SAFETY: as the standard defines the arguments (checked inside).
+                unsafe { capi::enter_event_mode::<$model>(c) }
+            }
+
+            /// # Safety
+            /// See fmi2Instantiate.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2NewDiscreteStates(
+                c: fmi2Component,
+                event_info: *mut fmi2EventInfo,
+            ) -> fmi2Status {
+                // SAFETY: as the standard defines the arguments (checked inside).
+                unsafe { capi::new_discrete_states::<$model>(c, event_info) }
+            }
+
+            /// # Safety
+            /// See fmi2Instantiate.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+                // SAFETY: as the standard defines the arguments (checked inside).
+                unsafe { capi::enter_continuous_time_mode::<$model>(c) }
+            }
+
+            /// # Safety
+            /// See fmi2Instantiate.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+                c: fmi2Component,
+                no_set_fmu_state_prior_to_current_point: fmi2Boolean,
+                enter_event_mode: *mut fmi2Boolean,
+                terminate_simulation: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                // SAFETY: as the standard defines the arguments (checked inside).
+                unsafe {
+                    capi::completed_integrator_step::<$model>(
+                        c,
+                        no_set_fmu_state_prior_to_current_point,
+                        enter_event_mode,
+                        terminate_simulation,
+                    )
+                }
+            }
+
+            /// # Safety
+            /// See fmi2Instantiate.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+                // SAFETY: as the standard defines the arguments (checked inside).
+                unsafe { capi::set_time::<$model>(c, time) }
+            }
+
+            /// # Safety
+            /// See fmi2Instantiate.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetContinuousStates(
+                c: fmi2Component,
+                x: *const fmi2Real,
+                nx: usize,
+            ) -> fmi2Status {
+                // SAFETY: as the standard defines the arguments (checked inside).
+                unsafe { capi::set_continuous_states::<$model>(c, x, nx) }
+            }
+
+            $crate::export_fmu!(@vectors $model,
+                fmi2GetDerivatives get_derivatives,
+                fmi2GetEventIndicators get_event_indicators,
+                fmi2GetContinuousStates get_continuous_states,
+                fmi2GetNominalsOfContinuousStates get_nominals_of_continuous_states
+            );
         };
+    };
+
+    // The four Model Exchange getters of a vector share one shape: (instance, value[], n).
+    (@vectors $model:ty, $($name:ident $function:ident),*) => {
+        $(
+            /// # Safety
+            /// See fmi2Instantiate.
+            #[no_mangle]
+            pub unsafe extern "C" fn $name(
+                c: fmi2Component,
+                values: *mut fmi2Real,
+                n: usize,
+            ) -> fmi2Status {
+                // SAFETY: as the standard defines the arguments (checked inside).
+                unsafe { capi::$function::<$model>(c, values, n) }
+            }
+        )*
     };
 
     // The eight getters and setters share one shape: (instance, vr[], nvr, value[]).

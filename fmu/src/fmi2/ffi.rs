@@ -1,5 +1,5 @@
 //! The C types of the FMI 2.0 API (`fmi2TypesPlatform.h`, `fmi2FunctionTypes.h`), written from the
-//! standard's text. Only what the Co-Simulation shell needs.
+//! standard's text. Only what the shell needs.
 #![allow(non_camel_case_types)]
 
 use std::os::raw::{c_char, c_int, c_uint, c_void};
@@ -66,4 +66,16 @@ pub struct fmi2CallbackFunctions {
     pub free_memory: fmi2CallbackFreeMemory,
     pub step_finished: fmi2StepFinished,
     pub component_environment: fmi2ComponentEnvironment,
+}
+
+/// `fmi2EventInfo` (Model Exchange, fmi2NewDiscreteStates).
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct fmi2EventInfo {
+    pub new_discrete_states_needed: fmi2Boolean,
+    pub terminate_simulation: fmi2Boolean,
+    pub nominals_of_continuous_states_changed: fmi2Boolean,
+    pub values_of_continuous_states_changed: fmi2Boolean,
+    pub next_event_time_defined: fmi2Boolean,
+    pub next_event_time: fmi2Real,
 }

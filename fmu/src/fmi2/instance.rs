@@ -1,4 +1,4 @@
-//! One FMU instance: the FMI 2.0 Co-Simulation behaviour in safe Rust.
+//! One FMU instance: the FMI 2.0 Co-Simulation and Model Exchange behaviour in safe Rust.
 //!
 //! [`super::capi`] turns C arguments into Rust values and calls these methods; each method
 //! assumes its call is legal in the current state (checked before by [`Instance::admit`]).
@@ -13,9 +13,10 @@ use modeldescription::ScalarType;
 use super::ffi::fmi2Status;
 use super::logging::{CallLog, Logger};
 use super::model::{Diagnostics, FmuModel, ModelError, Severity};
+use super::ode::{EventUpdate, ModelExchange};
 use super::simulation::Simulation;
 use super::snapshot;
-use super::state::{is_legal, may_set, Call, State};
+use super::state::{is_legal_for, may_set, Call, Interface, State};
 use super::variables::{Access, Setter, Variable};
 
 /// Relative tolerance of time comparisons (communication point, stop time).
@@ -152,7 +153,12 @@ fn unit_suffix(ty: &ScalarType) -> String {
 }
 
 impl<M: FmuModel> Instance<M> {
-    pub fn new(guid: &'static str, logger: Logger, resource_folder: Option<PathBuf>) -> Self {
+    pub fn new(
+        guid: &'static str,
+        interface: Interface,
+        logger: Logger,
+        resource_folder: Option<PathBuf>,
+    ) -> Self {
         let info = M::info();
         let enumeration_values = M::variables()
             .iter()
@@ -174,7 +180,7 @@ impl<M: FmuModel> Instance<M> {
             guid,
             logger,
             resource_folder,
-            simulation: Simulation::new(fresh_model::<M>()),
+            simulation: Simulation::new(interface, fresh_model::<M>()),
             enumeration_values,
             returned_strings: Vec::new(),
             provisional: Provisional::Stale,
@@ -199,15 +205,34 @@ impl<M: FmuModel> Instance<M> {
         fmi2Status::Error
     }
 
-    /// Refuse `call` unless the legality table allows it in the current state.
+    /// Refuse `call` unless the legality table of the instance's interface allows it in the
+    /// current state. A Model Exchange function of a model without an ODE form is refused as
+    /// not provided, a function of the other interface as illegal for this instance.
     pub fn admit(&mut self, call: Call) -> Result<(), fmi2Status> {
         let state = self.simulation.state;
-        if is_legal(call, state) {
+        let interface = self.simulation.interface;
+        if is_legal_for(interface, call, state) {
             return Ok(());
         }
+        let other = call.interface().filter(|i| *i != interface);
         let message = if state == State::Fatal {
             "the instance is unusable after an internal error; only fmi2FreeInstance is allowed"
                 .to_owned()
+        } else if other == Some(Interface::ModelExchange) && M::model_exchange().is_none() {
+            format!(
+                "not provided by this FMU: {} offers Co-Simulation only ({}); there is no \
+                 <ModelExchange> element in its modelDescription.xml",
+                M::info().model_identifier,
+                M::co_simulation_only_reason()
+            )
+        } else if let Some(other) = other {
+            format!(
+                "illegal call in state {}: a {} function, and this instance was instantiated \
+                 for {}",
+                state.name(),
+                other.name(),
+                interface.name()
+            )
         } else {
             format!("illegal call in state {}", state.name())
         };
@@ -366,11 +391,16 @@ impl<M: FmuModel> Instance<M> {
             .use_resources(self.resource_folder.as_deref());
         let result = self.simulation.model.initialize(&mut log);
         let warnings = log.warnings;
+        let result = result.and_then(|()| self.model_exchange_available());
         match result {
             Ok(()) => {
                 self.simulation.model.update_outputs();
                 self.simulation.outputs_stale = false;
-                self.simulation.state = State::StepComplete;
+                // FMI 2.0.4 sections 3.2.3 and 4.2.4: Model Exchange continues in Event Mode.
+                self.simulation.state = match self.simulation.interface {
+                    Interface::CoSimulation => State::StepComplete,
+                    Interface::ModelExchange => State::EventMode,
+                };
                 if warnings > 0 {
                     fmi2Status::Warning
                 } else {
@@ -383,13 +413,26 @@ impl<M: FmuModel> Instance<M> {
         }
     }
 
+    /// For a Model Exchange instance: whether the initialized model's parameters have an ODE form.
+    fn model_exchange_available(&self) -> Result<(), ModelError> {
+        if self.simulation.interface != Interface::ModelExchange {
+            return Ok(());
+        }
+        match M::model_exchange() {
+            Some(ode) => (ode.available)(&self.simulation.model).map_err(ModelError::Invalid),
+            None => Err(ModelError::Invalid(
+                "this model has no Model Exchange form".to_owned(),
+            )),
+        }
+    }
+
     pub fn terminate(&mut self) -> fmi2Status {
         self.simulation.state = State::Terminated;
         fmi2Status::OK
     }
 
     pub fn reset(&mut self) -> fmi2Status {
-        self.simulation = Simulation::new(fresh_model::<M>());
+        self.simulation = Simulation::new(self.simulation.interface, fresh_model::<M>());
         self.returned_strings.clear();
         self.knowns_changed();
         fmi2Status::OK
@@ -691,9 +734,20 @@ impl<M: FmuModel> Instance<M> {
         self.simulation.clone()
     }
 
-    pub fn restore(&mut self, snapshot: &Simulation<M>) {
+    /// Restore a saved state; one saved from an instance of the other interface is refused
+    /// (its state-machine state belongs to the other table).
+    pub fn restore(&mut self, call: Call, snapshot: &Simulation<M>) -> fmi2Status {
+        if snapshot.interface != self.simulation.interface {
+            let message = format!(
+                "the FMU state was taken from a {} instance and this instance is {}",
+                snapshot.interface.name(),
+                self.simulation.interface.name()
+            );
+            return self.fail(call, &message);
+        }
         self.simulation.clone_from(snapshot);
         self.knowns_changed();
+        fmi2Status::OK
     }
 
     pub fn serialize(&self, snapshot: &Simulation<M>) -> Result<Vec<u8>, String> {
@@ -799,5 +853,176 @@ impl<M: FmuModel> Instance<M> {
                 self.fail(call, &format!("at t = {at} s: {reason}"))
             }
         }
+    }
+
+    // ----- Model Exchange ---------------------------------------------------------------------
+
+    /// The model's ODE form; every Model Exchange call is legal only on a Model Exchange
+    /// instance, which fmi2Instantiate makes only for a model that has one.
+    fn ode(&mut self, call: Call) -> Result<ModelExchange<M>, fmi2Status> {
+        M::model_exchange().ok_or_else(|| self.fail(call, "this model has no Model Exchange form"))
+    }
+
+    /// Refuse a vector whose length is not the model's count of `what`.
+    fn check_length(&mut self, call: Call, what: &str, given: usize, expected: usize) -> bool {
+        if given == expected {
+            return true;
+        }
+        let message = format!(
+            "{what}: {given} values given, and this model has {expected} (see \
+             modelDescription.xml)"
+        );
+        self.fail(call, &message);
+        false
+    }
+
+    pub fn enter_event_mode(&mut self) -> fmi2Status {
+        self.simulation.state = State::EventMode;
+        fmi2Status::OK
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) -> fmi2Status {
+        self.simulation.state = State::ContinuousTimeMode;
+        fmi2Status::OK
+    }
+
+    /// fmi2NewDiscreteStates: the model's event update at the present time.
+    pub fn new_discrete_states(&mut self) -> Result<(EventUpdate, fmi2Status), fmi2Status> {
+        let call = Call::NewDiscreteStates;
+        let ode = self.ode(call)?;
+        let time = self.simulation.time;
+        let mut log = CallLog::new(&self.logger, call.name());
+        let result = (ode.event_update)(&mut self.simulation.model, time, &mut log);
+        let warnings = log.warnings;
+        self.simulation.outputs_stale = true;
+        match result {
+            Ok(update) if warnings > 0 => Ok((update, fmi2Status::Warning)),
+            Ok(update) => Ok((update, fmi2Status::OK)),
+            Err(ModelError::Invalid(reason) | ModelError::Discard(reason)) => {
+                Err(self.fail(call, &format!("at t = {time} s: {reason}")))
+            }
+        }
+    }
+
+    pub fn set_time(&mut self, time: f64) -> fmi2Status {
+        let call = Call::SetTime;
+        let ode = match self.ode(call) {
+            Ok(ode) => ode,
+            Err(status) => return status,
+        };
+        if !time.is_finite() {
+            return self.fail(call, &format!("time = {time} is not finite"));
+        }
+        self.simulation.time = time;
+        (ode.set_time)(&mut self.simulation.model, time);
+        self.simulation.outputs_stale = true;
+        fmi2Status::OK
+    }
+
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> fmi2Status {
+        let call = Call::SetContinuousStates;
+        let ode = match self.ode(call) {
+            Ok(ode) => ode,
+            Err(status) => return status,
+        };
+        if !self.check_length(call, "nx", x.len(), ode.states.len()) {
+            return fmi2Status::Error;
+        }
+        if let Some((state, value)) = ode
+            .states
+            .iter()
+            .zip(x)
+            .find(|(_, value)| !value.is_finite())
+        {
+            let message = format!("x for `{}` = {value} is not finite", state.name);
+            return self.fail(call, &message);
+        }
+        (ode.set_states)(&mut self.simulation.model, x);
+        self.simulation.outputs_stale = true;
+        fmi2Status::OK
+    }
+
+    pub fn get_continuous_states(&mut self, x: &mut [f64]) -> fmi2Status {
+        let call = Call::GetContinuousStates;
+        let ode = match self.ode(call) {
+            Ok(ode) => ode,
+            Err(status) => return status,
+        };
+        if !self.check_length(call, "nx", x.len(), ode.states.len()) {
+            return fmi2Status::Error;
+        }
+        self.refresh_outputs();
+        (ode.get_states)(self.readable_model(), x);
+        fmi2Status::OK
+    }
+
+    pub fn get_nominals(&mut self, nominals: &mut [f64]) -> fmi2Status {
+        let call = Call::GetNominalsOfContinuousStates;
+        let ode = match self.ode(call) {
+            Ok(ode) => ode,
+            Err(status) => return status,
+        };
+        if !self.check_length(call, "nx", nominals.len(), ode.states.len()) {
+            return fmi2Status::Error;
+        }
+        for (slot, state) in nominals.iter_mut().zip(ode.states) {
+            *slot = state.nominal;
+        }
+        fmi2Status::OK
+    }
+
+    /// fmi2GetDerivatives and fmi2GetEventIndicators: `read` is the model's function.
+    fn read_vector(
+        &mut self,
+        call: Call,
+        what: &str,
+        out: &mut [f64],
+        expected: impl Fn(&ModelExchange<M>) -> usize,
+        read: impl Fn(&ModelExchange<M>) -> fn(&M, &mut [f64]) -> Result<(), ModelError>,
+    ) -> fmi2Status {
+        let ode = match self.ode(call) {
+            Ok(ode) => ode,
+            Err(status) => return status,
+        };
+        if !self.check_length(call, what, out.len(), expected(&ode)) {
+            return fmi2Status::Error;
+        }
+        self.refresh_outputs();
+        let time = self.simulation.time;
+        match read(&ode)(self.readable_model(), out) {
+            Ok(()) => fmi2Status::OK,
+            Err(ModelError::Invalid(reason)) => {
+                self.fail(call, &format!("at t = {time} s: {reason}"))
+            }
+            Err(ModelError::Discard(reason)) => {
+                // FMI 2.0.4 section 3.2.2: fmi2Discard tells the integrator to reduce its step
+                // (the trial state lies outside the model's domain).
+                self.logger.log(
+                    fmi2Status::Discard,
+                    &format!("{}: at t = {time} s: {reason}", call.name()),
+                );
+                fmi2Status::Discard
+            }
+        }
+    }
+
+    pub fn get_derivatives(&mut self, dx: &mut [f64]) -> fmi2Status {
+        self.read_vector(
+            Call::GetDerivatives,
+            "nx",
+            dx,
+            |ode| ode.states.len(),
+            |ode| ode.derivatives,
+        )
+    }
+
+    pub fn get_event_indicators(&mut self, z: &mut [f64]) -> fmi2Status {
+        self.read_vector(
+            Call::GetEventIndicators,
+            "ni",
+            z,
+            |ode| ode.event_indicators,
+            |ode| ode.indicators,
+        )
     }
 }

@@ -7,6 +7,7 @@
 use modeldescription::ModelInfo;
 use serde::{de::DeserializeOwned, Serialize};
 
+use super::ode::ModelExchange;
 use super::variables::VariableTable;
 
 /// Severity of a message a model reports; the shell maps it onto an FMI status and log category
@@ -112,6 +113,20 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
     /// none or an unusable one), handed to the model before every `initialize` (also after
     /// `fmi2Reset`). A model that reads files from it keeps it; the default ignores it.
     fn use_resources(&mut self, _folder: Option<&std::path::Path>) {}
+
+    /// The model's ODE form for Model Exchange: `Some(ModelExchange::of())` for a model that
+    /// implements [`super::ode::OdeModel`]; `None` (the default) for a Co-Simulation-only model,
+    /// whose library still exports every Model Exchange function and answers them with
+    /// fmi2Error and a message (fmi2Instantiate refuses `fmi2ModelExchange` for it).
+    fn model_exchange() -> Option<ModelExchange<Self>> {
+        None
+    }
+
+    /// Why the model offers Co-Simulation only (for the refusal messages); models that offer
+    /// Model Exchange need not say anything.
+    fn co_simulation_only_reason() -> &'static str {
+        "this model has no Model Exchange form"
+    }
 
     /// Recompute outputs that depend directly on inputs or tunable parameters. The shell calls it
     /// before a getter reads, whenever a setter ran since the last update, and after each step

@@ -3,13 +3,16 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::state::State;
+use super::state::{Interface, State};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Simulation<M> {
+    /// The interface the instance was instantiated for; it selects the state machine.
+    pub interface: Interface,
     /// The state-machine state.
     pub state: State,
-    /// The instance's current communication point (s).
+    /// The instance's current communication point (s); in Model Exchange the time of the last
+    /// fmi2SetTime (or the start time).
     pub time: f64,
     /// From fmi2SetupExperiment; a step must not end past it.
     pub stop_time: Option<f64>,
@@ -24,8 +27,9 @@ pub struct Simulation<M> {
 
 impl<M> Simulation<M> {
     /// A fresh simulation: Instantiated at t = 0 with the model holding its start values.
-    pub fn new(model: M) -> Self {
+    pub fn new(interface: Interface, model: M) -> Self {
         Self {
+            interface,
             state: State::Instantiated,
             time: 0.0,
             stop_time: None,

@@ -1,18 +1,44 @@
-//! The Co-Simulation state machine of FMI 2.0.4 (section 4.2.4) as data.
+//! The state machines of FMI 2.0.4 as data: Co-Simulation (section 4.2.4) and Model Exchange
+//! (section 3.2.3).
 //!
 //! Every exported function first asks [`is_legal`] whether it may be called in the instance's
-//! current state; the answer comes from [`LEGALITY`], a transcription of the standard's table.
-//! Per-variable conditions of the table's footnotes (which variables may be set in which state)
-//! are in [`may_set`].
+//! current state; the answer comes from [`LEGALITY`] (Co-Simulation instances) or
+//! [`ME_LEGALITY`] (Model Exchange instances), transcriptions of the standard's tables. A
+//! function of the other interface is in neither row set of an instance's table and so is never
+//! legal there. Per-variable conditions of the tables' footnotes (which variables may be set in
+//! which state) are in [`may_set`].
 
 use modeldescription::{Causality, Initial, Variability, VariableDecl};
 use serde::{Deserialize, Serialize};
 
+/// Which interface an instance was instantiated for (`fmuType` of fmi2Instantiate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Interface {
+    ModelExchange,
+    CoSimulation,
+}
+
+impl Interface {
+    pub fn name(self) -> &'static str {
+        match self {
+            Interface::ModelExchange => "Model Exchange",
+            Interface::CoSimulation => "Co-Simulation",
+        }
+    }
+}
+
 /// The states of an instance (the standard's "start/end" state has no instance and is not here).
+/// Co-Simulation instances use the `Step*` states, Model Exchange instances `EventMode` and
+/// `ContinuousTimeMode`; the others are common.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum State {
     Instantiated,
     InitializationMode,
+    /// Model Exchange: discrete equations active, time frozen (after initialization and
+    /// fmi2EnterEventMode).
+    EventMode,
+    /// Model Exchange: the importer integrates the continuous states.
+    ContinuousTimeMode,
     StepComplete,
     /// Only reachable by asynchronous steps, which this shell does not offer.
     StepInProgress,
@@ -26,6 +52,7 @@ pub enum State {
 }
 
 impl State {
+    /// The states of a Co-Simulation instance, in the order of [`LEGALITY`]'s columns.
     pub const ALL: [State; 9] = [
         State::Instantiated,
         State::InitializationMode,
@@ -38,10 +65,23 @@ impl State {
         State::Fatal,
     ];
 
+    /// The states of a Model Exchange instance, in the order of [`ME_LEGALITY`]'s columns.
+    pub const MODEL_EXCHANGE: [State; 7] = [
+        State::Instantiated,
+        State::InitializationMode,
+        State::EventMode,
+        State::ContinuousTimeMode,
+        State::Terminated,
+        State::Error,
+        State::Fatal,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             State::Instantiated => "Instantiated",
             State::InitializationMode => "InitializationMode",
+            State::EventMode => "EventMode",
+            State::ContinuousTimeMode => "ContinuousTimeMode",
             State::StepComplete => "StepComplete",
             State::StepInProgress => "StepInProgress",
             State::StepFailed => "StepFailed",
@@ -52,17 +92,11 @@ impl State {
         }
     }
 
-    fn column(self) -> usize {
-        match self {
-            State::Instantiated => 0,
-            State::InitializationMode => 1,
-            State::StepComplete => 2,
-            State::StepInProgress => 3,
-            State::StepFailed => 4,
-            State::StepCanceled => 5,
-            State::Terminated => 6,
-            State::Error => 7,
-            State::Fatal => 8,
+    /// The state's column in `interface`'s table (`None`: not a state of that interface).
+    fn column(self, interface: Interface) -> Option<usize> {
+        match interface {
+            Interface::CoSimulation => State::ALL.iter().position(|s| *s == self),
+            Interface::ModelExchange => State::MODEL_EXCHANGE.iter().position(|s| *s == self),
         }
     }
 }
@@ -101,6 +135,17 @@ pub enum Call {
     GetIntegerStatus,
     GetBooleanStatus,
     GetStringStatus,
+    // Model Exchange (FMI 2.0.4 section 3.2.1)
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetDerivatives,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetNominalsOfContinuousStates,
 }
 
 impl Call {
@@ -138,6 +183,27 @@ impl Call {
             Call::GetIntegerStatus => "fmi2GetIntegerStatus",
             Call::GetBooleanStatus => "fmi2GetBooleanStatus",
             Call::GetStringStatus => "fmi2GetStringStatus",
+            Call::EnterEventMode => "fmi2EnterEventMode",
+            Call::NewDiscreteStates => "fmi2NewDiscreteStates",
+            Call::EnterContinuousTimeMode => "fmi2EnterContinuousTimeMode",
+            Call::CompletedIntegratorStep => "fmi2CompletedIntegratorStep",
+            Call::SetTime => "fmi2SetTime",
+            Call::SetContinuousStates => "fmi2SetContinuousStates",
+            Call::GetDerivatives => "fmi2GetDerivatives",
+            Call::GetEventIndicators => "fmi2GetEventIndicators",
+            Call::GetContinuousStates => "fmi2GetContinuousStates",
+            Call::GetNominalsOfContinuousStates => "fmi2GetNominalsOfContinuousStates",
+        }
+    }
+
+    /// The interface a function belongs to, `None` for the functions common to both.
+    pub fn interface(self) -> Option<Interface> {
+        if ME_LEGALITY.iter().all(|(c, _)| *c != self) {
+            Some(Interface::CoSimulation)
+        } else if LEGALITY.iter().all(|(c, _)| *c != self) {
+            Some(Interface::ModelExchange)
+        } else {
+            None
         }
     }
 }
@@ -188,19 +254,79 @@ pub const LEGALITY: [(Call, [bool; 9]); 31] = [
     (Call::GetStringStatus, [O, O, X, X, X, X, X, X, O]),
 ];
 
-/// Whether `call` may be made in `state` (looked up in [`LEGALITY`]).
+/// The table of FMI 2.0.4 section 3.2.3 (Model Exchange): which function may be called in
+/// which state. The functions of the Co-Simulation interface are not in it.
+///
+/// Columns: Instantiated, InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error,
+/// Fatal. The project's readings of the Error and Fatal columns are those of [`LEGALITY`]: in
+/// Error the getters (debugging, footnote 7; the four state getters of Model Exchange are
+/// getters too), fmi2SetDebugLogging, fmi2FreeInstance, fmi2Reset and the restoring FMU-state
+/// functions are accepted; in Fatal only fmi2FreeInstance.
+pub const ME_LEGALITY: [(Call, [bool; 7]); 32] = [
+    //                                 Inst InitM Event Cont Termd Error Fatal
+    (Call::SetDebugLogging, [X, X, X, X, X, X, O]),
+    (Call::FreeInstance, [X, X, X, X, X, X, X]),
+    (Call::SetupExperiment, [X, O, O, O, O, O, O]),
+    (Call::EnterInitializationMode, [X, O, O, O, O, O, O]),
+    (Call::ExitInitializationMode, [O, X, O, O, O, O, O]),
+    (Call::Terminate, [O, O, X, X, O, O, O]),
+    (Call::Reset, [X, X, X, X, X, X, O]),
+    (Call::GetReal, [O, X, X, X, X, X, O]),
+    (Call::GetInteger, [O, X, X, X, X, X, O]),
+    (Call::GetBoolean, [O, X, X, X, X, X, O]),
+    (Call::GetString, [O, X, X, X, X, X, O]),
+    (Call::SetReal, [X, X, X, X, O, O, O]),
+    (Call::SetInteger, [X, X, X, O, O, O, O]),
+    (Call::SetBoolean, [X, X, X, O, O, O, O]),
+    (Call::SetString, [X, X, X, O, O, O, O]),
+    (Call::GetFmuState, [X, X, X, X, X, O, O]),
+    (Call::SetFmuState, [X, X, X, X, X, X, O]),
+    (Call::FreeFmuState, [X, X, X, X, X, X, O]),
+    (Call::SerializedFmuStateSize, [X, X, X, X, X, O, O]),
+    (Call::SerializeFmuState, [X, X, X, X, X, O, O]),
+    (Call::DeSerializeFmuState, [X, X, X, X, X, X, O]),
+    (Call::GetDirectionalDerivative, [O, X, X, X, X, O, O]),
+    (Call::EnterEventMode, [O, O, X, X, O, O, O]),
+    (Call::NewDiscreteStates, [O, O, X, O, O, O, O]),
+    (Call::EnterContinuousTimeMode, [O, O, X, O, O, O, O]),
+    (Call::CompletedIntegratorStep, [O, O, O, X, O, O, O]),
+    (Call::SetTime, [O, O, X, X, O, O, O]),
+    (Call::SetContinuousStates, [O, O, O, X, O, O, O]),
+    (Call::GetDerivatives, [O, X, X, X, X, X, O]),
+    (Call::GetEventIndicators, [O, X, X, X, X, X, O]),
+    (Call::GetContinuousStates, [O, X, X, X, X, X, O]),
+    (Call::GetNominalsOfContinuousStates, [X, O, X, X, X, X, O]),
+];
+
+/// Whether `call` may be made in `state` of an instance of `interface` (looked up in
+/// [`LEGALITY`] or [`ME_LEGALITY`]).
+pub fn is_legal_for(interface: Interface, call: Call, state: State) -> bool {
+    let Some(column) = state.column(interface) else {
+        return false;
+    };
+    let row = match interface {
+        Interface::CoSimulation => LEGALITY
+            .iter()
+            .find(|(c, _)| *c == call)
+            .and_then(|(_, row)| row.get(column)),
+        Interface::ModelExchange => ME_LEGALITY
+            .iter()
+            .find(|(c, _)| *c == call)
+            .and_then(|(_, row)| row.get(column)),
+    };
+    row.copied().unwrap_or(false)
+}
+
+/// Whether `call` may be made in `state` of a Co-Simulation instance (looked up in [`LEGALITY`]).
 pub fn is_legal(call: Call, state: State) -> bool {
-    LEGALITY
-        .iter()
-        .find(|(c, _)| *c == call)
-        .and_then(|(_, row)| row.get(state.column()).copied())
-        .unwrap_or(false)
+    is_legal_for(Interface::CoSimulation, call, state)
 }
 
 /// Whether the variable `decl` may be set in `state` (footnotes 1, 3 and 6 of the table):
 /// * Instantiated: variables with variability ≠ constant and initial exact or approx, and inputs;
 /// * InitializationMode: variables with variability ≠ constant and initial exact, and inputs;
-/// * StepComplete: inputs and tunable parameters.
+/// * StepComplete and EventMode: inputs and tunable parameters;
+/// * ContinuousTimeMode: continuous-time inputs (Model Exchange table, footnote 4).
 pub fn may_set(decl: &VariableDecl, state: State) -> bool {
     let is_input = decl.causality == Causality::Input;
     let not_constant = decl.variability != Variability::Constant;
@@ -212,7 +338,8 @@ pub fn may_set(decl: &VariableDecl, state: State) -> bool {
         State::InitializationMode => {
             is_input || (not_constant && decl.initial == Some(Initial::Exact))
         }
-        State::StepComplete => {
+        State::ContinuousTimeMode => is_input && decl.variability == Variability::Continuous,
+        State::StepComplete | State::EventMode => {
             is_input
                 || (decl.causality == Causality::Parameter
                     && decl.variability == Variability::Tunable)
@@ -241,6 +368,52 @@ mod tests {
         for (call, _) in LEGALITY.iter() {
             assert_eq!(
                 is_legal(*call, State::Fatal),
+                *call == Call::FreeInstance,
+                "{call:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn every_model_exchange_call_has_exactly_one_row() {
+        for (call, _) in ME_LEGALITY.iter() {
+            assert_eq!(
+                ME_LEGALITY.iter().filter(|(c, _)| c == call).count(),
+                1,
+                "{call:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_interfaces_share_the_common_functions_only() {
+        // 22 functions that take an instance are common (FMI 2.0.4 section 2.1), 9 are of
+        // Co-Simulation only (section 4.2), 10 of Model Exchange only (section 3.2).
+        let common = LEGALITY
+            .iter()
+            .filter(|(c, _)| c.interface().is_none())
+            .count();
+        assert_eq!(common, 22);
+        assert_eq!(
+            ME_LEGALITY
+                .iter()
+                .filter(|(c, _)| c.interface() == Some(Interface::ModelExchange))
+                .count(),
+            10
+        );
+        for state in State::ALL {
+            assert!(!is_legal(Call::GetDerivatives, state), "{state:?}");
+        }
+        for state in State::MODEL_EXCHANGE {
+            assert!(!is_legal_for(Interface::ModelExchange, Call::DoStep, state));
+        }
+    }
+
+    #[test]
+    fn model_exchange_fatal_accepts_only_free_instance() {
+        for (call, _) in ME_LEGALITY.iter() {
+            assert_eq!(
+                is_legal_for(Interface::ModelExchange, *call, State::Fatal),
                 *call == Call::FreeInstance,
                 "{call:?}"
             );

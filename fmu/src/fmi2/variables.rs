@@ -182,10 +182,76 @@ impl<M> VariableTable<M> {
                 ty,
                 dependencies: dependencies.direct,
                 initial_dependencies: dependencies.initial,
+                derivative_of: None,
             },
             access,
         });
         value_reference
+    }
+
+    /// A state derivative (Model Exchange): a continuous calculated Real local that is the
+    /// derivative of the declared variable `state`, with the states and inputs it depends on
+    /// (`<Derivatives>`). Declared by [`super::ode::declare_derivatives`] from the model's
+    /// state list.
+    pub fn real_derivative(
+        &mut self,
+        name: &str,
+        description: &str,
+        attributes: RealAttributes,
+        state: &str,
+        dependencies: Dependencies,
+        get: impl Fn(&M) -> f64 + Send + Sync + 'static,
+    ) -> u32 {
+        let value_reference = self.push(
+            name,
+            description,
+            Causality::Local,
+            Variability::Continuous,
+            Some(Initial::Calculated),
+            ScalarType::Real(attributes),
+            dependencies.into(),
+            Access::Real(Box::new(get), None),
+        );
+        if let Some(variable) = self.variables.last_mut() {
+            variable.decl.derivative_of = Some(state.to_owned());
+        }
+        value_reference
+    }
+
+    /// A continuous Real local (`initial="calculated"`), e.g. a state that is no output, with
+    /// the initial knowns its start is computed from (`<InitialUnknowns>`).
+    pub fn real_local(
+        &mut self,
+        name: &str,
+        description: &str,
+        attributes: RealAttributes,
+        initial_dependencies: Dependencies,
+        get: impl Fn(&M) -> f64 + Send + Sync + 'static,
+    ) -> u32 {
+        self.push(
+            name,
+            description,
+            Causality::Local,
+            Variability::Continuous,
+            Some(Initial::Calculated),
+            ScalarType::Real(attributes),
+            dependencies(Dependencies::Unknown, initial_dependencies),
+            Access::Real(Box::new(get), None),
+        )
+    }
+
+    /// Write `nominal` into the declaration of the Real variable `name` (a state's nominal is
+    /// declared with the state list and copied here, so the XML and
+    /// fmi2GetNominalsOfContinuousStates agree). Returns whether the variable exists.
+    pub fn set_nominal(&mut self, name: &str, nominal: f64) -> bool {
+        let found = self.variables.iter_mut().find(|v| v.decl.name == name);
+        match found.map(|v| &mut v.decl.ty) {
+            Some(ScalarType::Real(attributes)) => {
+                attributes.nominal = Some(nominal);
+                true
+            }
+            _ => false,
+        }
     }
 
     /// A Real parameter (`initial="exact"`) with `Variability::Fixed` or `Variability::Tunable`.

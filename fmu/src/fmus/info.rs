@@ -25,6 +25,7 @@ pub(crate) fn project_model_info(
         license: env!("CARGO_PKG_LICENSE").to_owned(),
         generation_tool: format!("fmu {} (Rust)", env!("CARGO_PKG_VERSION")),
         capabilities: CAPABILITIES,
+        model_exchange: None,
         log_categories: Vec::new(),
         default_experiment: Some(DefaultExperimentDecl {
             start_time: Some(0.0),

@@ -11,6 +11,9 @@
 //!   (RK4 in cylinder coordinates, sub-steps ≤ `solver.maxStep`). A cylinder on a stop is rigidly
 //!   blocked while the stop must push back; arrival is a plastic impact. The force outputs are
 //!   then the total forces in the cylinders (applied + stop reaction).
+//!
+//! Both interfaces, Co-Simulation and Model Exchange, in one binary: the ODE form (states,
+//! derivatives, stop events) is in `luffing_wheel_leg_ode.rs`.
 
 use std::cell::OnceCell;
 use std::sync::OnceLock;
@@ -20,8 +23,9 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use super::info::{enumeration, project_model_info};
+use crate::fmi2::ode::declare_derivatives;
 use crate::fmi2::variables::{dependencies, depends_on, real, real_unset, RealAttributesExt};
-use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
+use crate::fmi2::{Diagnostics, FmuModel, ModelError, ModelExchange, VariableTable};
 use crate::model::leg::{
     advance_force_driven, cylinder_forces, stop_response, LegGeometry, LegInertia, LegJacobian,
     LegLoads, LegMotion, LegPose, Stops, Stroke, StrokeEnd,
@@ -395,6 +399,10 @@ const LOADS: [&str; 4] = [
     "dropCylinder.appliedForce",
 ];
 
+/// The continuous states (Model Exchange): the outputs' run-time dependencies name them.
+const LENGTH_STATES: [&str; 2] = ["liftCylinder.length", "dropCylinder.length"];
+const RATE_STATES: [&str; 2] = ["liftCylinder.rate", "dropCylinder.rate"];
+
 /// Dependencies on every name of `groups`.
 fn on_groups(groups: &[&[&str]]) -> Dependencies {
     depends_on(&groups.concat())
@@ -442,24 +450,24 @@ fn build_table() -> VariableTable<LuffingWheelLeg> {
     t.real_input("liftCylinder.appliedForce", "Force of the lifting cylinder, push > 0 (force mode)", real(0.0).unit_only("N"), |m: &M| m.applied_forces.x, |m, v| m.applied_forces.x = v);
     t.real_input("dropCylinder.appliedForce", "Force of the dropping cylinder, push > 0 (force mode)", real(0.0).unit_only("N"), |m: &M| m.applied_forces.y, |m, v| m.applied_forces.y = v);
 
-    // Direct: the pose reads the state (the lengths) only; the wheel velocity the velocity
-    // inputs; the forces every input (velocity mode: rates, wheel force; force mode: applied
-    // and wheel forces through the stop reaction).
-    let state = || depends_on(&[]);
-    let rates = || depends_on(&VELOCITY_INPUTS);
-    let forces = || on_groups(&[&VELOCITY_INPUTS, &LOADS]);
-    let length = |start: &str| dependencies(state(), depends_on(&[start]));
-    let theta1 = || dependencies(state(), depends_on(&THETA1));
-    let angle = || dependencies(state(), on_groups(&[&START_LENGTHS, &LINKAGE]));
-    let wheel = || dependencies(state(), on_groups(&[&START_LENGTHS, &LINKAGE, &WHEEL_ARM]));
+    // Direct: the pose reads the states (the lengths) only; the wheel velocity the velocity
+    // inputs and the states; the forces every input (velocity mode: rates, wheel force; force
+    // mode: applied and wheel forces through the stop reaction) and every state.
+    let pose = || depends_on(&LENGTH_STATES);
+    let rates = || on_groups(&[&VELOCITY_INPUTS, &LENGTH_STATES, &RATE_STATES]);
+    let forces = || on_groups(&[&VELOCITY_INPUTS, &LOADS, &LENGTH_STATES, &RATE_STATES]);
+    let length = |state: &str, start: &str| dependencies(depends_on(&[state]), depends_on(&[start]));
+    let theta1 = || dependencies(depends_on(&["liftCylinder.length"]), depends_on(&THETA1));
+    let angle = || dependencies(pose(), on_groups(&[&START_LENGTHS, &LINKAGE]));
+    let wheel = || dependencies(pose(), on_groups(&[&START_LENGTHS, &LINKAGE, &WHEEL_ARM]));
     let velocity = || dependencies(rates(), on_groups(&[&START_LENGTHS, &LINKAGE, &WHEEL_ARM, &STROKES, &VELOCITY_INPUTS]));
     // Every group above and every input: all initial knowns but the force mode's step.
     let force = || dependencies(forces(), Dependencies::AllExcept(vec!["solver.maxStep".to_owned()]));
     let metres = || real_unset().unit("m", "mm");
     let radians = || real_unset().unit("rad", "deg");
     let ratio = || real_unset().unit_only("1");
-    t.real_output("liftCylinder.length", "Length of the lifting cylinder O–E (L1)", metres(), length("liftCylinder.length0"), |m: &M| m.motion.lengths.x);
-    t.real_output("dropCylinder.length", "Length of the dropping cylinder B–A (L2)", metres(), length("dropCylinder.length0"), |m: &M| m.motion.lengths.y);
+    t.real_output("liftCylinder.length", "Length of the lifting cylinder O–E (L1)", metres(), length("liftCylinder.length", "liftCylinder.length0"), |m: &M| m.motion.lengths.x);
+    t.real_output("dropCylinder.length", "Length of the dropping cylinder B–A (L2)", metres(), length("dropCylinder.length", "dropCylinder.length0"), |m: &M| m.motion.lengths.y);
     t.real_output("theta1", "Rotary-structure angle ODE (MODEL.md eq 1)", radians(), theta1(), |m: &M| m.outputs().pose.theta1);
     t.real_output("theta2", "Angle BCA between C→B and the leg (eq 9)", radians(), angle(), |m: &M| m.outputs().pose.beta);
     t.real_output("gamma", "Angle DCA between C→D and the leg (eq 5)", radians(), angle(), |m: &M| m.outputs().pose.gamma);
@@ -474,6 +482,11 @@ fn build_table() -> VariableTable<LuffingWheelLeg> {
     t.real_output("jacobian.y_drop", "∂F.y/∂L2 of the coupled Jacobian (MODEL.md §3.4)", ratio(), wheel(), |m: &M| m.outputs().jacobian.wheel_per_drop.y);
     t.real_output("liftCylinder.force", "Force in the lifting cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs().forces.x);
     t.real_output("dropCylinder.force", "Force in the dropping cylinder, push > 0 (velocity mode: inverse dynamics of §4.4; force mode: applied + stop reaction)", real_unset().unit_only("N"), force(), |m: &M| m.outputs().forces.y);
+
+    // The rate states of force mode (Model Exchange exposes them; they start at rest).
+    t.real_local("liftCylinder.rate", "Rod velocity of the lifting cylinder as a state of force mode (dL1/dt; 0 in velocity mode, where the rod follows liftCylinder.velocity)", real_unset().unit("m/s", "mm/s"), depends_on(&[]), |m: &M| m.motion.rates.x);
+    t.real_local("dropCylinder.rate", "Rod velocity of the dropping cylinder as a state of force mode (dL2/dt; 0 in velocity mode, where the rod follows dropCylinder.velocity)", real_unset().unit("m/s", "mm/s"), depends_on(&[]), |m: &M| m.motion.rates.y);
+    declare_derivatives(&mut t);
     t
 }
 
@@ -588,7 +601,14 @@ impl FmuModel for LuffingWheelLeg {
         // Recomputed when a getter first reads them.
         self.outputs = OnceCell::new();
     }
+
+    fn model_exchange() -> Option<ModelExchange<Self>> {
+        Some(ModelExchange::of())
+    }
 }
+
+#[path = "luffing_wheel_leg_ode.rs"]
+mod ode;
 
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>One luffing wheel-leg of the FC-3DOF&amp;LW forestry chassis: a fixed triangle O–D–C, a rotary
@@ -745,6 +765,12 @@ mod tests {
             .map(|v| v.decl.name.as_str())
             .collect();
         assert_eq!(inputs.len(), 6);
+        // The run-time knowns: the inputs and the continuous states (Model Exchange).
+        let knowns: Vec<&str> = inputs
+            .iter()
+            .copied()
+            .chain(<M as crate::fmi2::OdeModel>::STATES.iter().map(|s| s.name))
+            .collect();
         for variable in table.iter() {
             let decl = &variable.decl;
             let settable = matches!(decl.causality, Causality::Parameter | Causality::Input);
@@ -782,7 +808,7 @@ mod tests {
             assert!(typed, "{}: unexpected type or accessor", decl.name);
             if let Dependencies::On(list) = &decl.dependencies {
                 assert!(
-                    list.iter().all(|n| inputs.contains(&n.as_str())),
+                    list.iter().all(|n| knowns.contains(&n.as_str())),
                     "{}",
                     decl.name
                 );

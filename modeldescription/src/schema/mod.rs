@@ -2,7 +2,7 @@
 //!
 //! Field order is the XSD's element/attribute order; attributes are `@name` renames (quick-xml's
 //! serde convention) and come before child elements. Optional attributes are `Option`s that are
-//! skipped when `None`. Only Co-Simulation is modelled (no `<ModelExchange>`, no
+//! skipped when `None`. `<ModelExchange>` and `<CoSimulation>` are modelled (no
 //! `<VendorAnnotations>`, no `<Annotations>`); `generationDateAndTime` has no field on purpose, so
 //! it is never written (a date would make the output, and the GUID, depend on the build time).
 
@@ -71,6 +71,12 @@ pub struct FmiModelDescription {
         skip_serializing_if = "Option::is_none"
     )]
     pub number_of_event_indicators: Option<u32>,
+    #[serde(
+        rename = "ModelExchange",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub model_exchange: Option<ModelExchange>,
     #[serde(rename = "CoSimulation")]
     pub co_simulation: CoSimulation,
     #[serde(
@@ -128,6 +134,34 @@ pub struct CoSimulation {
     /// Spelled as in the standard ("Asynchronuously").
     #[serde(rename = "@canRunAsynchronuously", default)]
     pub can_run_asynchronuously: bool,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess", default)]
+    pub can_be_instantiated_only_once_per_process: bool,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions", default)]
+    pub can_not_use_memory_management_functions: bool,
+    #[serde(rename = "@canGetAndSetFMUstate", default)]
+    pub can_get_and_set_fmu_state: bool,
+    #[serde(rename = "@canSerializeFMUstate", default)]
+    pub can_serialize_fmu_state: bool,
+    #[serde(rename = "@providesDirectionalDerivative", default)]
+    pub provides_directional_derivative: bool,
+    #[serde(
+        rename = "SourceFiles",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub source_files: Option<SourceFiles>,
+}
+
+/// `<ModelExchange>`: the capability flags of the Model Exchange interface (FMI 2.0 section
+/// 3.3). Every flag is written explicitly; on reading, an absent flag takes the XSD default.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ModelExchange {
+    #[serde(rename = "@modelIdentifier")]
+    pub model_identifier: String,
+    #[serde(rename = "@needsExecutionTool", default)]
+    pub needs_execution_tool: bool,
+    #[serde(rename = "@completedIntegratorStepNotNeeded", default)]
+    pub completed_integrator_step_not_needed: bool,
     #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess", default)]
     pub can_be_instantiated_only_once_per_process: bool,
     #[serde(rename = "@canNotUseMemoryManagementFunctions", default)]

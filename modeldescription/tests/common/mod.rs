@@ -30,6 +30,7 @@ pub fn info() -> ModelInfo {
             can_serialize_fmu_state: true,
             provides_directional_derivative: false,
         },
+        model_exchange: None,
         log_categories: vec![
             LogCategoryDecl {
                 name: "logStatusError".to_owned(),
@@ -94,6 +95,7 @@ pub fn var(
         ty,
         initial_dependencies: dependencies.clone(),
         dependencies,
+        derivative_of: None,
     }
 }
 

@@ -35,6 +35,7 @@ impl FmuModel for Probe {
             license: String::new(),
             generation_tool: "fmu shell tests".to_owned(),
             capabilities: CAPABILITIES,
+            model_exchange: None,
             log_categories: Vec::new(),
             default_experiment: Some(DefaultExperimentDecl {
                 start_time: Some(0.0),

@@ -481,6 +481,97 @@ pub fn advance_force_driven(
     })
 }
 
+/// The ODE of force mode, for an importer's integrator (FMI Model Exchange): the derivative of
+/// (L, L̇) with the cylinders of `blocked` held, the same function the sub-steps above
+/// integrate (one ODE, two interfaces). `None` when the dynamics is singular or not finite.
+pub fn force_driven_derivative(
+    geometry: &LegGeometry,
+    inertia: &LegInertia,
+    motion: &LegMotion,
+    loads: &LegLoads,
+    blocked: &Stops,
+) -> Option<LegMotion> {
+    derivative(
+        &LegKinematics::new(geometry),
+        inertia,
+        motion,
+        loads,
+        blocked,
+    )
+}
+
+/// How hard each blocked stop pushes its cylinder back into the stroke (N, ≥ 0 while the block
+/// is consistent, MODEL.md §7.2); `None` for a free cylinder, and for both when the dynamics is
+/// singular. Crosses zero where a block must be released: an event indicator.
+pub fn stop_pushes(
+    geometry: &LegGeometry,
+    inertia: &LegInertia,
+    motion: &LegMotion,
+    loads: &LegLoads,
+    blocked: &Stops,
+) -> Option<[Option<f64>; 2]> {
+    let kinematics = LegKinematics::new(geometry);
+    let response =
+        dynamics_at(&kinematics, inertia, motion, loads).respond(drives_for(loads, blocked))?;
+    let push = |index: usize| {
+        let side = blocked.get(index).copied().flatten()?;
+        let reaction = part(&response.forces, index) - part(&loads.cylinder_forces, index);
+        Some(-reaction * side.outward())
+    };
+    Some([push(0), push(1)])
+}
+
+/// The discrete update of force mode at an event (FMI Model Exchange, Event Mode): every
+/// cylinder at or beyond a stroke end is put on it with the plastic impact of the sub-steps
+/// ([`impact`]), then the blocked set is the consistent one of [`stop_response`], as at the
+/// start of every sub-step. Returns the new state, the blocked set and the cylinders that
+/// arrived (were moving into their stop). Idempotent: a second update at its result changes
+/// nothing, so the event iteration ends after one round.
+pub fn settle_on_stops(
+    geometry: &LegGeometry,
+    inertia: &LegInertia,
+    motion: &LegMotion,
+    loads: &LegLoads,
+) -> Option<(LegMotion, Stops, [bool; 2])> {
+    let kinematics = LegKinematics::new(geometry);
+    let mut state = *motion;
+    let mut arrived = [false; 2];
+    let mut on_stop: Stops = [None, None];
+    for index in 0..2 {
+        let stroke = stroke_of(geometry, index);
+        let length = part(&state.lengths, index);
+        let side = if length >= stroke.max {
+            Some(StrokeEnd::Max)
+        } else if length <= stroke.min {
+            Some(StrokeEnd::Min)
+        } else {
+            None
+        };
+        let Some(side) = side else {
+            continue;
+        };
+        let moving_in = part(&state.rates, index) * side.outward() > 0.0;
+        let other_on_stop = on_stop.get(1 - index).copied().flatten().is_some();
+        impact(
+            &kinematics,
+            inertia,
+            &mut state,
+            loads,
+            other_on_stop,
+            index,
+            side,
+        );
+        if let Some(slot) = on_stop.get_mut(index) {
+            *slot = Some(side);
+        }
+        if let Some(flag) = arrived.get_mut(index) {
+            *flag = moving_in;
+        }
+    }
+    let (_, blocked) = stop_response_with(&kinematics, inertia, &state, loads)?;
+    Some((state, blocked, arrived))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
