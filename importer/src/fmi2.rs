@@ -1,5 +1,5 @@
-//! The FMI 2.0 Co-Simulation C API as Rust types, written from the standard's
-//! `fmi2TypesPlatform.h` / `fmi2FunctionTypes.h` declarations (FMI 2.0.4, section 2.1 and 4.2).
+//! The FMI 2.0 C API as Rust types, written from the standard's `fmi2TypesPlatform.h` /
+//! `fmi2FunctionTypes.h` declarations (FMI 2.0.4, sections 2.1, 3.2 and 4.2).
 
 use std::ffi::{c_char, c_int, c_uint, c_void};
 
@@ -175,6 +175,41 @@ pub type GetBooleanStatusFn =
     unsafe extern "C" fn(Component, StatusKind, *mut Boolean) -> RawStatus;
 pub type GetStringStatusFn =
     unsafe extern "C" fn(Component, StatusKind, *mut FmiString) -> RawStatus;
+
+/// `fmi2EventInfo` (Model Exchange, fmi2NewDiscreteStates).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EventInfo {
+    pub new_discrete_states_needed: Boolean,
+    pub terminate_simulation: Boolean,
+    pub nominals_of_continuous_states_changed: Boolean,
+    pub values_of_continuous_states_changed: Boolean,
+    pub next_event_time_defined: Boolean,
+    pub next_event_time: Real,
+}
+
+pub type NewDiscreteStatesFn = unsafe extern "C" fn(Component, *mut EventInfo) -> RawStatus;
+pub type CompletedIntegratorStepFn =
+    unsafe extern "C" fn(Component, Boolean, *mut Boolean, *mut Boolean) -> RawStatus;
+pub type SetTimeFn = unsafe extern "C" fn(Component, Real) -> RawStatus;
+pub type SetContinuousStatesFn = unsafe extern "C" fn(Component, *const Real, usize) -> RawStatus;
+/// fmi2GetDerivatives, fmi2GetEventIndicators, fmi2GetContinuousStates and
+/// fmi2GetNominalsOfContinuousStates share this type.
+pub type GetRealVectorFn = unsafe extern "C" fn(Component, *mut Real, usize) -> RawStatus;
+
+/// The functions of the FMI 2.0 Model Exchange interface only (section 3.2).
+pub const MODEL_EXCHANGE_FUNCTIONS: [&str; 10] = [
+    "fmi2EnterEventMode",
+    "fmi2NewDiscreteStates",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+    "fmi2SetTime",
+    "fmi2SetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
+];
 
 /// Every function of the FMI 2.0 Co-Simulation API (common functions and CS-specific ones).
 pub const CO_SIMULATION_FUNCTIONS: [&str; 34] = [

@@ -1,5 +1,6 @@
 //! One loaded FMU shared library: `dlopen` plus every FMI 2.0 Co-Simulation symbol resolved
-//! into a typed function pointer (resolution fails if any function is missing).
+//! into a typed function pointer (resolution fails if any function is missing), and the Model
+//! Exchange functions when the library exports them all (older builds do not).
 
 use std::path::{Path, PathBuf};
 
@@ -46,8 +47,50 @@ pub struct Fmi2Library {
     pub get_integer_status: GetIntegerStatusFn,
     pub get_boolean_status: GetBooleanStatusFn,
     pub get_string_status: GetStringStatusFn,
+    /// The Model Exchange functions, `None` when the library lacks any of them.
+    pub model_exchange: Option<ModelExchangeFunctions>,
     // Last field: dropped (dlclose) after everything above; the pointers above live as long.
     _library: Library,
+}
+
+/// The Model Exchange functions of a library (FMI 2.0.4 section 3.2), valid while it is loaded.
+#[derive(Clone, Copy)]
+pub struct ModelExchangeFunctions {
+    pub enter_event_mode: ComponentFn,
+    pub new_discrete_states: NewDiscreteStatesFn,
+    pub enter_continuous_time_mode: ComponentFn,
+    pub completed_integrator_step: CompletedIntegratorStepFn,
+    pub set_time: SetTimeFn,
+    pub set_continuous_states: SetContinuousStatesFn,
+    pub get_derivatives: GetRealVectorFn,
+    pub get_event_indicators: GetRealVectorFn,
+    pub get_continuous_states: GetRealVectorFn,
+    pub get_nominals_of_continuous_states: GetRealVectorFn,
+}
+
+impl ModelExchangeFunctions {
+    /// # Safety
+    /// As for [`symbol`]: the library must export these names with the standard's types.
+    unsafe fn resolve(library: &Library) -> Result<Self, String> {
+        // SAFETY: each type is written from the FMI 2.0 header for that function.
+        unsafe {
+            Ok(Self {
+                enter_event_mode: symbol(library, "fmi2EnterEventMode")?,
+                new_discrete_states: symbol(library, "fmi2NewDiscreteStates")?,
+                enter_continuous_time_mode: symbol(library, "fmi2EnterContinuousTimeMode")?,
+                completed_integrator_step: symbol(library, "fmi2CompletedIntegratorStep")?,
+                set_time: symbol(library, "fmi2SetTime")?,
+                set_continuous_states: symbol(library, "fmi2SetContinuousStates")?,
+                get_derivatives: symbol(library, "fmi2GetDerivatives")?,
+                get_event_indicators: symbol(library, "fmi2GetEventIndicators")?,
+                get_continuous_states: symbol(library, "fmi2GetContinuousStates")?,
+                get_nominals_of_continuous_states: symbol(
+                    library,
+                    "fmi2GetNominalsOfContinuousStates",
+                )?,
+            })
+        }
+    }
 }
 
 /// Resolve `name` as a function pointer of type `T`.
@@ -109,6 +152,7 @@ impl Fmi2Library {
                 get_integer_status: symbol(&library, "fmi2GetIntegerStatus")?,
                 get_boolean_status: symbol(&library, "fmi2GetBooleanStatus")?,
                 get_string_status: symbol(&library, "fmi2GetStringStatus")?,
+                model_exchange: ModelExchangeFunctions::resolve(&library).ok(),
                 _library: library,
             })
         }

@@ -10,6 +10,7 @@ pub mod description;
 pub mod fmu;
 pub mod instance;
 pub mod locate;
+pub mod model_exchange;
 pub mod oracle;
 pub mod robust;
 pub mod robust_calls;

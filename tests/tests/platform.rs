@@ -5,7 +5,7 @@
 use std::collections::BTreeSet;
 use std::process::Command;
 
-use fmu_tests::fmi2::CO_SIMULATION_FUNCTIONS;
+use fmu_tests::fmi2::{CO_SIMULATION_FUNCTIONS, MODEL_EXCHANGE_FUNCTIONS};
 use fmu_tests::{Fmu, LUFFING_WHEEL_LEG};
 
 fn tool_output(program: &str, args: &[&str]) -> String {
@@ -29,7 +29,7 @@ fn version_is_2_0_and_types_platform_is_default() {
 }
 
 #[test]
-fn exports_exactly_the_co_simulation_functions() {
+fn exports_exactly_the_fmi_2_0_functions() {
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);
     let path = fmu.library_path().to_string_lossy().into_owned();
     let listing = tool_output("nm", &["-D", "--defined-only", &path]);
@@ -38,8 +38,10 @@ fn exports_exactly_the_co_simulation_functions() {
         .filter_map(|line| line.split_whitespace().last())
         .map(str::to_owned)
         .collect();
+    // Both interfaces: the whole of fmi2Functions.h (issue 15).
     let expected: BTreeSet<String> = CO_SIMULATION_FUNCTIONS
         .iter()
+        .chain(MODEL_EXCHANGE_FUNCTIONS.iter())
         .map(|s| s.to_string())
         .collect();
     let extra: Vec<&String> = exported.difference(&expected).collect();

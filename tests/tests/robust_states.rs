@@ -15,7 +15,7 @@
 //! columns are still compared in the data test. StepFailed and Fatal need a model that discards
 //! or panics on request: the probe FMU.
 
-use fmu::fmi2::state::{Call, State, LEGALITY};
+use fmu::fmi2::state::{is_legal_for, Call, Interface, State, LEGALITY, ME_LEGALITY};
 use fmu_tests::fmi2;
 use fmu_tests::robust::{self, letters, SUBJECTS};
 use fmu_tests::{Fmu, Instance, StateHandle, Status};
@@ -199,6 +199,9 @@ fn standard_column(state: State) -> usize {
         State::Terminated => 7,
         State::Error => 8,
         State::Fatal => 9,
+        State::EventMode | State::ContinuousTimeMode => {
+            panic!("{state:?} is a Model Exchange state")
+        }
     }
 }
 
@@ -294,6 +297,8 @@ const REACHABLE: [State; 7] = [
 /// instance was brought into its state (getting one may be illegal there).
 struct Context {
     time: f64,
+    /// The start states (Model Exchange), for fmi2SetContinuousStates.
+    states: Vec<f64>,
     saved: StateHandle,
     spare: StateHandle,
     serialized: Vec<u8>,
@@ -378,19 +383,44 @@ fn instance_in(fmu: &std::sync::Arc<Fmu>, state: State) -> Option<(Instance, Con
                 instance.log().dump()
             );
         }
-        State::StepInProgress | State::StepCanceled => unreachable!(),
+        State::StepInProgress
+        | State::StepCanceled
+        | State::EventMode
+        | State::ContinuousTimeMode => unreachable!(),
     }
     instance.log().clear();
     Some((
         instance,
         Context {
             time,
+            states: vec![0.25, 0.38, 0.0, 0.0]
+                .into_iter()
+                .take(states_of(fmu))
+                .collect(),
             saved,
             spare,
             serialized,
             size,
         },
     ))
+}
+
+/// The number of continuous states the FMU declares (`<Derivatives>`; 0 without).
+fn states_of(fmu: &Fmu) -> usize {
+    fmu.description
+        .root
+        .child("ModelStructure")
+        .and_then(|s| s.child("Derivatives"))
+        .map_or(0, |d| d.children_named("Unknown").count())
+}
+
+/// `numberOfEventIndicators` (0 when absent).
+fn indicators_of(fmu: &Fmu) -> usize {
+    fmu.description
+        .root
+        .attribute("numberOfEventIndicators")
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0)
 }
 
 // ----- every call with valid arguments -------------------------------------------------------
@@ -451,6 +481,19 @@ fn make_call(call: Call, instance: &mut Instance, context: &mut Context) -> Opti
         Call::GetIntegerStatus => instance.get_integer_status(fmi2::DO_STEP_STATUS).0,
         Call::GetBooleanStatus => instance.get_boolean_status(fmi2::TERMINATED).0,
         Call::GetStringStatus => instance.get_string_status(fmi2::PENDING_STATUS).0,
+        Call::EnterEventMode => instance.enter_event_mode(),
+        Call::NewDiscreteStates => instance.new_discrete_states().0,
+        Call::EnterContinuousTimeMode => instance.enter_continuous_time_mode(),
+        Call::CompletedIntegratorStep => instance.completed_integrator_step().0,
+        Call::SetTime => instance.set_time(context.time),
+        Call::SetContinuousStates => {
+            let states = context.states.clone();
+            instance.set_continuous_states(&states)
+        }
+        Call::GetDerivatives => instance.get_derivatives(states_of(&fmu)).0,
+        Call::GetEventIndicators => instance.get_event_indicators(indicators_of(&fmu)).0,
+        Call::GetContinuousStates => instance.get_continuous_states(states_of(&fmu)).0,
+        Call::GetNominalsOfContinuousStates => instance.get_nominals(states_of(&fmu)).0,
     };
     Some(status)
 }
@@ -584,4 +627,313 @@ fn every_call_in_every_state_answers_as_the_fmi_2_0_4_table_says() {
     check_against("FMI 2.0.4 table with named readings", |call, state| {
         expected_by_standard(call.name(), state)
     });
+}
+
+// ----- Model Exchange (issue 15) ---------------------------------------------------------------
+
+/// The FMI 2.0.4 table of section 3.2.3 ("State Machine of Calling Sequence", Model Exchange),
+/// transcribed like [`STANDARD_TABLE`]. Columns: start/end, instantiated, initialization mode,
+/// event mode, continuous-time mode, terminated, error, fatal. Footnotes as above, and for
+/// fmi2SetReal in Event Mode (4: inputs and tunable parameters) and Continuous-Time Mode (5:
+/// continuous-time inputs only).
+const STANDARD_ME_TABLE: [(&str, &str); 32] = [
+    //                              s i I E C T R !
+    ("fmi2SetDebugLogging", "- x x x x x x -"),
+    ("fmi2FreeInstance", "- x x x x x x -"),
+    ("fmi2SetupExperiment", "- x - - - - - -"),
+    ("fmi2EnterInitializationMode", "- x - - - - - -"),
+    ("fmi2ExitInitializationMode", "- - x - - - - -"),
+    ("fmi2Terminate", "- - - x x - - -"),
+    ("fmi2Reset", "- x x x x x x -"),
+    ("fmi2GetReal", "- - 2 x x x 7 -"),
+    ("fmi2GetInteger", "- - 2 x x x 7 -"),
+    ("fmi2GetBoolean", "- - 2 x x x 7 -"),
+    ("fmi2GetString", "- - 2 x x x 7 -"),
+    ("fmi2SetReal", "- 1 3 4 5 - - -"),
+    ("fmi2SetInteger", "- 1 3 4 - - - -"),
+    ("fmi2SetBoolean", "- 1 3 4 - - - -"),
+    ("fmi2SetString", "- 1 3 4 - - - -"),
+    ("fmi2GetFMUstate", "- x x x x x 8 -"),
+    ("fmi2SetFMUstate", "- x x x x x x -"),
+    ("fmi2FreeFMUstate", "- x x x x x x -"),
+    ("fmi2SerializedFMUstateSize", "- x x x x x 8 -"),
+    ("fmi2SerializeFMUstate", "- x x x x x 8 -"),
+    ("fmi2DeSerializeFMUstate", "- x x x x x x -"),
+    ("fmi2GetDirectionalDerivative", "- - x x x x 7 -"),
+    ("fmi2EnterEventMode", "- - - x x - - -"),
+    ("fmi2NewDiscreteStates", "- - - x - - - -"),
+    ("fmi2EnterContinuousTimeMode", "- - - x - - - -"),
+    ("fmi2CompletedIntegratorStep", "- - - - x - - -"),
+    ("fmi2SetTime", "- - - x x - - -"),
+    ("fmi2SetContinuousStates", "- - - - x - - -"),
+    ("fmi2GetEventIndicators", "- - x x x x 7 -"),
+    ("fmi2GetContinuousStates", "- - x x x x 7 -"),
+    ("fmi2GetDerivatives", "- - x x x x 7 -"),
+    ("fmi2GetNominalsOfContinuousStates", "- x - x x x 7 -"),
+];
+
+/// The project's readings of the Model Exchange table: those of the Co-Simulation table for the
+/// common functions (the Error and Fatal columns, see [`EXCEPTIONS`]).
+const ME_EXCEPTIONS: &[(&str, State, bool, &str)] = &[
+    (
+        "fmi2GetFMUstate",
+        State::Error,
+        false,
+        "Error: no new state is taken of a failed computation",
+    ),
+    (
+        "fmi2SerializedFMUstateSize",
+        State::Error,
+        false,
+        "Error: only restoring, not saving",
+    ),
+    (
+        "fmi2SerializeFMUstate",
+        State::Error,
+        false,
+        "Error: only restoring, not saving",
+    ),
+    (
+        "fmi2GetDirectionalDerivative",
+        State::Error,
+        false,
+        "Error: no computation on a failed instance",
+    ),
+    (
+        "fmi2FreeInstance",
+        State::Fatal,
+        true,
+        "Fatal: the memory of a poisoned instance can be freed",
+    ),
+];
+
+fn standard_me_allows(function: &str, state: State) -> bool {
+    let (_, row) = STANDARD_ME_TABLE
+        .iter()
+        .find(|(name, _)| *name == function)
+        .unwrap_or_else(|| panic!("{function} is not in the transcribed Model Exchange table"));
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(cells.len(), 8, "{function}: {row}");
+    let column = match state {
+        State::Instantiated => 1,
+        State::InitializationMode => 2,
+        State::EventMode => 3,
+        State::ContinuousTimeMode => 4,
+        State::Terminated => 5,
+        State::Error => 6,
+        State::Fatal => 7,
+        other => panic!("{other:?} is no Model Exchange state"),
+    };
+    cells[column] != "-"
+}
+
+fn expected_me_by_standard(function: &str, state: State) -> bool {
+    ME_EXCEPTIONS
+        .iter()
+        .find(|(name, s, _, _)| *name == function && *s == state)
+        .map(|(_, _, answer, _)| *answer)
+        .unwrap_or_else(|| standard_me_allows(function, state))
+}
+
+fn expected_me_by_shell(call: Call, state: State) -> bool {
+    is_legal_for(Interface::ModelExchange, call, state)
+}
+
+#[test]
+fn the_model_exchange_table_is_the_standard_table_except_for_the_named_readings() {
+    let mut differences = Vec::new();
+    for (call, _) in ME_LEGALITY.iter() {
+        for state in State::MODEL_EXCHANGE {
+            let shell = expected_me_by_shell(*call, state);
+            let standard = standard_me_allows(call.name(), state);
+            let exception = ME_EXCEPTIONS
+                .iter()
+                .find(|(n, s, _, _)| *n == call.name() && *s == state);
+            match exception {
+                Some((_, _, answer, why)) => {
+                    assert_ne!(
+                        standard,
+                        *answer,
+                        "{}: `{why}` restates the standard",
+                        call.name()
+                    );
+                    if shell != *answer {
+                        differences.push(format!(
+                            "{} in {state:?}: shell {shell} ({why})",
+                            call.name()
+                        ));
+                    }
+                }
+                None if shell != standard => differences.push(format!(
+                    "{} in {state:?}: shell {shell}, FMI 2.0.4 {standard}",
+                    call.name()
+                )),
+                None => {}
+            }
+        }
+    }
+    assert!(
+        differences.is_empty(),
+        "the tables disagree:\n{}",
+        differences.join("\n")
+    );
+    assert_eq!(ME_LEGALITY.len(), STANDARD_ME_TABLE.len());
+    for (call, _) in ME_LEGALITY.iter() {
+        assert!(
+            STANDARD_ME_TABLE.iter().any(|(n, _)| *n == call.name()),
+            "{}",
+            call.name()
+        );
+    }
+}
+
+/// The Model Exchange states the C ABI can reach (Fatal needs a panicking model; the probe
+/// offers Co-Simulation only).
+const ME_REACHABLE: [State; 6] = [
+    State::Instantiated,
+    State::InitializationMode,
+    State::EventMode,
+    State::ContinuousTimeMode,
+    State::Terminated,
+    State::Error,
+];
+
+/// A fresh Model Exchange instance of the leg brought into `state`.
+fn me_instance_in(fmu: &std::sync::Arc<Fmu>, state: State) -> (Instance, Context) {
+    let mut instance = fmu.instantiate_model_exchange(&format!("ME in {state:?}"));
+    let (status, saved) = instance.get_fmu_state();
+    assert_eq!(status, Status::Ok, "{}", instance.log().dump());
+    let (status, spare) = instance.get_fmu_state();
+    assert_eq!(status, Status::Ok);
+    let serialized = instance.serialize(saved);
+    let size = serialized.len();
+    let enter_event_mode = |instance: &mut Instance| {
+        instance.initialize(None);
+        let (status, info) = instance.new_discrete_states();
+        assert_eq!(status, Status::Ok, "{}", instance.log().dump());
+        assert_eq!(info.new_discrete_states_needed, fmi2::FALSE);
+    };
+    match state {
+        State::Instantiated => {}
+        State::InitializationMode => {
+            assert_eq!(instance.setup_experiment(None, 0.0, None), Status::Ok);
+            assert_eq!(instance.enter_initialization_mode(), Status::Ok);
+        }
+        State::EventMode => enter_event_mode(&mut instance),
+        State::ContinuousTimeMode | State::Terminated | State::Error => {
+            enter_event_mode(&mut instance);
+            assert_eq!(instance.enter_continuous_time_mode(), Status::Ok);
+            if state == State::Terminated {
+                assert_eq!(instance.terminate(), Status::Ok);
+            }
+            if state == State::Error {
+                assert_eq!(instance.set_time(f64::NAN), Status::Error, "a NaN time");
+            }
+        }
+        other => panic!("{other:?} is not reachable here"),
+    }
+    instance.log().clear();
+    let context = Context {
+        time: 0.0,
+        states: vec![0.25, 0.38, 0.0, 0.0],
+        saved,
+        spare,
+        serialized,
+        size,
+    };
+    (instance, context)
+}
+
+#[test]
+fn every_model_exchange_call_in_every_state_answers_as_both_tables_say() {
+    let fmu = Fmu::open(fmu_tests::LUFFING_WHEEL_LEG);
+    let mut checked = 0;
+    for state in ME_REACHABLE {
+        for (call, _) in ME_LEGALITY.iter() {
+            let shell = expected_me_by_shell(*call, state);
+            assert_eq!(
+                shell,
+                expected_me_by_standard(call.name(), state),
+                "{call:?} {state:?}"
+            );
+            let (mut instance, mut context) = me_instance_in(&fmu, state);
+            let what = format!("LuffingWheelLeg (ME): {} in {state:?}", call.name());
+            let Some(status) = make_call(*call, &mut instance, &mut context) else {
+                checked += 1;
+                continue;
+            };
+            let refusal = instance
+                .messages()
+                .into_iter()
+                .find(|m| m.status >= Status::Error as i32 && is_illegal_call_message(&m.text));
+            if shell {
+                assert!(
+                    refusal.is_none(),
+                    "{what}: refused: {:?}",
+                    refusal.map(|m| m.text)
+                );
+                if *call == Call::GetDirectionalDerivative {
+                    instance
+                        .assert_error(status, &["not provided", "providesDirectionalDerivative"]);
+                } else {
+                    assert!(
+                        matches!(status, Status::Ok | Status::Warning),
+                        "{what}: answered {status:?}: {}",
+                        instance.log().dump()
+                    );
+                }
+            } else {
+                let message = instance.assert_error(status, &[]);
+                assert!(
+                    refusal.is_some(),
+                    "{what}: refused, but not as illegal: {message:?}"
+                );
+                let plain = letters(&message);
+                assert!(plain.contains(&letters(call.name())), "{what}: {message:?}");
+                assert!(
+                    plain.contains(&letters(state.name())),
+                    "{what}: {message:?}"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 6 * 32);
+}
+
+#[test]
+fn model_exchange_functions_on_co_simulation_instances_are_refused_with_a_reason() {
+    for subject in SUBJECTS {
+        let fmu = subject.open();
+        let offers_me = fmu.description.root.child("ModelExchange").is_some();
+        for (call, _) in ME_LEGALITY.iter() {
+            if call.interface() != Some(Interface::ModelExchange) {
+                continue;
+            }
+            let Some((mut instance, mut context)) = instance_in(&fmu, State::StepComplete) else {
+                continue;
+            };
+            let status = make_call(*call, &mut instance, &mut context);
+            let status = status.unwrap_or(Status::Ok);
+            let what = format!(
+                "{}: {} on a Co-Simulation instance",
+                subject.name(),
+                call.name()
+            );
+            if offers_me {
+                let message = instance.assert_error(status, &["illegal call", "Model Exchange"]);
+                assert!(
+                    letters(&message).contains("cosimulation"),
+                    "{what}: {message}"
+                );
+            } else {
+                let message =
+                    instance.assert_error(status, &["not provided", "Co-Simulation only"]);
+                assert!(
+                    letters(&message).contains(&letters(call.name())),
+                    "{what}: {message}"
+                );
+            }
+        }
+    }
 }
