@@ -1,0 +1,340 @@
+//! Model Exchange through the C ABI (issue 15): the calling sequence of FMI 2.0.4 section 3.2.3
+//! driven by hand on LuffingWheelLeg (instantiate → set-up → initialization → event iteration →
+//! continuous-time mode → derivatives → completed integrator step → a state event at a stroke
+//! stop → terminate), with a small explicit integrator playing the importer; argument checks
+//! and illegal calls; and the Co-Simulation-only FMUs refusing `fmi2ModelExchange`.
+
+use fmu_tests::fmi2::{self, MODEL_EXCHANGE_FUNCTIONS};
+use fmu_tests::{Fmu, Instance, Status, LUFFING_WHEEL_LEG};
+
+const NX: usize = 4;
+const NZ: usize = 4;
+
+fn ok(instance: &Instance, status: Status) {
+    assert_eq!(status, Status::Ok, "{}", instance.log().dump());
+}
+
+/// Instantiate as Model Exchange, set the start values with `configure`, initialize and run the
+/// event iteration; the instance is then in Continuous-Time Mode.
+fn started(configure: impl FnOnce(&mut Instance)) -> Instance {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let mut instance = fmu.instantiate_model_exchange("me sequence");
+    configure(&mut instance);
+    let status = instance.setup_experiment(Some(1e-6), 0.0, None);
+    ok(&instance, status);
+    let status = instance.enter_initialization_mode();
+    ok(&instance, status);
+    let status = instance.exit_initialization_mode();
+    ok(&instance, status);
+    // Event iteration: one round (the leg's update is idempotent).
+    let (status, info) = instance.new_discrete_states();
+    ok(&instance, status);
+    assert_eq!(info.new_discrete_states_needed, fmi2::FALSE);
+    assert_eq!(info.terminate_simulation, fmi2::FALSE);
+    assert_eq!(info.next_event_time_defined, fmi2::FALSE);
+    let status = instance.enter_continuous_time_mode();
+    ok(&instance, status);
+    instance
+}
+
+/// The importer's side: explicit Euler steps of `h` until `end` or the first state event
+/// (an indicator changing between > 0 and ≤ 0); returns the time reached and whether an event
+/// was found.
+fn integrate(instance: &mut Instance, time: &mut f64, end: f64, h: f64) -> bool {
+    let (status, mut z) = instance.get_event_indicators(NZ);
+    ok(instance, status);
+    while *time < end - 1e-12 {
+        let (status, x) = instance.get_continuous_states(NX);
+        ok(instance, status);
+        let (status, dx) = instance.get_derivatives(NX);
+        ok(instance, status);
+        *time += h;
+        let x: Vec<f64> = x.iter().zip(&dx).map(|(x, d)| x + h * d).collect();
+        let status = instance.set_time(*time);
+        ok(instance, status);
+        let status = instance.set_continuous_states(&x);
+        ok(instance, status);
+        let (status, next) = instance.get_event_indicators(NZ);
+        ok(instance, status);
+        let (status, enter, terminate) = instance.completed_integrator_step();
+        ok(instance, status);
+        assert!(!enter && !terminate, "no step events");
+        let crossed = z.iter().zip(&next).any(|(a, b)| (*a > 0.0) != (*b > 0.0));
+        z = next;
+        if crossed {
+            return true;
+        }
+    }
+    false
+}
+
+#[test]
+fn the_calling_sequence_runs_to_a_stroke_stop_and_terminates() {
+    // Velocity mode: the drop cylinder extends at 0.2 m/s from 0.38 m to its 0.48 m stop.
+    let mut instance = started(|instance| {
+        let status = instance.set("dropCylinder.velocity", 0.2);
+        ok(instance, status);
+    });
+    let (status, nominals) = instance.get_nominals(NX);
+    ok(&instance, status);
+    assert!(nominals.iter().all(|n| *n > 0.0), "{nominals:?}");
+    let (status, x) = instance.get_continuous_states(NX);
+    ok(&instance, status);
+    assert_eq!(x, vec![0.25, 0.38, 0.0, 0.0]);
+    let (status, dx) = instance.get_derivatives(NX);
+    ok(&instance, status);
+    assert_eq!(
+        dx,
+        vec![0.0, 0.2, 0.0, 0.0],
+        "L1 rests on its maximum with no command"
+    );
+    let mut time = 0.0;
+    let found = integrate(&mut instance, &mut time, 1.0, 1e-3);
+    assert!(found, "the stop is reached");
+    assert!((time - 0.5).abs() < 2e-3, "at t = {time}");
+    // The importer enters Event Mode; the update puts the cylinder back on its stop.
+    let status = instance.enter_event_mode();
+    ok(&instance, status);
+    instance.log().clear();
+    let (status, info) = instance.new_discrete_states();
+    ok(&instance, status);
+    assert_eq!(info.values_of_continuous_states_changed, fmi2::TRUE);
+    assert_eq!(info.new_discrete_states_needed, fmi2::FALSE);
+    let notices = instance.log().dump();
+    assert!(
+        notices.contains("dropCylinder reached its maximum"),
+        "{notices}"
+    );
+    let (status, x) = instance.get_continuous_states(NX);
+    ok(&instance, status);
+    assert_eq!(x[1], 0.48);
+    let (status, info) = instance.new_discrete_states();
+    ok(&instance, status);
+    assert_eq!(
+        info.values_of_continuous_states_changed,
+        fmi2::FALSE,
+        "iteration ends"
+    );
+    let status = instance.enter_continuous_time_mode();
+    ok(&instance, status);
+    let (status, dx) = instance.get_derivatives(NX);
+    ok(&instance, status);
+    assert_eq!(dx, vec![0.0; NX], "held on the stop");
+    // Held: integrating further sees no event and does not move.
+    let end = time + 0.2;
+    assert!(!integrate(&mut instance, &mut time, end, 1e-3));
+    assert_eq!(instance.real("dropCylinder.length"), 0.48);
+    // A continuous input may be set in Continuous-Time Mode; reversing moves it off at once.
+    let status = instance.set("dropCylinder.velocity", -0.1);
+    ok(&instance, status);
+    let (status, dx) = instance.get_derivatives(NX);
+    ok(&instance, status);
+    assert_eq!(dx[1], -0.1);
+    let status = instance.terminate();
+    ok(&instance, status);
+}
+
+#[test]
+fn force_mode_under_the_importers_integration_reaches_a_stop_with_an_impact() {
+    let mut instance = started(|instance| {
+        for (name, value) in [
+            ("liftCylinder.length0", 0.2),
+            ("dropCylinder.length0", 0.4),
+            ("wheel.force.y", -1815.0),
+            ("dropCylinder.appliedForce", 2500.0),
+            ("liftCylinder.appliedForce", 3000.0),
+        ] {
+            let status = instance.set(name, value);
+            ok(instance, status);
+        }
+        let vr = instance.vr("actuation");
+        let status = instance.set_integer(&[vr], &[1]);
+        ok(instance, status);
+    });
+    let mut time = 0.0;
+    assert!(
+        integrate(&mut instance, &mut time, 1.0, 1e-5),
+        "a stop is reached"
+    );
+    let status = instance.enter_event_mode();
+    ok(&instance, status);
+    let (status, info) = instance.new_discrete_states();
+    ok(&instance, status);
+    assert_eq!(info.values_of_continuous_states_changed, fmi2::TRUE);
+    let (status, x) = instance.get_continuous_states(NX);
+    ok(&instance, status);
+    let on_stop = [(0, 0.15), (0, 0.25), (1, 0.32), (1, 0.48)]
+        .iter()
+        .any(|(i, length)| x[*i] == *length && x[i + 2] == 0.0);
+    assert!(on_stop, "a cylinder sits on a stroke end at rest: {x:?}");
+    let status = instance.enter_continuous_time_mode();
+    ok(&instance, status);
+    let end = time + 0.01;
+    integrate(&mut instance, &mut time, end, 1e-5);
+    let status = instance.terminate();
+    ok(&instance, status);
+}
+
+#[test]
+fn wrong_arguments_are_refused_with_a_message() {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    type Case = (
+        &'static str,
+        fn(&mut Instance) -> Status,
+        &'static [&'static str],
+    );
+    let cases: [Case; 6] = [
+        (
+            "nx too small",
+            |i| i.get_derivatives(3).0,
+            &["fmi2GetDerivatives", "nx", "3", "4"],
+        ),
+        (
+            "nz too large",
+            |i| i.get_event_indicators(5).0,
+            &["fmi2GetEventIndicators", "ni", "5"],
+        ),
+        (
+            "x of the wrong length",
+            |i| i.set_continuous_states(&[0.2; 5]),
+            &["nx", "5"],
+        ),
+        (
+            "x not finite",
+            |i| i.set_continuous_states(&[0.25, f64::NAN, 0.0, 0.0]),
+            &["dropCylinder.length", "not finite"],
+        ),
+        (
+            "time not finite",
+            |i| i.set_time(f64::INFINITY),
+            &["fmi2SetTime", "not finite"],
+        ),
+        (
+            "nominals of the wrong length",
+            |i| i.get_nominals(2).0,
+            &["nx", "2"],
+        ),
+    ];
+    for (case, call, needles) in cases {
+        let mut instance = started(|_| {});
+        let status = call(&mut instance);
+        let message = instance.assert_error(status, needles);
+        assert!(!message.is_empty(), "{case}");
+        // Any fmi2Error puts the instance in Error: only the listed calls remain.
+        let status = instance.enter_continuous_time_mode();
+        instance.assert_error(status, &["illegal call", "Error"]);
+    }
+    // NULL arrays with n > 0 are refused, not dereferenced.
+    let instance = started(|_| {});
+    let me = fmu.model_exchange();
+    // SAFETY: NULL arrays on purpose; the FMU must refuse them.
+    let statuses = unsafe {
+        [
+            (me.get_derivatives)(instance.component(), std::ptr::null_mut(), NX),
+            (me.set_continuous_states)(instance.component(), std::ptr::null(), NX),
+            (me.new_discrete_states)(instance.component(), std::ptr::null_mut()),
+        ]
+    };
+    assert_eq!(
+        statuses[0],
+        Status::Error as i32,
+        "{}",
+        instance.log().dump()
+    );
+    assert!(instance.log().dump().contains("NULL"));
+}
+
+#[test]
+fn illegal_calls_of_the_sequence_are_refused() {
+    // fmi2SetContinuousStates in Event Mode, fmi2NewDiscreteStates in Continuous-Time Mode,
+    // fmi2DoStep on a Model Exchange instance, fmi2EnterEventMode before initialization.
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let mut instance = fmu.instantiate_model_exchange("illegal");
+    let status = instance.enter_event_mode();
+    instance.assert_error(
+        status,
+        &["fmi2EnterEventMode", "illegal call", "Instantiated"],
+    );
+
+    let mut instance = started(|_| {});
+    let status = instance.enter_event_mode();
+    ok(&instance, status);
+    let status = instance.set_continuous_states(&[0.25, 0.38, 0.0, 0.0]);
+    instance.assert_error(
+        status,
+        &["fmi2SetContinuousStates", "illegal call", "EventMode"],
+    );
+
+    let mut instance = started(|_| {});
+    let (status, _) = instance.new_discrete_states();
+    instance.assert_error(
+        status,
+        &[
+            "fmi2NewDiscreteStates",
+            "illegal call",
+            "ContinuousTimeMode",
+        ],
+    );
+
+    let mut instance = started(|_| {});
+    let status = instance.do_step(0.0, 0.01);
+    instance.assert_error(
+        status,
+        &["fmi2DoStep", "Co-Simulation function", "Model Exchange"],
+    );
+
+    // An Integer parameter cannot be set in Continuous-Time Mode (footnote 5).
+    let mut instance = started(|_| {});
+    let vr = instance.vr("actuation");
+    let status = instance.set_integer(&[vr], &[1]);
+    instance.assert_error(status, &["fmi2SetInteger", "ContinuousTimeMode"]);
+
+    // A Co-Simulation state does not go into a Model Exchange instance.
+    let mut cs = fmu.instantiate("cs");
+    let (status, state) = cs.get_fmu_state();
+    ok(&cs, status);
+    let bytes = cs.serialize(state);
+    let mut me = fmu.instantiate_model_exchange("me");
+    let (status, foreign) = me.deserialize(&bytes);
+    ok(&me, status);
+    let status = me.set_fmu_state(foreign);
+    me.assert_error(status, &["Co-Simulation instance", "Model Exchange"]);
+}
+
+#[test]
+fn co_simulation_only_fmus_refuse_model_exchange_instances() {
+    for id in ["ForestryChassis", "LevelingController"] {
+        let fmu = Fmu::open(id);
+        assert!(
+            fmu.description.root.child("ModelExchange").is_none(),
+            "{id}"
+        );
+        let mut args = fmu.default_args("me");
+        args.fmu_type = fmi2::MODEL_EXCHANGE;
+        let attempt = fmu.try_instantiate(&args);
+        assert!(attempt.instance.is_none(), "{id}");
+        let log = attempt.log.dump();
+        assert!(
+            log.contains("fmi2ModelExchange") && log.contains("Co-Simulation only"),
+            "{id}: {log}"
+        );
+        args.fmu_type = 7;
+        let attempt = fmu.try_instantiate(&args);
+        assert!(
+            attempt.instance.is_none() && attempt.log.dump().contains("7"),
+            "{id}"
+        );
+    }
+    // The leg offers both: its XML has both elements, 4 states and 4 event indicators.
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let me = fmu.description.root.child("ModelExchange");
+    assert_eq!(
+        me.and_then(|m| m.attribute("modelIdentifier")),
+        Some(LUFFING_WHEEL_LEG)
+    );
+    assert_eq!(
+        fmu.description.root.attribute("numberOfEventIndicators"),
+        Some("4")
+    );
+    assert_eq!(MODEL_EXCHANGE_FUNCTIONS.len(), 10);
+}
