@@ -12,6 +12,14 @@
 //! reads the controller closes the loop without delay). `fmi2DoStep` commits that sample and
 //! advances. Until a master sets an input after `fmi2ExitInitializationMode`, no sample is taken
 //! and the outputs are zero.
+//!
+//! Co-Simulation only (issue 15): the law is a sampled controller discretized for its
+//! communication step (its filter and its loops advance once per fmi2DoStep, with the step as
+//! the sample period), so it has no continuous-time ODE to hand to an importer's integrator. An
+//! ME form would need a `sampling.period` parameter and time events, and would change what the
+//! controller does under a given master; that is left for later. Its library still exports every
+//! FMI 2.0 function (full-API importers load it); the Model Exchange ones answer fmi2Error with
+//! [`CO_SIMULATION_ONLY`], and fmi2Instantiate refuses `fmi2ModelExchange` with it.
 
 use std::sync::OnceLock;
 
@@ -191,7 +199,15 @@ fn table() -> VariableTable<LevelingController> {
     table
 }
 
+/// Why the controller has no Model Exchange form (the refusal messages say it).
+const CO_SIMULATION_ONLY: &str = "a sampled control law discretized for its communication \
+     step: it advances once per fmi2DoStep and has no continuous-time ODE";
+
 impl FmuModel for LevelingController {
+    fn co_simulation_only_reason() -> &'static str {
+        CO_SIMULATION_ONLY
+    }
+
     fn info() -> ModelInfo {
         project_model_info(
             "LevelingController",
@@ -314,6 +330,9 @@ Gauss–Seidel master (chassis, controller, then chassis outputs to the controll
 to the chassis) closes the loop without a step of delay; under a parallel (Jacobi) master the
 commands act one step later, and the stroke limiting reserves the travel of the commands still
 held, so the chassis' stroke stops are not pushed in either order.</p>
+<p>Co-Simulation only: the law is sampled once per communication step (the step is its sample
+period), so it has no continuous-time form for a Model Exchange importer; the library exports
+every FMI 2.0 function, and the Model Exchange ones answer fmi2Error saying so.</p>
 <h3>Control law</h3>
 <p>Three first-order loops on filtered measurements (second-order low-pass, natural frequency
 <code>filter.frequency</code>): rear-frame pitch θ by rotating the rear frame about the front axle
