@@ -68,19 +68,27 @@ fn a_null_guid_is_refused_with_a_message() {
 }
 
 #[test]
-fn model_exchange_is_refused_with_a_message() {
+fn model_exchange_is_accepted_by_the_leg_and_refused_by_the_co_simulation_only_fmus() {
+    // Issue 15: the leg offers both interfaces; the chassis and the controller say why not.
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);
     let mut args = fmu.default_args("model exchange");
     args.fmu_type = fmi2::MODEL_EXCHANGE;
-    assert_refused(
-        &args,
-        &[
-            "fmutype",
-            "model exchange",
-            "modelexchange",
-            "co-simulation",
-        ],
-    );
+    let attempt = fmu.try_instantiate(&args);
+    assert!(attempt.instance.is_some(), "{}", attempt.log.dump());
+    for id in ["ForestryChassis", "LevelingController"] {
+        let fmu = Fmu::open(id);
+        let mut args = fmu.default_args("model exchange");
+        args.fmu_type = fmi2::MODEL_EXCHANGE;
+        let attempt = fmu.try_instantiate(&args);
+        assert!(
+            attempt.instance.is_none(),
+            "{id} accepted fmi2ModelExchange"
+        );
+        let log = attempt.log.dump().to_lowercase();
+        for needle in ["fmutype", "fmi2modelexchange", "co-simulation only"] {
+            assert!(log.contains(needle), "{id}: {log}");
+        }
+    }
     let mut args = fmu.default_args("bad type");
     args.fmu_type = 7;
     let attempt = fmu.try_instantiate(&args);

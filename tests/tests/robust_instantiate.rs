@@ -260,13 +260,20 @@ fn empty_null_and_non_utf8_instance_names_are_refused_without_crashing() {
 }
 
 #[test]
-fn fmu_types_other_than_co_simulation_are_refused() {
+fn fmu_types_an_fmu_does_not_offer_are_refused() {
+    // fmi2ModelExchange only where the model description has <ModelExchange> (issue 15).
     for subject in SUBJECTS {
         let fmu = subject.open();
+        let offers_me = fmu.description.root.child("ModelExchange").is_some();
         for fmu_type in [fmi2::MODEL_EXCHANGE, 2, -1, i32::MAX, i32::MIN] {
             let mut args = fmu.default_args("type");
             args.fmu_type = fmu_type;
-            assert_refused(&fmu, &args, "fmutype");
+            if fmu_type == fmi2::MODEL_EXCHANGE && offers_me {
+                let (instance, messages) = attempt(&fmu, &args);
+                assert!(instance.is_some(), "{}: {messages:?}", subject.name());
+            } else {
+                assert_refused(&fmu, &args, "fmutype");
+            }
         }
     }
 }

@@ -246,8 +246,9 @@ fn declared_output_dependencies(fmu: &Fmu) -> BTreeMap<usize, Option<Vec<usize>>
 
 /// The dependency hook of the strict master: what it reads from `<ModelStructure>` before it
 /// couples anything. Checked here as an importer relies on it: every output is listed exactly
-/// once, and an output's dependencies name inputs of the same FMU (Co-Simulation exposes no
-/// states). Whether the declared dependencies are the *true* ones (observed ⊆ declared) is
+/// once, and an output's dependencies name inputs or continuous states of the same FMU (the
+/// knowns of FMI 2.0 section 2.2.8; the leg exposes its states for Model Exchange, issue 15,
+/// and the same description serves Co-Simulation). Whether the declared dependencies are the *true* ones (observed ⊆ declared) is
 /// checked by tests/tests/dependencies.rs (issue 12 point 3).
 fn check_declared_dependencies(fmu: &Fmu) {
     let name = &fmu.description.model_identifier;
@@ -261,15 +262,25 @@ fn check_declared_dependencies(fmu: &Fmu) {
         listed, outputs,
         "{name}: <ModelStructure><Outputs> must list every output once, in order"
     );
+    // The continuous states: the variables a `derivative` attribute names.
+    let states: Vec<usize> = fmu
+        .description
+        .root
+        .child("ModelVariables")
+        .map(|list| {
+            list.children_named("ScalarVariable")
+                .filter_map(|v| v.child("Real")?.attribute("derivative")?.parse().ok())
+                .collect()
+        })
+        .unwrap_or_default();
     for (output, dependencies) in &declared {
         for dependency in dependencies.iter().flatten() {
             let causality = variables
                 .get(dependency.wrapping_sub(1))
                 .map(|v| v.causality.as_str());
-            assert_eq!(
-                causality,
-                Some("input"),
-                "{name}: output {} depends on index {dependency}, which is no input",
+            assert!(
+                causality == Some("input") || states.contains(dependency),
+                "{name}: output {} depends on index {dependency}, which is no input or state",
                 variables[output - 1].name
             );
         }
