@@ -177,3 +177,65 @@ fn locals_and_parameters_are_not_in_the_structure() {
     assert_eq!(listed(structure.outputs), Some(false));
     assert_eq!(listed(structure.initial_unknowns), Some(false));
 }
+
+/// The example with a state derivative `der(position)` (Model Exchange) appended as index 15.
+fn with_derivative(state: &str, dependencies: &[&str]) -> Vec<modeldescription::VariableDecl> {
+    let mut variables = variables();
+    let mut derivative = common::var(
+        "der(position)",
+        99,
+        Causality::Local,
+        Variability::Continuous,
+        Some(Initial::Calculated),
+        common::real(None, Some("m/s"), None),
+        on(dependencies),
+    );
+    derivative.derivative_of = Some(state.to_owned());
+    derivative.initial_dependencies = Dependencies::Unknown;
+    variables.push(derivative);
+    variables
+}
+
+#[test]
+fn derivatives_list_the_state_derivatives_and_states_become_knowns() {
+    let mut variables = with_derivative("position", &["position", "drive_force"]);
+    // With `position` a state, an output may depend on it.
+    if let Some(velocity) = variables.iter_mut().find(|v| v.name == "velocity") {
+        velocity.dependencies = on(&["position"]);
+    }
+    let description = build(&info(), &variables).expect("valid");
+    let structure = description.model_structure;
+    assert_eq!(
+        structure.derivatives.expect("derivatives").unknowns,
+        vec![unknown(15, Some(&[5, 7]))]
+    );
+    let outputs = structure.outputs.expect("outputs").unknowns;
+    assert_eq!(outputs[1], unknown(8, Some(&[7])));
+    // The calculated derivative is an initial unknown (FMI 2.0 section 2.2.8, case 3).
+    let initial = structure
+        .initial_unknowns
+        .expect("initial unknowns")
+        .unknowns;
+    assert!(initial.iter().any(|u| u.index == 15));
+    let derivative = &description.model_variables.variables[14];
+    match &derivative.ty {
+        modeldescription::schema::VariableType::Real(real) => assert_eq!(real.derivative, Some(7)),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_derivative_of_no_continuous_real_is_refused() {
+    for state in ["label", "in_contact", "no_such_variable"] {
+        let variables = with_derivative(state, &[]);
+        assert_eq!(
+            common::problem_of(&variables, "der(position)"),
+            modeldescription::VariableProblem::NotAContinuousState {
+                state: state.to_owned()
+            }
+        );
+    }
+    // Without the derivative, an output may not depend on another output.
+    let variables = changed("velocity", |v| v.dependencies = on(&["position"]));
+    assert!(build(&info(), &variables).is_err());
+}
