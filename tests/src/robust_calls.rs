@@ -742,7 +742,9 @@ impl<M: FmuModel> Driver<M> {
         };
         self.calls += 1;
         let valid_name = name_choice < 2 || name_choice == 4;
-        let valid = valid_name && guid_choice < 2 && type_choice < 2 && callback_choice != 2;
+        // fmi2ModelExchange is valid for a model with an ODE form (issue 15).
+        let valid_type = type_choice < 2 || (type_choice == 2 && M::model_exchange().is_some());
+        let valid = valid_name && guid_choice < 2 && valid_type && callback_choice != 2;
         let what = format!("fmi2Instantiate: name {name_choice} guid {guid_choice} type {type_choice} callbacks {callback_choice}");
         if callback_choice == 3 {
             // A NULL logger: refusing or accepting are both reasonable (the standard does not
@@ -751,7 +753,13 @@ impl<M: FmuModel> Driver<M> {
         } else {
             assert_eq!(!component.is_null(), valid, "{what}");
         }
-        if !component.is_null() {
+        if !component.is_null() && type_choice == 2 {
+            // The random sequences model the Co-Simulation state machine only (the Model
+            // Exchange one is checked cell by cell in robust_states.rs): free it at once.
+            // SAFETY: an instance just made by fmi2Instantiate, freed once.
+            unsafe { capi::free_instance::<M>(component) };
+            self.calls += 1;
+        } else if !component.is_null() {
             let has_logger = callback_choice != 3;
             self.slots[index] = Some(Slot {
                 component,
