@@ -242,6 +242,62 @@ fn wrong_arguments_are_refused_with_a_message() {
         instance.log().dump()
     );
     assert!(instance.log().dump().contains("NULL"));
+    // The first refusal put the instance in Error, where the other two are illegal: refused.
+    assert!(
+        statuses.iter().all(|s| *s == Status::Error as i32),
+        "{statuses:?}"
+    );
+    for call in 1..3 {
+        let mut instance = started(|_| {});
+        if call == 2 {
+            let status = instance.enter_event_mode();
+            ok(&instance, status);
+        }
+        // SAFETY: NULL arrays on purpose; the FMU must refuse them.
+        let status = unsafe {
+            match call {
+                1 => (me.set_continuous_states)(instance.component(), std::ptr::null(), NX),
+                _ => (me.new_discrete_states)(instance.component(), std::ptr::null_mut()),
+            }
+        };
+        assert_eq!(status, Status::Error as i32);
+        assert!(
+            instance.log().dump().contains("NULL"),
+            "{}",
+            instance.log().dump()
+        );
+    }
+}
+
+#[test]
+fn a_null_instance_is_refused_by_every_model_exchange_function() {
+    for id in [LUFFING_WHEEL_LEG, "ForestryChassis", "LevelingController"] {
+        // The library stays loaded while `fmu` lives (the pointers below point into it).
+        let fmu = Fmu::open(id);
+        let me = fmu.model_exchange();
+        let null = std::ptr::null_mut();
+        let (mut values, mut info) = ([0.0; NX], fmi2::EventInfo::default());
+        let (mut enter, mut terminate) = (0, 0);
+        // SAFETY: a NULL instance with otherwise valid arguments: refused before any use.
+        let statuses = unsafe {
+            [
+                (me.enter_event_mode)(null),
+                (me.new_discrete_states)(null, &mut info),
+                (me.enter_continuous_time_mode)(null),
+                (me.completed_integrator_step)(null, 1, &mut enter, &mut terminate),
+                (me.set_time)(null, 0.0),
+                (me.set_continuous_states)(null, values.as_ptr(), NX),
+                (me.get_derivatives)(null, values.as_mut_ptr(), NX),
+                (me.get_event_indicators)(null, values.as_mut_ptr(), NZ),
+                (me.get_continuous_states)(null, values.as_mut_ptr(), NX),
+                (me.get_nominals_of_continuous_states)(null, values.as_mut_ptr(), NX),
+            ]
+        };
+        assert!(
+            statuses.iter().all(|s| *s == Status::Error as i32),
+            "{id}: {statuses:?}"
+        );
+    }
 }
 
 #[test]
