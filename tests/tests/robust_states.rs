@@ -14,6 +14,11 @@
 //! offer (`canRunAsynchronuously = false`), so they cannot be reached through the C ABI; their
 //! columns are still compared in the data test. StepFailed and Fatal need a model that discards
 //! or panics on request: the probe FMU.
+//!
+//! Model Exchange (issue 15) the same way: the shell's `ME_LEGALITY` against a transcription of
+//! the §3.2.3 table, every cell through the C ABI on LuffingWheelLeg's Model Exchange instances,
+//! and every Model Exchange function on every Co-Simulation instance (refused as illegal for
+//! the other interface, or as not provided by a Co-Simulation-only FMU).
 
 use fmu::fmi2::state::{is_legal_for, Call, Interface, State, LEGALITY, ME_LEGALITY};
 use fmu_tests::fmi2;

@@ -16,9 +16,12 @@ const MAGIC: [u8; 8] = *b"FCLWFMU\0";
 /// step-error tolerance an importer passed to fmi2SetupExperiment. 4 since issues 13, 14 and 16 (one
 /// release): the chassis state carries the whole-body vibration meter, the wheel spins, the
 /// straddling sub-step and the last step's inputs, the inputs the port values, the parameters the
-/// seat, crane, spin-inertia and terrain values. postcard is positional: the `serde(default)` of
-/// new fields does not make older payloads decode, this version number refuses them.
-const FORMAT_VERSION: u32 = 4;
+/// seat, crane, spin-inertia and terrain values. 5 since issue 15: every state records the
+/// interface its instance was made for (Model Exchange or Co-Simulation); the chassis' and the
+/// controller's GUIDs did not change with it, so only this number refuses their version-4
+/// states. postcard is positional: the `serde(default)` of new fields does not make older
+/// payloads decode, this version number refuses them.
+const FORMAT_VERSION: u32 = 5;
 
 /// FNV-1a, 64 bit: a cheap checksum against accidental corruption (not against tampering).
 fn checksum(bytes: &[u8]) -> u64 {
