@@ -94,9 +94,24 @@ impl State {
 
     /// The state's column in `interface`'s table (`None`: not a state of that interface).
     fn column(self, interface: Interface) -> Option<usize> {
-        match interface {
-            Interface::CoSimulation => State::ALL.iter().position(|s| *s == self),
-            Interface::ModelExchange => State::MODEL_EXCHANGE.iter().position(|s| *s == self),
+        // A match rather than a search of `ALL` / `MODEL_EXCHANGE`: every call asks (the unit
+        // tests check the two agree).
+        match (interface, self) {
+            (_, State::Instantiated) => Some(0),
+            (_, State::InitializationMode) => Some(1),
+            (Interface::CoSimulation, State::StepComplete) => Some(2),
+            (Interface::CoSimulation, State::StepInProgress) => Some(3),
+            (Interface::CoSimulation, State::StepFailed) => Some(4),
+            (Interface::CoSimulation, State::StepCanceled) => Some(5),
+            (Interface::CoSimulation, State::Terminated) => Some(6),
+            (Interface::CoSimulation, State::Error) => Some(7),
+            (Interface::CoSimulation, State::Fatal) => Some(8),
+            (Interface::ModelExchange, State::EventMode) => Some(2),
+            (Interface::ModelExchange, State::ContinuousTimeMode) => Some(3),
+            (Interface::ModelExchange, State::Terminated) => Some(4),
+            (Interface::ModelExchange, State::Error) => Some(5),
+            (Interface::ModelExchange, State::Fatal) => Some(6),
+            _ => None,
         }
     }
 }
@@ -371,6 +386,19 @@ mod tests {
                 *call == Call::FreeInstance,
                 "{call:?}"
             );
+        }
+    }
+
+    #[test]
+    fn the_columns_are_the_positions_in_the_state_lists() {
+        for (interface, states) in [
+            (Interface::CoSimulation, &State::ALL[..]),
+            (Interface::ModelExchange, &State::MODEL_EXCHANGE[..]),
+        ] {
+            for state in State::ALL.iter().chain(State::MODEL_EXCHANGE.iter()) {
+                let position = states.iter().position(|s| s == state);
+                assert_eq!(state.column(interface), position, "{interface:?} {state:?}");
+            }
         }
     }
 
