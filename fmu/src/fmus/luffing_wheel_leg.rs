@@ -628,6 +628,14 @@ L(t) (hard stroke stops, L̇ = 0 while saturated) and outputs the forces F by in
 the velocity terms exact and L̈ = 0 within a step. Force mode integrates the same equations forward
 (classical Runge–Kutta, cylinder coordinates, sub-steps ≤ solver.maxStep); a cylinder on a stop is
 rigidly blocked while the stop pushes back, and arrives with a plastic impact.</p>
+<h3>Model Exchange</h3>
+<p>The same binary offers Model Exchange: states L1, L2, L̇1, L̇2 (<code>liftCylinder.length</code>,
+<code>dropCylinder.length</code>, <code>liftCylinder.rate</code>, <code>dropCylinder.rate</code>),
+derivatives from the force-mode dynamics the Co-Simulation steps integrate (velocity mode: the
+commanded rates, the rate states stay 0), and four event indicators (each cylinder's upper and
+lower stroke end). A cylinder reaching a stop is a state event: in Event Mode it is put on the
+stop (force mode: with the plastic impact), and it is released when it leaves (velocity mode) or
+when the stop would have to pull (force mode).</p>
 <h3>References</h3>
 <p>Y. Zhu, J. Kan, W. Li, F. Kang: A novel forestry chassis with an articulated body with 3 degrees
 of freedom and installed luffing wheel-legs. Advances in Mechanical Engineering 10(1), 2018,
