@@ -47,6 +47,9 @@ pub struct ForestryChassis {
     /// Nonzero drive torques while `drive.mode` ignores them are reported once.
     #[serde(default)]
     ignored_drive_torques_reported: bool,
+    /// Nonzero applied cylinder forces while `legs.mode` is not force are reported once.
+    #[serde(default)]
+    ignored_cylinder_forces_reported: bool,
     /// The step-size control's tolerance: [`DEFAULT_TOLERANCE`], or the tighter one an importer
     /// passed to fmi2SetupExperiment (see [`step_tolerance_for`]); given to the chassis by
     /// `initialize`.
@@ -115,6 +118,7 @@ fn leg_mode_index(mode: LegMode) -> i32 {
         LegMode::ScheduleCylinder => 2,
         LegMode::ScheduleWheel => 3,
         LegMode::TerrainFollowing => 4,
+        LegMode::Force => 5,
     }
 }
 
@@ -365,7 +369,7 @@ fn declare_parameters(table: &mut VariableTable<ForestryChassis>) {
 
     table.enumeration_parameter(
         "legs.mode",
-        "Leg actuation: 0 locked at neutral (FC-3DOF), 1 external cylinder velocities, 2 paper schedule read as cylinder speed, 3 paper schedule read as wheel speed, 4 terrain following (MODEL.md §7.4)",
+        "Leg actuation: 0 locked at neutral (FC-3DOF), 1 external cylinder velocities, 2 paper schedule read as cylinder speed, 3 paper schedule read as wheel speed, 4 terrain following (MODEL.md §7.4), 5 force-driven legs (2-DOF leg dynamics of MODEL.md §4.4 driven by leg[i].*Cylinder.appliedForce)",
         "LegMode",
         leg_mode_index(d.leg_mode),
         |m| leg_mode_index(m.parameters.leg_mode),
@@ -630,6 +634,15 @@ impl ChassisDependencies {
         )
     }
 
+    /// Reads the cylinder rates of leg `leg`: its cylinder velocity inputs (legs.mode = 1), the
+    /// state otherwise.
+    fn leg_rates(&self, leg: usize) -> OutputDependencies {
+        dependencies(
+            depends_on_groups(&[&leg_velocity_inputs(leg)]),
+            self.equilibrium(),
+        )
+    }
+
     /// Reads the tyre force of leg `leg`'s wheel (traction and normal force) and its rates.
     fn leg_force(&self, leg: usize) -> OutputDependencies {
         dependencies(
@@ -797,11 +810,11 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
             depends.parameters_then_state(),
             move |m| get(m).drop_length,
         );
-        table.real_output(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing)"), real_unset().unit_only("N"), depends.leg_force(leg), move |m| get(m).lift_force);
+        table.real_output(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing); in legs.mode = 5 the force that holds the leg still relative to the rear frame (at t0 the static holding force to apply)"), real_unset().unit_only("N"), depends.leg_force(leg), move |m| get(m).lift_force);
         table.real_output(
             &format!("leg[{index}].dropCylinder.force"),
             &format!(
-                "Force in the dropping cylinder of leg {index} (MODEL.md §4.4; positive = pushing)"
+                "Force in the dropping cylinder of leg {index} (MODEL.md §4.4; positive = pushing); in legs.mode = 5 the force that holds the leg still relative to the rear frame (at t0 the static holding force to apply)"
             ),
             real_unset().unit_only("N"),
             depends.leg_force(leg),
@@ -1066,6 +1079,7 @@ impl FmuModel for ForestryChassis {
                     ("scheduleCylinder", "Paper schedule, 200 mm/s read as the cylinder rod speed"),
                     ("scheduleWheel", "Paper schedule, 200 mm/s read as the vertical wheel-centre speed"),
                     ("terrainFollowing", "Inverse kinematics so that every rear wheel follows the obstacle envelope"),
+                    ("force", "Force-driven legs: the 2-DOF leg dynamics driven by the leg[i].*Cylinder.appliedForce inputs, end-stop springs at the stroke ends"),
                 ]),
                 enumeration("LegClock", "Clock of the leg schedule", &[
                     ("time", "The paper's absolute time"),
@@ -1126,6 +1140,7 @@ impl FmuModel for ForestryChassis {
             outputs: ChassisOutputs::default(),
             ignored_leg_inputs_reported: false,
             ignored_drive_torques_reported: false,
+            ignored_cylinder_forces_reported: false,
             step_tolerance: DEFAULT_TOLERANCE,
             terrain: TerrainLayerParameters::default(),
             resources: None,
@@ -1220,6 +1235,19 @@ impl FmuModel for ForestryChassis {
             // The chosen mode ignores them by design: a notice (fmi2OK), once per run.
             diagnostics.notice(
                 "nonzero leg[i].*Cylinder.velocity inputs are ignored: legs.mode is not 1 (external)",
+            );
+        }
+        if !self.ignored_cylinder_forces_reported
+            && self.parameters.leg_mode != LegMode::Force
+            && self
+                .inputs
+                .cylinder_forces
+                .iter()
+                .any(|c| c.lift != 0.0 || c.drop != 0.0)
+        {
+            self.ignored_cylinder_forces_reported = true;
+            diagnostics.notice(
+                "nonzero leg[i].*Cylinder.appliedForce inputs are ignored: legs.mode is not 5 (force)",
             );
         }
         if !self.ignored_drive_torques_reported

@@ -5,10 +5,10 @@
 
 use modeldescription::Variability;
 
-use super::{metres, ChassisDependencies, ForestryChassis, WHEEL_NAMES};
+use super::{metres, ChassisDependencies, ForestryChassis, LEG_NAMES, WHEEL_NAMES};
 use crate::fmi2::variables::{real, real_unset, RealAttributesExt};
 use crate::fmi2::VariableTable;
-use crate::model::chassis::{ChassisParameters, WHEEL_COUNT};
+use crate::model::chassis::{ChassisParameters, LEG_COUNT, WHEEL_COUNT};
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 /// Largest |crane.force.*| (N) and |crane.torque.*| (N·m) accepted (see `declare_ports`).
@@ -22,8 +22,99 @@ pub(super) fn port_inputs() -> Vec<String> {
         .into_iter()
         .flat_map(|kind| AXES.map(|axis| format!("crane.{kind}.{axis}")));
     let drives = (1..=WHEEL_COUNT).map(|index| format!("wheel[{index}].driveTorque"));
-    crane.chain(drives).collect()
+    crane.chain(drives).chain(cylinder_force_inputs()).collect()
 }
+
+/// The applied cylinder forces of `legs.mode` = force, by name.
+fn cylinder_force_inputs() -> impl Iterator<Item = String> {
+    (1..=LEG_COUNT).flat_map(|index| {
+        ["liftCylinder", "dropCylinder"]
+            .map(|cylinder| format!("leg[{index}].{cylinder}.appliedForce"))
+    })
+}
+
+/// The force-driven legs' variables (docs/chassis-model.md, "Force-driven legs"): the leg
+/// bodies' inertial data (the LuffingWheelLeg FMU's force-mode parameters and defaults), the
+/// end stops, the applied cylinder forces and the cylinders' rates.
+fn declare_force_legs(table: &mut VariableTable<ForestryChassis>, depends: &ChassisDependencies) {
+    let d = ChassisParameters::default();
+    let i = d.leg_inertia;
+    type Row = (
+        &'static str,
+        &'static str,
+        f64,
+        &'static str,
+        fn(&ForestryChassis) -> f64,
+        fn(&mut ForestryChassis, f64),
+    );
+    let rows: [Row; 8] = [
+        ("legs.leg.mass", "Mass of each leg with its wheel, hub and motor (MODEL.md §4.4, A3; LuffingWheelLeg leg.mass): a body of its own in legs.mode = 5, else lumped in rearFrame.mass", i.leg_mass, "kg", |m| m.parameters.leg_inertia.leg_mass, |m, v| m.parameters.leg_inertia.leg_mass = v),
+        ("legs.leg.cgDistance", "Distance of each leg's centre of mass from its pivot C, on C->F (A3)", i.leg_cg_from_c, "m", |m| m.parameters.leg_inertia.leg_cg_from_c, |m, v| m.parameters.leg_inertia.leg_cg_from_c = v),
+        ("legs.leg.inertia", "Moment of inertia of each leg with its wheel about its pivot C (A3)", i.leg_inertia_about_c, "kg.m2", |m| m.parameters.leg_inertia.leg_inertia_about_c, |m, v| m.parameters.leg_inertia.leg_inertia_about_c = v),
+        ("legs.rotaryStructure.mass", "Mass of each rotary structure BDE (A3)", i.rotary_mass, "kg", |m| m.parameters.leg_inertia.rotary_mass, |m, v| m.parameters.leg_inertia.rotary_mass = v),
+        ("legs.rotaryStructure.cgDistance", "Distance of each rotary structure's centre of mass from D, on D->E (A3)", i.rotary_cg_from_d, "m", |m| m.parameters.leg_inertia.rotary_cg_from_d, |m, v| m.parameters.leg_inertia.rotary_cg_from_d = v),
+        ("legs.rotaryStructure.inertia", "Moment of inertia of each rotary structure about D (A3)", i.rotary_inertia_about_d, "kg.m2", |m| m.parameters.leg_inertia.rotary_inertia_about_d, |m, v| m.parameters.leg_inertia.rotary_inertia_about_d = v),
+        ("legs.endStop.stiffness", "Stiffness of the cylinders' stroke-end stops in legs.mode = 5: F = -k*x - c*dx/dt beyond a stroke end", d.cylinder_stops.stiffness, "N/m", |m| m.parameters.cylinder_stops.stiffness, |m, v| m.parameters.cylinder_stops.stiffness = v),
+        ("legs.endStop.damping", "Damping of the cylinders' stroke-end stops while engaged (legs.mode = 5)", d.cylinder_stops.damping, "N.s/m", |m| m.parameters.cylinder_stops.damping, |m, v| m.parameters.cylinder_stops.damping = v),
+    ];
+    for (name, description, start, unit, get, set) in rows {
+        table.real_parameter(
+            name,
+            description,
+            Variability::Fixed,
+            real(start).unit_only(unit).min(0.0),
+            get,
+            set,
+        );
+    }
+    for (leg, name) in LEG_NAMES.iter().enumerate() {
+        let index = leg + 1;
+        table.real_input(
+            &format!("leg[{index}].liftCylinder.appliedForce"),
+            &format!("Force the lifting cylinder L1 of leg {index} ({name}) applies between its eyes O and E, positive pushing; used when legs.mode = 5 (force)"),
+            real(0.0).unit("N", "kN").range(-CYLINDER_FORCE_RANGE, CYLINDER_FORCE_RANGE),
+            move |m| m.inputs.cylinder_forces.get(leg).map_or(0.0, |c| c.lift),
+            move |m, v| {
+                if let Some(c) = m.inputs.cylinder_forces.get_mut(leg) {
+                    c.lift = v;
+                }
+            },
+        );
+        table.real_input(
+            &format!("leg[{index}].dropCylinder.appliedForce"),
+            &format!("Force the dropping cylinder L2 of leg {index} ({name}) applies between its eyes B and A, positive pushing; used when legs.mode = 5 (force)"),
+            real(0.0).unit("N", "kN").range(-CYLINDER_FORCE_RANGE, CYLINDER_FORCE_RANGE),
+            move |m| m.inputs.cylinder_forces.get(leg).map_or(0.0, |c| c.drop),
+            move |m, v| {
+                if let Some(c) = m.inputs.cylinder_forces.get_mut(leg) {
+                    c.drop = v;
+                }
+            },
+        );
+    }
+    for (leg, name) in LEG_NAMES.iter().enumerate() {
+        let index = leg + 1;
+        let get = move |m: &ForestryChassis| m.outputs.legs.get(leg).copied().unwrap_or_default();
+        table.real_output(
+            &format!("leg[{index}].liftCylinder.lengthRate"),
+            &format!("Rate dL1/dt of the lifting cylinder of leg {index} ({name}), positive extending: the velocity conjugate to leg[{index}].liftCylinder.appliedForce"),
+            real_unset().unit("m/s", "mm/s"),
+            depends.leg_rates(leg),
+            move |m| get(m).lift_rate,
+        );
+        table.real_output(
+            &format!("leg[{index}].dropCylinder.lengthRate"),
+            &format!("Rate dL2/dt of the dropping cylinder of leg {index} ({name}), positive extending: the velocity conjugate to leg[{index}].dropCylinder.appliedForce"),
+            real_unset().unit("m/s", "mm/s"),
+            depends.leg_rates(leg),
+            move |m| get(m).drop_rate,
+        );
+    }
+}
+
+/// Largest |leg[i].*Cylinder.appliedForce| accepted (N): 10⁵ N, about 25 times the 4.2 kN a
+/// lift cylinder holds at the neutral pose (MODEL.md §4.4), the force of a 50 mm bore at 500 bar.
+const CYLINDER_FORCE_RANGE: f64 = 1.0e5;
 
 /// Parameters the time step alone reads (the spin inertia does not enter the equilibrium).
 pub(super) const STEP_ONLY_PORT_PARAMETERS: [&str; 1] = ["wheel.spinInertia"];
@@ -153,4 +244,6 @@ pub(super) fn declare_ports(
             move |m| m.outputs.wheels.get(wheel).map_or(0.0, |w| w.angular_velocity),
         );
     }
+    // Declared last, so that the value references of every earlier variable keep their numbers.
+    declare_force_legs(table, depends);
 }

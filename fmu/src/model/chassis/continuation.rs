@@ -27,9 +27,11 @@ use crate::model::comfort::MeterInput;
 pub(crate) struct Straddle {
     /// The sub-step's start and the derivative there (f₀).
     pub start: Configuration,
+    #[serde(with = "super::state::packed_serde")]
     pub start_derivative: Packed,
     /// Its end (where the integrator is) and the derivative there (f₁).
     pub end: Configuration,
+    #[serde(with = "super::state::packed_serde")]
     pub end_derivative: Packed,
     /// The stop flags at its end, and the ones among them that are new over the sub-step (they
     /// are reported when a step reaches the end).

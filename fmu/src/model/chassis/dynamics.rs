@@ -9,10 +9,11 @@
 
 use nalgebra::{SVector, Vector3};
 
+use super::force_legs::LegDynamics;
 use super::kinematics::{frames, Carrier, Frames, Wheel};
 use super::legs::LegMotion;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
-use super::parameters::EndStop;
+use super::parameters::{EndStop, LegMode};
 use super::state::{assemble, ChassisInputs, ChassisState, Configuration, Packed};
 use super::ChassisError;
 use crate::model::spatial::Force;
@@ -52,6 +53,8 @@ pub(crate) struct Evaluation {
     pub generalized_forces: Velocities,
     /// ν̇.
     pub accelerations: Velocities,
+    /// The force-driven legs' dynamics (`legs.mode` = force; default otherwise).
+    pub leg_dynamics: [LegDynamics; LEG_COUNT],
     /// Forward speed of J along the rear frame's heading (m/s).
     pub speed: f64,
 }
@@ -73,6 +76,7 @@ impl Evaluation {
             spin_accelerations: [0.0; WHEEL_COUNT],
             generalized_forces: Velocities::zeros(),
             accelerations: Velocities::zeros(),
+            leg_dynamics: [LegDynamics::default(); LEG_COUNT],
             speed: 0.0,
         }
     }
@@ -121,23 +125,30 @@ impl Chassis {
         // Tyre wrenches about J in world coordinates per carrier (front, rear), rotated into
         // body coordinates once.
         let mut world_wrenches = [Force::default(); 2];
+        // With force-driven legs, each leg wheel's wrench acts on its leg body instead.
+        let force_legs = p.leg_mode == LegMode::Force;
+        let mut leg_world_wrenches = [Force::default(); LEG_COUNT];
         let mut spring_energy = 0.0;
         let radius = p.tyre.radius;
         let mut too_deep = false;
         // Each wheel's circumferential speed: the drive speed, or its own spin (torque drive).
         let drive_speeds = self.drive_speeds(state, inputs);
         let spinning_wheels = p.drive == crate::model::tyre::Drive::Torque;
-        for (((wheel, gaps), ((normal_sum, ground_sum), torque_sum)), (moment_sum, drive_speed)) in
-            work.wheels
-                .iter()
-                .zip(work.gaps.iter_mut())
-                .zip(
-                    work.normal_forces
-                        .iter_mut()
-                        .zip(work.ground_forces.iter_mut())
-                        .zip(work.drive_torques.iter_mut()),
-                )
-                .zip(work.tyre_moments.iter_mut().zip(drive_speeds))
+        for (
+            index,
+            (((wheel, gaps), ((normal_sum, ground_sum), torque_sum)), (moment_sum, drive_speed)),
+        ) in work
+            .wheels
+            .iter()
+            .zip(work.gaps.iter_mut())
+            .zip(
+                work.normal_forces
+                    .iter_mut()
+                    .zip(work.ground_forces.iter_mut())
+                    .zip(work.drive_torques.iter_mut()),
+            )
+            .zip(work.tyre_moments.iter_mut().zip(drive_speeds))
+            .enumerate()
         {
             // On flat ground the obstacle's height alone, inlined as before issue 13 (through
             // `height_on`, called out of line, it cost 3.5 % of P3's instructions).
@@ -155,9 +166,17 @@ impl Chassis {
                 ));
             }
             let [front, rear] = &mut world_wrenches;
-            let wrench = match wheel.carrier {
-                Carrier::Front => front,
-                Carrier::Rear => rear,
+            let leg_slot = if force_legs {
+                index
+                    .checked_sub(2)
+                    .and_then(|leg| leg_world_wrenches.get_mut(leg))
+            } else {
+                None
+            };
+            let wrench = match (leg_slot, wheel.carrier) {
+                (Some(slot), _) => slot,
+                (None, Carrier::Front) => front,
+                (None, Carrier::Rear) => rear,
             };
             *normal_sum = 0.0;
             *ground_sum = Vector3::zeros();
@@ -194,15 +213,24 @@ impl Chassis {
             }
         }
         // The torque drive: the wheels' spin accelerations and their reactions on the carriers.
-        if let Some((spins, torques)) = self.wheel_drives(state, inputs, work, &mut world_wrenches)
+        let leg_drive_wrenches = if force_legs {
+            Some(&mut leg_world_wrenches)
+        } else {
+            None
+        };
+        if let Some((spins, torques)) =
+            self.wheel_drives(state, inputs, work, &mut world_wrenches, leg_drive_wrenches)
         {
             work.spin_accelerations = spins;
             work.drive_torques = torques;
         }
         let [front_tyres, rear_tyres] = world_wrenches;
+        // The rear frame's own body (without the leg bodies with force-driven legs; the same
+        // numbers as `rear_inertia` otherwise).
+        let rear_inertia = &self.rear_body_inertia;
         let mut rear_wrench = Force::at_point(
-            &self.rear_inertia.com,
-            &(rear_world_to_body * gravity * self.rear_inertia.mass),
+            &rear_inertia.com,
+            &(rear_world_to_body * gravity * rear_inertia.mass),
         ) + Force::new(
             rear_world_to_body * rear_tyres.moment,
             rear_world_to_body * rear_tyres.force,
@@ -222,7 +250,7 @@ impl Chassis {
         let rear_net = rear_wrench
             - frames
                 .rear_velocity
-                .cross_force(&self.rear_inertia.momentum(&frames.rear_velocity));
+                .cross_force(&rear_inertia.momentum(&frames.rear_velocity));
         let front_net = front_wrench
             - self
                 .front_inertia
@@ -234,7 +262,7 @@ impl Chassis {
             + end_stop_torque(&p.pitch_stop, state.joint_pitch, state.joint_pitch_rate);
         let roll_torque = front_net.moment.x
             + end_stop_torque(&p.roll_stop, state.joint_roll, state.joint_roll_rate);
-        let generalized = Velocities::from([
+        let mut generalized = Velocities::from([
             base_moment.x,
             base_moment.y,
             base_moment.z,
@@ -245,11 +273,29 @@ impl Chassis {
             roll_torque,
         ]);
 
-        let accelerations = self
-            .solve_accelerations(frames, &generalized)
-            .ok_or_else(|| {
-                ChassisError::invalid(state.time, "the mass matrix is not positive definite")
-            })?;
+        let solved = if force_legs {
+            let leg_wrenches = leg_world_wrenches.map(|wrench| {
+                Force::new(
+                    rear_world_to_body * wrench.moment,
+                    rear_world_to_body * wrench.force,
+                )
+            });
+            self.force_leg_dynamics(
+                state,
+                frames,
+                &(rear_world_to_body * gravity),
+                &inputs.cylinder_forces,
+                &leg_wrenches,
+                &mut work.legs,
+                &mut work.leg_dynamics,
+                &mut generalized,
+            )
+        } else {
+            self.solve_accelerations(frames, &generalized)
+        };
+        let accelerations = solved.ok_or_else(|| {
+            ChassisError::invalid(state.time, "the mass matrix is not positive definite")
+        })?;
         if !accelerations.iter().all(|a| a.is_finite()) {
             return Err(ChassisError::invalid(
                 state.time,
@@ -283,6 +329,20 @@ impl Chassis {
         let omega = nalgebra::Quaternion::from_imag(state.rear_angular_velocity);
         let quaternion_rate = (state.rear_orientation.quaternion() * omega) * 0.5;
         let rates = evaluation.legs.map(|motion| motion.rates);
+        let leg_rates = std::array::from_fn(|leg| {
+            let (Some(coordinates), Some(dynamics)) = (
+                state.leg_coordinates.get(leg),
+                evaluation.leg_dynamics.get(leg),
+            ) else {
+                return Default::default();
+            };
+            super::state::LegCoordinates {
+                theta1: coordinates.theta1_rate,
+                phi: coordinates.phi_rate,
+                theta1_rate: dynamics.accelerations.x,
+                phi_rate: dynamics.accelerations.y,
+            }
+        });
         assemble(
             &(evaluation.frames.rear_rotation * state.joint_velocity),
             &quaternion_rate,
@@ -291,6 +351,7 @@ impl Chassis {
             &rates,
             evaluation.speed,
             &evaluation.spin_accelerations,
+            &leg_rates,
         )
     }
 }

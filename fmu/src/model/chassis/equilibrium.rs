@@ -52,6 +52,7 @@ impl Chassis {
             }; LEG_COUNT],
             distance: 0.0,
             wheel_spins: self.initial_wheel_spins(inputs),
+            leg_coordinates: self.neutral_leg_coordinates(),
         })
     }
 

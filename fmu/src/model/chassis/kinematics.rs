@@ -180,13 +180,24 @@ impl Chassis {
                 axle: front_axle,
             };
         }
-        for (wheel, (mount, motion)) in rear.iter_mut().zip(self.legs.iter().zip(legs)) {
+        let force_legs = self.parameters.leg_mode == super::parameters::LegMode::Force;
+        let leg_cf = self.parameters.leg_geometry.leg_cf;
+        for ((wheel, (mount, motion)), coordinates) in rear
+            .iter_mut()
+            .zip(self.legs.iter().zip(legs))
+            .zip(&state.leg_coordinates)
+        {
             let local = mount.to_frame(&motion.pose.wheel);
-            let local_velocity = mount.to_frame_vector(
-                &motion
+            // F moves on its circle about C: Ḟ = L_CF·(−sin φ, cos φ)·φ̇ with force-driven legs
+            // (MODEL.md §4.4), J_W·L̇ with the length-driven ones (§3.4).
+            let leg_velocity = if force_legs {
+                motion.pose.leg_normal() * (leg_cf * coordinates.phi_rate)
+            } else {
+                motion
                     .jacobian
-                    .wheel_velocity(Vector2::new(motion.rates.lift, motion.rates.drop)),
-            );
+                    .wheel_velocity(Vector2::new(motion.rates.lift, motion.rates.drop))
+            };
+            let local_velocity = mount.to_frame_vector(&leg_velocity);
             *wheel = Wheel {
                 carrier: Carrier::Rear,
                 centre: state.joint_position + frames.rear_rotation * local,
@@ -222,6 +233,7 @@ mod tests {
             cylinders: Default::default(),
             distance: 0.0,
             wheel_spins: Default::default(),
+            leg_coordinates: Default::default(),
         };
         let yaw_rate = 0.35;
         let advance = |h: f64| {

@@ -97,6 +97,11 @@ impl Chassis {
         legs: &mut [LegMotion; LEG_COUNT],
         poses_valid: &mut bool,
     ) {
+        if self.parameters.leg_mode == LegMode::Force {
+            self.force_leg_motions(state, legs);
+            *poses_valid = true;
+            return;
+        }
         let (time, distance, lengths) = (state.time, state.distance, &state.cylinders);
         let p = &self.parameters;
         let geometry = &p.leg_geometry;
@@ -126,7 +131,10 @@ impl Chassis {
             let jacobian = &motion.jacobian;
             let lift_command = lift_commands.get(leg / 2).copied().unwrap_or(0.0);
             let command = match p.leg_mode {
-                LegMode::Locked | LegMode::TerrainFollowing => Cylinders::default(),
+                // (Force mode does not come here: `force_leg_motions`.)
+                LegMode::Locked | LegMode::TerrainFollowing | LegMode::Force => {
+                    Cylinders::default()
+                }
                 LegMode::External => inputs
                     .cylinder_velocities
                     .get(leg)
@@ -207,6 +215,7 @@ impl Chassis {
             cylinders: *lengths,
             distance,
             wheel_spins: Default::default(),
+            leg_coordinates: Default::default(),
         };
         let mut legs = [self.neutral_leg_motion(); LEG_COUNT];
         let mut valid = false;
@@ -332,6 +341,12 @@ impl Chassis {
         let geometry = &self.parameters.leg_geometry;
         let mut flags = StopFlags::default();
         for (leg, (cylinders, motion)) in lengths.iter_mut().zip(motions).enumerate() {
+            if self.parameters.leg_mode == LegMode::Force {
+                // The lengths follow the leg coordinates; past a stroke end an end-stop spring
+                // acts (no clamp).
+                *cylinders = motion.lengths;
+                continue;
+            }
             if self.parameters.leg_mode == LegMode::TerrainFollowing
                 || self.parameters.leg_mode == LegMode::Locked
             {

@@ -198,6 +198,16 @@ impl Chassis {
     /// M(q) assembled as the product of the body Jacobians (the definition; for tests).
     #[cfg(test)]
     pub(crate) fn mass_matrix(&self, frames: &Frames) -> nalgebra::SMatrix<f64, 8, 8> {
+        self.mass_matrix_with(&self.rear_inertia, frames)
+    }
+
+    /// M(q) of the two frames with the rear frame's inertia `rear`, from the definition
+    /// J_Rᵀ·I_R·J_R + J_Fᵀ·I_F·J_F (the force-driven legs add their bodies to it).
+    pub(crate) fn mass_matrix_with(
+        &self,
+        rear: &RigidBodyInertia,
+        frames: &Frames,
+    ) -> nalgebra::SMatrix<f64, 8, 8> {
         let mut jacobian = nalgebra::SMatrix::<f64, 6, 8>::zeros();
         let rear_to_front = frames.joint_rotation.transpose();
         jacobian
@@ -214,7 +224,7 @@ impl Chassis {
             .copy_from(&Vector3::x());
         let mut mass = jacobian.transpose() * self.front_inertia.matrix() * jacobian;
         let mut base = mass.fixed_view_mut::<6, 6>(0, 0);
-        base += self.rear_inertia.matrix();
+        base += rear.matrix();
         mass
     }
 }
@@ -244,6 +254,7 @@ mod tests {
             cylinders: Default::default(),
             distance: 0.0,
             wheel_spins: Default::default(),
+            leg_coordinates: Default::default(),
         };
         let frames = frames(&configuration, 0.2);
         let forces = Velocities::from([120.0, -340.0, 55.0, 900.0, -2100.0, 10900.0, 75.0, -30.0]);

@@ -18,6 +18,7 @@ mod comfort;
 mod continuation;
 mod dynamics;
 mod equilibrium;
+mod force_legs;
 mod kinematics;
 mod legs;
 mod mass;
@@ -35,11 +36,11 @@ pub use legs::{schedule_velocity, Channel, FIRST_CONTACT_TIME};
 pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
-    ChassisParameters, CraneMount, EndStop, FrameParameters, LegClock, LegMode, ParameterError,
-    DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, SEAT_REACH,
+    ChassisParameters, CraneMount, CylinderStops, EndStop, FrameParameters, LegClock, LegMode,
+    ParameterError, DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, SEAT_REACH,
 };
 pub use ports::PowerFlows;
-pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, StopFlags};
+pub use state::{ChassisInputs, ChassisState, Configuration, Cylinders, LegCoordinates, StopFlags};
 pub use step::{
     integrator_description, max_attempts, substep_count, StepReport, DEFAULT_TOLERANCE,
     TOLERANCE_FLOOR,

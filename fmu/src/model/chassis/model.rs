@@ -45,6 +45,9 @@ impl LegMount {
 pub struct Chassis {
     pub(crate) parameters: ChassisParameters,
     pub(crate) rear_inertia: RigidBodyInertia,
+    /// The rear frame's own body: `rear_inertia` without the leg bodies at the neutral pose
+    /// with force-driven legs (`force_legs`), `rear_inertia` itself in the other leg modes.
+    pub(crate) rear_body_inertia: RigidBodyInertia,
     pub(crate) front_inertia: RigidBodyInertia,
     /// Front wheel centres relative to J, front-frame coordinates (left, right).
     pub(crate) front_wheels: [Vector3<f64>; 2],
@@ -143,7 +146,9 @@ impl Chassis {
             &p.crane.position,
         );
         let front_inertia = inertia(&p.front_frame);
+        let rear_body_inertia = super::force_legs::rear_body(p, &rear_inertia, &legs, &neutral)?;
         Ok(Self {
+            rear_body_inertia,
             parameters: *parameters,
             mass_constants: MassConstants::new(&rear_inertia, &front_inertia),
             rear_inertia,

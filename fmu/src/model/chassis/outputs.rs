@@ -33,9 +33,16 @@ pub struct FrameOutputs {
 pub struct LegOutputs {
     pub lift_length: f64,
     pub drop_length: f64,
-    /// Cylinder forces (N, push > 0) from the tyre load and the leg's weight (MODEL.md §4.4).
+    /// Cylinder forces (N, push > 0) from the tyre load and the leg's weight (MODEL.md §4.4);
+    /// with force-driven legs the forces that hold the leg still relative to the rear frame
+    /// (`Chassis::holding_forces`).
     pub lift_force: f64,
     pub drop_force: f64,
+    /// L̇1, L̇2 (m/s).
+    #[serde(default)]
+    pub lift_rate: f64,
+    #[serde(default)]
+    pub drop_rate: f64,
 }
 
 /// One wheel's contact.
@@ -218,10 +225,33 @@ impl Chassis {
         let geometry = &p.leg_geometry;
         let gravity_world = Vector3::new(0.0, 0.0, -p.gravity);
         let gravity_rear = frames.rear_rotation.tr_mul(&gravity_world);
+        let holding = if p.leg_mode == super::parameters::LegMode::Force {
+            self.holding_forces(
+                frames,
+                &evaluation.legs,
+                &evaluation.leg_dynamics,
+                &evaluation.generalized_forces,
+            )
+        } else {
+            None
+        };
         let legs = std::array::from_fn(|leg| {
             let (Some(mount), Some(motion)) = (self.legs.get(leg), evaluation.legs.get(leg)) else {
                 return LegOutputs::default();
             };
+            if p.leg_mode == super::parameters::LegMode::Force {
+                let force = holding
+                    .and_then(|forces| forces.get(leg).copied())
+                    .unwrap_or_else(|| Vector2::new(f64::NAN, f64::NAN));
+                return LegOutputs {
+                    lift_length: motion.lengths.lift,
+                    drop_length: motion.lengths.drop,
+                    lift_force: force.x,
+                    drop_force: force.y,
+                    lift_rate: motion.rates.lift,
+                    drop_rate: motion.rates.drop,
+                };
+            }
             let ground = evaluation
                 .ground_forces
                 .get(leg + 2)
@@ -246,6 +276,8 @@ impl Chassis {
                 drop_length: motion.lengths.drop,
                 lift_force,
                 drop_force,
+                lift_rate: motion.rates.lift,
+                drop_rate: motion.rates.drop,
             }
         });
         let spins = self.relative_wheel_spins(configuration, frames, &evaluation.wheels);
@@ -288,8 +320,9 @@ impl Chassis {
 
     /// Total mechanical energy (J): kinetic energy of both frames (and of the wheel spins with
     /// the torque drive), gravity (z = 0 reference), the tyre springs ½·k·δ² of every contact
-    /// and the springs of engaged joint stops. Leg motion is prescribed and massless, so it does
-    /// no work only when the legs are locked.
+    /// and the springs of engaged joint stops. Kinematic leg motion is prescribed and massless,
+    /// so it does no work only when the legs are locked; force-driven legs add their bodies'
+    /// kinetic and potential energy and their end-stop springs.
     pub fn mechanical_energy(
         &self,
         state: &ChassisState,
@@ -298,19 +331,28 @@ impl Chassis {
         let p = &self.parameters;
         self.with_evaluation(state, inputs, |evaluation| {
             let frames = &evaluation.frames;
-            let kinetic = self.rear_inertia.kinetic_energy(&frames.rear_velocity)
+            // The rear frame's own body: without the leg bodies with force-driven legs, whose
+            // energy is added below (the same numbers as `rear_inertia` otherwise).
+            let rear = &self.rear_body_inertia;
+            let kinetic = rear.kinetic_energy(&frames.rear_velocity)
                 + self.front_inertia.kinetic_energy(&frames.front_velocity);
             let height = |rotation: &Matrix3<f64>, inertia: &RigidBodyInertia| {
                 (state.configuration.joint_position + rotation * inertia.com).z
             };
             let potential = p.gravity
-                * (self.rear_inertia.mass * height(&frames.rear_rotation, &self.rear_inertia)
+                * (rear.mass * height(&frames.rear_rotation, rear)
                     + self.front_inertia.mass
                         * height(&frames.front_rotation, &self.front_inertia));
+            let legs = if p.leg_mode == super::parameters::LegMode::Force {
+                self.force_leg_energy(&state.configuration, frames, &evaluation.legs)
+            } else {
+                0.0
+            };
             kinetic
                 + potential
                 + evaluation.spring_energy
                 + self.port_and_stop_energy(&state.configuration)
+                + legs
         })
     }
 }

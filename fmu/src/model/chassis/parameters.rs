@@ -21,6 +21,10 @@ pub enum LegMode {
     ScheduleWheel,
     /// 4: terrain following by inverse kinematics with preview of the obstacle (§7.4 c).
     TerrainFollowing,
+    /// 5: force-driven legs: each leg is the 2-DOF dynamic leg of MODEL.md §4.4 (θ1, φ)
+    /// coupled to the rear frame, driven by the applied cylinder forces, with end-stop springs
+    /// at the stroke ends (issue 14).
+    Force,
 }
 
 impl LegMode {
@@ -32,6 +36,7 @@ impl LegMode {
             2 => Self::ScheduleCylinder,
             3 => Self::ScheduleWheel,
             4 => Self::TerrainFollowing,
+            5 => Self::Force,
             _ => return None,
         })
     }
@@ -64,6 +69,29 @@ impl Default for EndStop {
             enabled: false,
             limit: 30f64.to_radians(),
             stiffness: 1.0e6,
+            damping: 1.0e4,
+        }
+    }
+}
+
+/// The stroke-end stops of the cylinders of force-driven legs (`legs.endStop.*`): beyond a
+/// stroke end a cylinder meets a linear spring-damper along its axis, F = −k·x − c·ẋ with x the
+/// length past the end (it pushes the cylinder back into its stroke; the damper acts only while
+/// the stop is engaged, like the joint stops).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CylinderStops {
+    /// k (N/m): 10⁷ N/m, 0.4 mm of overtravel under the 4.2 kN a lift cylinder holds at the
+    /// neutral pose (MODEL.md §4.4), the stiffness of a rod bottoming on a cushioned head.
+    pub stiffness: f64,
+    /// c (N·s/m): 10⁴ N·s/m, about 0.7 of critical for the rotary structure's 5 kg-class
+    /// effective mass on the lift cylinder and 0.1 for the leg's ≈ 70 kg on the drop cylinder.
+    pub damping: f64,
+}
+
+impl Default for CylinderStops {
+    fn default() -> Self {
+        Self {
+            stiffness: 1.0e7,
             damping: 1.0e4,
         }
     }
@@ -158,8 +186,12 @@ pub struct ChassisParameters {
     pub neutral_drop_length: f64,
     /// The leg mechanism (Table 1, SI), shared by the four legs.
     pub leg_geometry: LegGeometry,
-    /// The legs' moving masses (A3): used only for the cylinder-force outputs (A20).
+    /// The legs' moving masses (A3, `legs.leg.*`, `legs.rotaryStructure.*`): the bodies of the
+    /// force-driven legs, and the cylinder-force outputs of the kinematic modes (A20).
     pub leg_inertia: LegInertia,
+    /// `legs.endStop.*`: the cylinders' stroke-end stops in `legs.mode` = force.
+    #[serde(default)]
+    pub cylinder_stops: CylinderStops,
     /// `joint.pitchStop.*`, `joint.rollStop.*`.
     pub pitch_stop: EndStop,
     pub roll_stop: EndStop,
@@ -224,6 +256,7 @@ impl Default for ChassisParameters {
             neutral_drop_length: 0.38,
             leg_geometry: LegGeometry::default(),
             leg_inertia: LegInertia::default(),
+            cylinder_stops: CylinderStops::default(),
             pitch_stop: EndStop::default(),
             roll_stop: EndStop::default(),
             steering_max_rate: 1.0,
@@ -546,6 +579,46 @@ impl ChassisParameters {
             self.neutral_drop_length,
             "inside the drop stroke [0.32, 0.48] m",
             |v| g.drop_stroke.contains(v),
+        )?;
+        let i = &self.leg_inertia;
+        // The leg bodies' numbers are read in every mode (the cylinder-force outputs).
+        for (name, value) in [
+            ("legs.leg.mass", i.leg_mass),
+            ("legs.leg.cgDistance", i.leg_cg_from_c),
+            ("legs.rotaryStructure.mass", i.rotary_mass),
+            ("legs.rotaryStructure.cgDistance", i.rotary_cg_from_d),
+        ] {
+            check(name, value, NON_NEGATIVE, |v| v >= 0.0)?;
+        }
+        let point_mass = |mass: f64, distance: f64| mass * distance * distance;
+        // Force mode needs both inertias about the pivots positive (a finite acceleration); in
+        // every mode they are at least m·R² (parallel-axis theorem).
+        let force = self.leg_mode == LegMode::Force;
+        let leg_floor = point_mass(i.leg_mass, i.leg_cg_from_c);
+        check(
+            "legs.leg.inertia",
+            i.leg_inertia_about_c,
+            ">= legs.leg.mass * legs.leg.cgDistance^2, and > 0 in legs.mode = 5 (force)",
+            |v| v >= leg_floor * (1.0 - 1e-12) && (!force || v > 0.0),
+        )?;
+        let rotary_floor = point_mass(i.rotary_mass, i.rotary_cg_from_d);
+        check(
+            "legs.rotaryStructure.inertia",
+            i.rotary_inertia_about_d,
+            ">= legs.rotaryStructure.mass * legs.rotaryStructure.cgDistance^2, and > 0 in legs.mode = 5 (force)",
+            |v| v >= rotary_floor * (1.0 - 1e-12) && (!force || v > 0.0),
+        )?;
+        check(
+            "legs.endStop.stiffness",
+            self.cylinder_stops.stiffness,
+            POSITIVE,
+            |v| v > 0.0,
+        )?;
+        check(
+            "legs.endStop.damping",
+            self.cylinder_stops.damping,
+            NON_NEGATIVE,
+            |v| v >= 0.0,
         )
     }
 }
@@ -596,7 +669,8 @@ mod tests {
     #[test]
     fn enumeration_values_map() {
         assert_eq!(LegMode::from_index(3), Some(LegMode::ScheduleWheel));
-        assert_eq!(LegMode::from_index(5), None);
+        assert_eq!(LegMode::from_index(5), Some(LegMode::Force));
+        assert_eq!(LegMode::from_index(6), None);
         assert_eq!(LegMode::from_index(-1), None);
     }
 }

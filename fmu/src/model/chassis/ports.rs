@@ -22,8 +22,8 @@ use nalgebra::Vector3;
 
 use super::dynamics::Evaluation;
 use super::kinematics::{Carrier, Frames, Wheel};
-use super::model::{Chassis, WHEEL_COUNT};
-use super::parameters::EndStop;
+use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
+use super::parameters::{EndStop, LegMode};
 use super::state::{ChassisInputs, ChassisState, Configuration};
 use super::ChassisError;
 use crate::model::spatial::Force;
@@ -76,6 +76,38 @@ fn end_stop_energy_and_dissipation(stop: &EndStop, angle: f64, rate: f64) -> (f6
 }
 
 impl Chassis {
+    /// The axle and the carrier's angular velocity (world) of wheel `index`: its frame's, and
+    /// with force-driven legs a leg wheel's leg body, which turns by φ̇ about the rear frame's
+    /// lateral axis on top of it.
+    fn wheel_carrier(
+        &self,
+        configuration: &Configuration,
+        frames: &Frames,
+        index: usize,
+        carrier: Carrier,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let (axle, rate) = carrier_axis_and_rate(frames, carrier);
+        if self.parameters.leg_mode != LegMode::Force {
+            return (axle, rate);
+        }
+        let leg = index.checked_sub(2);
+        match (
+            leg.and_then(|leg| self.legs.get(leg)),
+            leg.and_then(|leg| configuration.leg_coordinates.get(leg)),
+        ) {
+            (Some(mount), Some(coordinates)) => {
+                let axis = mount
+                    .to_frame_vector(&nalgebra::Vector2::x())
+                    .cross(&mount.to_frame_vector(&nalgebra::Vector2::y()));
+                (
+                    axle,
+                    rate + frames.rear_rotation * axis * coordinates.phi_rate,
+                )
+            }
+            _ => (axle, rate),
+        }
+    }
+
     /// Each wheel's circumferential speed ω·r for the Fiala slip: the `drive.speed` input, or,
     /// with the torque drive, the wheel's own spin times the unloaded radius.
     pub(crate) fn drive_speeds(
@@ -119,6 +151,7 @@ impl Chassis {
         inputs: &ChassisInputs,
         work: &Evaluation,
         carrier_wrenches: &mut [Force; 2],
+        mut leg_wrenches: Option<&mut [Force; LEG_COUNT]>,
     ) -> Option<([f64; WHEEL_COUNT], [f64; WHEEL_COUNT])> {
         if self.parameters.drive != Drive::Torque {
             return None;
@@ -140,10 +173,15 @@ impl Chassis {
             let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
             let axial = moment.dot(&axle);
             let acceleration = (torque + axial + self.rolling_moment(*spin, *normal)) / inertia;
-            let [front, rear] = carrier_wrenches;
-            let wrench = match wheel.carrier {
-                Carrier::Front => front,
-                Carrier::Rear => rear,
+            let [front, rear] = &mut *carrier_wrenches;
+            // A force-driven leg's wheel turns on the leg body: the reaction acts there.
+            let leg_slot = leg_wrenches
+                .as_deref_mut()
+                .and_then(|legs| index.checked_sub(2).and_then(|leg| legs.get_mut(leg)));
+            let wrench = match (leg_slot, wheel.carrier) {
+                (Some(slot), _) => slot,
+                (None, Carrier::Front) => front,
+                (None, Carrier::Rear) => rear,
             };
             wrench.moment -= axle * (axial + torque) + carrier_rate.cross(&axle) * (inertia * spin);
             if let (Some(a), Some(t)) = (accelerations.get_mut(index), torques.get_mut(index)) {
@@ -199,7 +237,7 @@ impl Chassis {
             else {
                 return 0.0;
             };
-            let (axle, rate) = carrier_axis_and_rate(frames, wheel.carrier);
+            let (axle, rate) = self.wheel_carrier(configuration, frames, index, wheel.carrier);
             spin - axle.dot(&rate)
         })
     }
@@ -253,6 +291,9 @@ impl Chassis {
         let rear_rate = frames.rear_rotation * frames.rear_velocity.angular;
         let crane = inputs.crane_force.dot(&mount_velocity) + inputs.crane_torque.dot(&rear_rate);
         let torque_drive = p.drive == Drive::Torque;
+        // Force-driven legs: the leg wheels' ground forces act on the leg bodies (their work is
+        // in the energy); the legs' port is the applied cylinder forces' power F·L̇.
+        let force_legs = p.leg_mode == LegMode::Force;
         let relative = self.relative_wheel_spins(configuration, frames, &evaluation.wheels);
         let mut flows = PowerFlows {
             crane,
@@ -272,7 +313,8 @@ impl Chassis {
             ) else {
                 continue;
             };
-            let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
+            let (axle, carrier_rate) =
+                self.wheel_carrier(configuration, frames, index, wheel.carrier);
             // The contacts again (a diagnostic, off the step path): each one's moment about the
             // centre and the rate k·δ·δ̇ of its spring's energy. The disk lies in its wheel
             // plane, which turns with the carrier: δ = r·|n − (n·a)·a| − n·(W − P) gives
@@ -303,7 +345,9 @@ impl Chassis {
             };
             let local = rotation.tr_mul(&(wheel.centre - configuration.joint_position));
             let carrier_velocity = rotation * (body.linear + body.angular.cross(&local));
-            flows.legs -= force.dot(&(wheel.velocity - carrier_velocity));
+            if !force_legs {
+                flows.legs -= force.dot(&(wheel.velocity - carrier_velocity));
+            }
             // The ground wrench on the wheel: its force at the centre, its moment on the
             // carrier's rotation plus, with the torque drive, the rotor's spin about the axle.
             let wheel_rate = carrier_rate + axle * *relative;
@@ -325,6 +369,26 @@ impl Chassis {
             configuration.joint_roll_rate,
         );
         flows.stop_dissipation = pitch + roll;
+        if force_legs {
+            let geometry = &p.leg_geometry;
+            for (motion, applied) in evaluation.legs.iter().zip(&inputs.cylinder_forces) {
+                flows.legs += applied.lift * motion.rates.lift + applied.drop * motion.rates.drop;
+                let stops = &p.cylinder_stops;
+                let (_, lift) = super::force_legs::end_stop_energy_and_dissipation(
+                    stops,
+                    &geometry.lift_stroke,
+                    motion.lengths.lift,
+                    motion.rates.lift,
+                );
+                let (_, drop) = super::force_legs::end_stop_energy_and_dissipation(
+                    stops,
+                    &geometry.drop_stroke,
+                    motion.lengths.drop,
+                    motion.rates.drop,
+                );
+                flows.stop_dissipation += lift + drop;
+            }
+        }
         flows
     }
 }

@@ -17,6 +17,18 @@ pub struct Cylinders {
     pub drop: f64,
 }
 
+/// The degrees of freedom of one force-driven leg (`legs.mode` = force, MODEL.md §4.4): the
+/// rotary structure BDE's angle θ1 = ∠ODE about D and the leg's polar angle φ of C→F about C
+/// (leg frame, rad), and their rates relative to the rear frame (rad/s). Constant (and unused)
+/// in the other leg modes.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct LegCoordinates {
+    pub theta1: f64,
+    pub phi: f64,
+    pub theta1_rate: f64,
+    pub phi_rate: f64,
+}
+
 /// Which cylinders sit on a stroke stop, per leg.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct StopFlags {
@@ -136,6 +148,10 @@ pub struct Configuration {
     /// other drive modes.
     #[serde(default)]
     pub wheel_spins: [f64; WHEEL_COUNT],
+    /// The force-driven legs' degrees of freedom (`legs.mode` = force): a separate block of
+    /// the state, packed after the wheel spins.
+    #[serde(default)]
+    pub leg_coordinates: [LegCoordinates; LEG_COUNT],
 }
 
 impl Configuration {
@@ -160,13 +176,26 @@ impl Configuration {
             &self.cylinders,
             self.distance,
             &self.wheel_spins,
+            &self.leg_coordinates,
         )
     }
 
     /// The configuration with the integrated part `y` (the quaternion is normalized).
     pub(crate) fn from_packed(y: &Packed, time: f64, joint_yaw: f64) -> Self {
+        let (head, legs) = y.split_at(BASE_PACKED + WHEEL_COUNT);
+        let leg_coordinates = std::array::from_fn(|leg| {
+            let at = |offset: usize| legs.get(LEG_STRIDE * leg + offset).copied().unwrap_or(0.0);
+            LegCoordinates {
+                theta1: at(0),
+                phi: at(1),
+                theta1_rate: at(2),
+                phi_rate: at(3),
+            }
+        });
+        let head: [f64; BASE_PACKED + WHEEL_COUNT] =
+            head.try_into().unwrap_or([0.0; BASE_PACKED + WHEEL_COUNT]);
         let [px, py, pz, qw, qi, qj, qk, pitch, roll, wx, wy, wz, vx, vy, vz, pitch_rate, roll_rate, l1, d1, l2, d2, l3, d3, l4, d4, distance, s1, s2, s3, s4, s5, s6] =
-            *y;
+            head;
         let cylinder = |lift, drop| Cylinders { lift, drop };
         Self {
             time,
@@ -187,6 +216,7 @@ impl Configuration {
             ],
             distance,
             wheel_spins: [s1, s2, s3, s4, s5, s6],
+            leg_coordinates,
         }
     }
 
@@ -217,6 +247,9 @@ pub struct ChassisInputs {
     /// carrier frame; used in `drive.mode` = torque.
     #[serde(default)]
     pub drive_torques: [f64; WHEEL_COUNT],
+    /// Forces the cylinders apply per leg (N, push > 0), used in `legs.mode` = force.
+    #[serde(default)]
+    pub cylinder_forces: [Cylinders; LEG_COUNT],
 }
 
 impl ChassisInputs {
@@ -230,14 +263,46 @@ impl ChassisInputs {
 }
 
 /// Length of the integrated vector: r_J 3, quaternion 4, pitch, roll, ν 8, cylinders 8, s, then
-/// the six wheel spins of `drive.mode` = torque.
-pub(crate) const PACKED: usize = BASE_PACKED + WHEEL_COUNT;
+/// the six wheel spins of `drive.mode` = torque, then the force-driven legs' (θ1, φ, θ̇1, φ̇)
+/// leg by leg (`legs.mode` = force).
+pub(crate) const PACKED: usize = BASE_PACKED + WHEEL_COUNT + LEG_PACKED;
+/// The force-driven legs' block at the end of the packed vector: (θ1, φ, θ̇1, φ̇) per leg.
+pub(crate) const LEG_STRIDE: usize = 4;
+pub(crate) const LEG_PACKED: usize = LEG_STRIDE * LEG_COUNT;
 /// The components integrated in every mode; the wheel spins follow them (the error norm counts
 /// them only in `drive.mode` = torque, where they move).
 pub(crate) const BASE_PACKED: usize = 26;
 pub(crate) type Packed = [f64; PACKED];
 
+/// Serde for a [`Packed`] vector (serde's arrays stop at 32): a sequence of its numbers. A
+/// sequence without the force-driven legs' block (the layout before it) reads with that block
+/// zero, which no other leg mode reads.
+pub(crate) mod packed_serde {
+    use super::{Packed, LEG_PACKED, PACKED};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(packed: &Packed, serializer: S) -> Result<S::Ok, S::Error> {
+        packed.as_slice().serialize(serializer)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Packed, D::Error> {
+        let values = Vec::<f64>::deserialize(deserializer)?;
+        let mut packed = [0.0; PACKED];
+        if values.len() != PACKED && values.len() != PACKED - LEG_PACKED {
+            return Err(serde::de::Error::invalid_length(
+                values.len(),
+                &"the packed state's length",
+            ));
+        }
+        for (slot, value) in packed.iter_mut().zip(values) {
+            *slot = value;
+        }
+        Ok(packed)
+    }
+}
+
 /// Lays out the integrated quantities (or their rates) in the packed order.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn assemble(
     position: &Vector3<f64>,
     quaternion: &Quaternion<f64>,
@@ -246,11 +311,13 @@ pub(crate) fn assemble(
     cylinders: &[Cylinders; LEG_COUNT],
     distance: f64,
     spins: &[f64; WHEEL_COUNT],
+    legs: &[LegCoordinates; LEG_COUNT],
 ) -> Packed {
     let [pitch, roll] = joint_angles;
     let [w0, w1, w2, v0, v1, v2, pitch_rate, roll_rate] = velocities;
     let [c1, c2, c3, c4] = cylinders;
     let [s1, s2, s3, s4, s5, s6] = *spins;
+    let [g1, g2, g3, g4] = legs;
     [
         position.x,
         position.y,
@@ -284,6 +351,22 @@ pub(crate) fn assemble(
         s4,
         s5,
         s6,
+        g1.theta1,
+        g1.phi,
+        g1.theta1_rate,
+        g1.phi_rate,
+        g2.theta1,
+        g2.phi,
+        g2.theta1_rate,
+        g2.phi_rate,
+        g3.theta1,
+        g3.phi,
+        g3.theta1_rate,
+        g3.phi_rate,
+        g4.theta1,
+        g4.phi,
+        g4.theta1_rate,
+        g4.phi_rate,
     ]
 }
 
@@ -350,6 +433,12 @@ mod tests {
             ],
             distance: 4.2,
             wheel_spins: [2.1, 2.2, 2.3, 2.4, 2.5, 2.6],
+            leg_coordinates: std::array::from_fn(|leg| LegCoordinates {
+                theta1: 1.1 + 0.01 * leg as f64,
+                phi: 1.3 + 0.01 * leg as f64,
+                theta1_rate: -0.9 - 0.01 * leg as f64,
+                phi_rate: 3.1 + 0.01 * leg as f64,
+            }),
         };
         let packed = state.pack();
         let back = Configuration::from_packed(&packed, state.time, state.joint_yaw);
@@ -367,6 +456,7 @@ mod tests {
         assert_eq!(back.cylinders, state.cylinders);
         assert_eq!(back.distance, state.distance);
         assert_eq!(back.wheel_spins, state.wheel_spins);
+        assert_eq!(back.leg_coordinates, state.leg_coordinates);
         // And the whole packed vector, component by component.
         let repacked = back.pack();
         for (index, (a, b)) in packed.iter().zip(repacked.iter()).enumerate() {

@@ -505,7 +505,7 @@ impl Chassis {
         let mut last_start: Option<LastStart> = None;
         let lengths_from_state = !matches!(
             self.parameters.leg_mode,
-            LegMode::Locked | LegMode::TerrainFollowing
+            LegMode::Locked | LegMode::TerrainFollowing | LegMode::Force
         );
         let follows_schedule = matches!(
             self.parameters.leg_mode,
@@ -792,10 +792,16 @@ impl Chassis {
     /// The components the error norm averages over: the 26 of every mode, and the six wheel
     /// spins with the torque drive (constant otherwise, where they would only dilute it).
     fn integrated_components(&self) -> usize {
-        match self.parameters.drive {
-            crate::model::tyre::Drive::Torque => PACKED,
-            _ => BASE_PACKED,
-        }
+        let spins = match self.parameters.drive {
+            crate::model::tyre::Drive::Torque => WHEEL_COUNT,
+            _ => 0,
+        };
+        // The force-driven legs' (θ1, φ, θ̇1, φ̇) block moves only in legs.mode = force.
+        let legs = match self.parameters.leg_mode {
+            LegMode::Force => PACKED - BASE_PACKED - WHEEL_COUNT,
+            _ => 0,
+        };
+        BASE_PACKED + spins + legs
     }
 
     /// Number of sub-steps `advance` uses for `interval`.

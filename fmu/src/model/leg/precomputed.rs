@@ -136,6 +136,40 @@ impl LegKinematics {
         }
     }
 
+    /// The pose for the angles θ1 (rotary structure about D) and φ (leg about C) themselves, the
+    /// coordinates of the force-driven leg (MODEL.md §1.4, §4.4): E, B from θ1 and A, F from φ
+    /// directly, the cylinder lengths as |E − O| and |A − B|. `lift_length` and `drop_length`
+    /// are returned with it (no arccos: the inverse of [`pose_and_jacobian`](Self::pose_and_jacobian)'s
+    /// construction).
+    pub fn pose_at_angles(&self, theta1: f64, phi: f64) -> (LegPose, f64, f64) {
+        let g = &self.geometry;
+        let (sin_theta1, cos_theta1) = theta1.sin_cos();
+        let e = self.d - g.rotary_arm_de * Vector2::new(cos_theta1, sin_theta1);
+        let cos_psi = cos_theta1 * self.cos_bde - sin_theta1 * self.sin_bde;
+        let sin_psi = sin_theta1 * self.cos_bde + cos_theta1 * self.sin_bde;
+        let b = self.d - g.rotary_arm_db * Vector2::new(cos_psi, sin_psi);
+        let (sin_phi, cos_phi) = phi.sin_cos();
+        let along_leg = Vector2::new(cos_phi, sin_phi);
+        let a = self.c + g.leg_ca * along_leg;
+        let c_to_b = b - self.c;
+        let alpha = -cross(&self.c_to_d, &c_to_b).atan2(self.c_to_d.dot(&c_to_b));
+        let gamma = phi - self.direction_cd;
+        let pose = LegPose {
+            theta1,
+            lbc: c_to_b.norm(),
+            alpha,
+            beta: gamma + alpha,
+            gamma,
+            phi,
+            e,
+            b,
+            a,
+            wheel: self.c + g.leg_cf * along_leg,
+            along_leg,
+        };
+        (pose, e.norm(), (a - b).norm())
+    }
+
     /// The pose and its Jacobians for cylinder lengths `lift_length` (L1) and `drop_length`
     /// (L2), equal to `geometry.pose(..)` and `geometry.jacobian(..)` up to rounding.
     #[inline]
@@ -256,5 +290,29 @@ mod tests {
             }
         }
         assert!(worst < 1e-9, "largest difference {worst:e}");
+    }
+
+    #[test]
+    fn the_pose_at_angles_inverts_the_pose_of_lengths() {
+        let geometry = LegGeometry::default();
+        let fast = LegKinematics::new(&geometry);
+        for (lift, drop) in [(0.15, 0.32), (0.2, 0.4), (0.25, 0.38), (0.16, 0.47)] {
+            let pose = geometry.pose(lift, drop);
+            let (again, lift_again, drop_again) = fast.pose_at_angles(pose.theta1, pose.phi);
+            assert!((lift_again - lift).abs() < 1e-14 && (drop_again - drop).abs() < 1e-14);
+            for (a, b) in [
+                (pose.lbc, again.lbc),
+                (pose.alpha, again.alpha),
+                (pose.beta, again.beta),
+                (pose.gamma, again.gamma),
+                (pose.wheel.x, again.wheel.x),
+                (pose.wheel.y, again.wheel.y),
+                (pose.a.x, again.a.x),
+                (pose.b.y, again.b.y),
+                (pose.e.x, again.e.x),
+            ] {
+                assert!((a - b).abs() < 1e-12, "{a} vs {b} at ({lift}, {drop})");
+            }
+        }
     }
 }

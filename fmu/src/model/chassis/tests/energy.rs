@@ -1,7 +1,7 @@
 //! Energy conservation of the undamped, frictionless model.
 
 use super::*;
-use crate::model::chassis::PowerFlows;
+use crate::model::chassis::{LegOutputs, PowerFlows};
 use crate::model::tyre::Drive;
 
 #[test]
@@ -112,20 +112,60 @@ fn driven_ports(t: f64) -> ChassisInputs {
 /// change of the mechanical energy plus what the tyres and the joint stops dissipate.
 #[test]
 fn port_work_balances_energy_and_dissipation() {
-    port_balance(0.0, 0.0);
+    port_balance(0.0, 0.0, false);
+}
+
+/// The same balance with force-driven legs (`legs.mode` = force): the eight cylinder ports'
+/// work F·L̇ joins the crane's and the drives', the legs' bodies join the energy and their end
+/// stops the dissipation.
+#[test]
+fn port_work_balances_energy_and_dissipation_with_force_driven_legs() {
+    port_balance(0.0, 0.0, true);
 }
 
 /// The same balance on a base plane inclined both ways (issue 13's tilted-disk contact, whose
 /// depth also changes as the wheel plane turns with its carrier).
 #[test]
 fn port_work_balances_energy_and_dissipation_on_a_slope() {
-    port_balance(5.0, 5.0);
+    port_balance(5.0, 5.0, false);
 }
 
-fn port_balance(grade_degrees: f64, cross_degrees: f64) {
+/// The cylinder forces of the force-legs balance at `t` for the legs' state `legs` (the
+/// outputs at the communication point): the forces that held the legs at the start, a wave per
+/// cylinder (the lift cylinders' pushes drive them onto their end stops at the neutral length,
+/// which is the lift stroke's end), and a soft position loop toward the neutral lengths that
+/// keeps the wheels under the vehicle while the crane and the drives load it.
+fn driven_cylinders(
+    hold: &[Cylinders; crate::model::chassis::LEG_COUNT],
+    legs: &[LegOutputs; crate::model::chassis::LEG_COUNT],
+    neutral: Cylinders,
+    t: f64,
+) -> [Cylinders; crate::model::chassis::LEG_COUNT] {
+    use std::f64::consts::TAU;
+    let (stiffness, damping) = (3.0e4, 500.0);
+    std::array::from_fn(|leg| {
+        let phase = 0.9 * leg as f64;
+        let base = hold.get(leg).copied().unwrap_or_default();
+        let now = legs.get(leg).copied().unwrap_or_default();
+        Cylinders {
+            lift: base.lift + 400.0 * (TAU * t / 1.3 + phase).sin()
+                - stiffness * (now.lift_length - neutral.lift)
+                - damping * now.lift_rate,
+            drop: base.drop + 250.0 * (TAU * t / 0.8 + phase).sin()
+                - stiffness * (now.drop_length - neutral.drop)
+                - damping * now.drop_rate,
+        }
+    })
+}
+
+fn port_balance(grade_degrees: f64, cross_degrees: f64, force_legs: bool) {
     let mut parameters = ChassisParameters {
         obstacle: flat(),
-        leg_mode: LegMode::Locked,
+        leg_mode: if force_legs {
+            LegMode::Force
+        } else {
+            LegMode::Locked
+        },
         drive: Drive::Torque,
         terrain_plane: crate::model::terrain::BasePlane {
             grade: grade_degrees.to_radians(),
@@ -145,6 +185,28 @@ fn port_balance(grade_degrees: f64, cross_degrees: f64) {
     parameters.roll_stop.limit = 0.01_f64.to_radians();
     let chassis = build(&parameters);
     let mut state = settle(&chassis, &driven_ports(0.0));
+    let hold: [Cylinders; crate::model::chassis::LEG_COUNT] = if force_legs {
+        outputs(&chassis, &state, &driven_ports(0.0))
+            .legs
+            .map(|leg| Cylinders {
+                lift: leg.lift_force,
+                drop: leg.drop_force,
+            })
+    } else {
+        Default::default()
+    };
+    let neutral = Cylinders {
+        lift: parameters.neutral_lift_length,
+        drop: parameters.neutral_drop_length,
+    };
+    let driven_ports = |t: f64, state: &ChassisState| {
+        let mut inputs = driven_ports(t);
+        if force_legs {
+            let legs = outputs(&chassis, state, &inputs).legs;
+            inputs.cylinder_forces = driven_cylinders(&hold, &legs, neutral, t);
+        }
+        inputs
+    };
     let energy = |s: &ChassisState, inputs: &ChassisInputs| {
         chassis
             .mechanical_energy(s, inputs)
@@ -155,13 +217,15 @@ fn port_balance(grade_degrees: f64, cross_degrees: f64) {
             .power_flows(s, inputs)
             .unwrap_or_else(|e| panic!("{e}"))
     };
-    let step: f64 = 0.0075;
-    let initial = energy(&state, &driven_ports(0.0));
+    // The position loop on the light rotary structures (J_D = 0.05 kg·m²) needs a short
+    // communication step (a sampled damper is stable for c·Δt/m well below 1).
+    let step: f64 = if force_legs { 0.001 } else { 0.0075 };
+    let initial = energy(&state, &driven_ports(0.0, &state));
     let (mut work, mut gross_work, mut tyres, mut stops) = (0.0, 0.0, 0.0, 0.0);
     let mut stop_engaged = false;
     let steps = (6.0 / step).round() as usize;
     for index in 0..steps {
-        let inputs = driven_ports(index as f64 * step);
+        let inputs = driven_ports(index as f64 * step, &state);
         // Simpson's rule over each communication step (the inputs are held, the power is
         // smooth within it: every wheel stays on the flat ground).
         let mut samples = [PowerFlows::default(); 3];
@@ -179,18 +243,19 @@ fn port_balance(grade_degrees: f64, cross_degrees: f64) {
             step / 6.0 * (a + 4.0 * b + c)
         };
         work += simpson(|f| f.crane + f.drives + f.legs);
-        gross_work += simpson(|f| (f.crane + f.drives).abs());
+        gross_work += simpson(|f| (f.crane + f.drives).abs() + f.legs.abs());
         tyres += simpson(|f| f.tyre_dissipation);
         stops += simpson(|f| f.stop_dissipation);
         stop_engaged |= samples.iter().any(|s| s.stop_dissipation > 0.0);
         let out = outputs(&chassis, &state, &inputs);
         assert!(
             out.wheels.iter().all(|w| w.contact),
-            "every wheel stays on the ground at t = {}",
-            state.configuration.time
+            "every wheel stays on the ground at t = {}: {:?}",
+            state.configuration.time,
+            out.legs
         );
     }
-    let last = driven_ports(steps as f64 * step);
+    let last = driven_ports(steps as f64 * step, &state);
     let change = energy(&state, &last) - initial;
     let residual = work - change - tyres - stops;
     println!(

@@ -1,0 +1,177 @@
+//! Force-driven legs (`legs.mode` = force, issue 14): the legs' own dynamics inside the vehicle.
+
+use super::*;
+use crate::model::tyre::Drive;
+
+fn force_parameters() -> ChassisParameters {
+    ChassisParameters {
+        obstacle: flat(),
+        leg_mode: LegMode::Force,
+        ..ChassisParameters::default()
+    }
+}
+
+/// The cylinder forces that hold the legs at `state` (the `leg[i].*Cylinder.force` outputs).
+fn holding(chassis: &Chassis, state: &ChassisState, inputs: &ChassisInputs) -> [Cylinders; 4] {
+    outputs(chassis, state, inputs).legs.map(|leg| Cylinders {
+        lift: leg.lift_force,
+        drop: leg.drop_force,
+    })
+}
+
+/// Free flight high above the ground with the cylinders slack: the legs swing under gravity
+/// and the inertial coupling, bounce off their undamped end stops, and the rear frame takes
+/// every reaction; the total mechanical energy is conserved.
+#[test]
+fn in_free_flight_the_swinging_legs_conserve_the_energy() {
+    let mut parameters = force_parameters();
+    parameters.cylinder_stops.damping = 0.0;
+    parameters.drive = Drive::FreeRolling;
+    let chassis = build(&parameters);
+    let inputs = ChassisInputs::default();
+    let mut state = settle(&chassis, &inputs);
+    let configuration = &mut state.configuration;
+    configuration.joint_position.z += 5.0;
+    configuration.rear_angular_velocity = nalgebra::Vector3::new(0.3, -0.4, 0.2);
+    configuration.joint_velocity = nalgebra::Vector3::new(0.5, 0.1, 2.0);
+    configuration.joint_pitch_rate = 0.2;
+    for (leg, coordinates) in configuration.leg_coordinates.iter_mut().enumerate() {
+        coordinates.theta1_rate = 0.5 - 0.3 * leg as f64;
+        coordinates.phi_rate = -0.6 + 0.4 * leg as f64;
+    }
+    let energy = |s: &ChassisState| {
+        chassis
+            .mechanical_energy(s, &inputs)
+            .unwrap_or_else(|e| panic!("{e}"))
+    };
+    let initial = energy(&state);
+    // The kinetic energy at the start: what gravity, the legs and their stops exchange.
+    let mut at_rest = state;
+    let rest = &mut at_rest.configuration;
+    rest.rear_angular_velocity = nalgebra::Vector3::zeros();
+    rest.joint_velocity = nalgebra::Vector3::zeros();
+    rest.joint_pitch_rate = 0.0;
+    for coordinates in rest.leg_coordinates.iter_mut() {
+        coordinates.theta1_rate = 0.0;
+        coordinates.phi_rate = 0.0;
+    }
+    let kinetic = initial - energy(&at_rest);
+    let (mut worst, mut kinetic_scale): (f64, f64) = (0.0, 0.0);
+    let mut stops_reached = false;
+    let geometry = &parameters.leg_geometry;
+    for _ in 0..(0.6 / 0.0075_f64).round() as usize {
+        chassis
+            .advance(&mut state, &inputs, 0.0075)
+            .unwrap_or_else(|e| panic!("{e}"));
+        worst = worst.max((energy(&state) - initial).abs());
+        let out = outputs(&chassis, &state, &inputs);
+        assert!(out.wheels.iter().all(|w| !w.contact), "in the air");
+        stops_reached |= out.legs.iter().any(|leg| {
+            !geometry.lift_stroke.contains(leg.lift_length)
+                || !geometry.drop_stroke.contains(leg.drop_length)
+        });
+        let speeds = out
+            .legs
+            .iter()
+            .map(|l| l.lift_rate.abs() + l.drop_rate.abs());
+        kinetic_scale = kinetic_scale.max(speeds.fold(0.0, f64::max));
+    }
+    println!(
+        "energy drift {worst:.3e} J, {:.2e} of the initial kinetic energy {kinetic:.1} J; fastest \
+         cylinder {kinetic_scale:.3} m/s",
+        worst / kinetic
+    );
+    assert!(stops_reached, "the legs must swing onto their end stops");
+    assert!(kinetic_scale > 0.05, "the legs must move: {kinetic_scale}");
+    // The bound of the frames' own drop test (`energy`), relative to the energy in motion;
+    // the drift falls with the tolerance (3.5·10⁻³ J at 10⁻⁷, from the stiff stops' kinks).
+    assert!(
+        worst < 1e-4 * kinetic,
+        "energy drift {worst} J of {kinetic} J"
+    );
+}
+
+/// A static start: the equilibrium at the neutral pose at rest, and the cylinder forces the
+/// outputs report, applied as the inputs, hold every leg still.
+#[test]
+fn the_reported_holding_forces_keep_the_legs_still() {
+    let chassis = build(&force_parameters());
+    let mut inputs = ChassisInputs::default();
+    let mut state = settle(&chassis, &inputs);
+    inputs.cylinder_forces = holding(&chassis, &state, &inputs);
+    let start = state.configuration;
+    for cylinders in &inputs.cylinder_forces {
+        // MODEL.md §4.4: about 4.2 kN and 3.4 kN at 1/6 of the vehicle's weight per wheel.
+        assert!(
+            cylinders.lift > 1000.0 && cylinders.drop > 1000.0,
+            "{cylinders:?}"
+        );
+    }
+    chassis
+        .advance(&mut state, &inputs, 2.0)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut worst: f64 = 0.0;
+    for (now, then) in state
+        .configuration
+        .leg_coordinates
+        .iter()
+        .zip(&start.leg_coordinates)
+    {
+        worst = worst
+            .max((now.theta1 - then.theta1).abs())
+            .max((now.phi - then.phi).abs());
+    }
+    let sink = (state.configuration.joint_position - start.joint_position).norm();
+    println!("largest leg angle change {worst:.3e} rad, J moved {sink:.3e} m in 2 s");
+    assert!(worst < 1e-6, "the legs moved by {worst} rad");
+    assert!(sink < 1e-6, "the vehicle moved by {sink} m");
+    // Without them (the cylinders slack) the legs fold up under the load.
+    let mut slack = settle(&chassis, &ChassisInputs::default());
+    chassis
+        .advance(&mut slack, &ChassisInputs::default(), 0.05)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let moved = slack
+        .configuration
+        .leg_coordinates
+        .iter()
+        .zip(&start.leg_coordinates)
+        .map(|(a, b)| (a.phi - b.phi).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved > 1e-3,
+        "slack cylinders must let the legs move: {moved}"
+    );
+}
+
+/// At a static start the holding forces are MODEL.md §4.4's static cylinder forces under the
+/// wheel load and the leg's weight: what the kinematic modes' force outputs give at the same
+/// equilibrium.
+#[test]
+fn the_holding_forces_at_rest_are_the_static_cylinder_forces() {
+    let force = build(&force_parameters());
+    let locked = build(&ChassisParameters {
+        leg_mode: LegMode::Locked,
+        ..force_parameters()
+    });
+    let inputs = ChassisInputs::default();
+    let force_state = settle(&force, &inputs);
+    let locked_state = settle(&locked, &inputs);
+    let held = outputs(&force, &force_state, &inputs);
+    let quasi_static = outputs(&locked, &locked_state, &inputs);
+    for (a, b) in held.legs.iter().zip(&quasi_static.legs) {
+        assert!(
+            (a.lift_force - b.lift_force).abs() < 1e-6 * b.lift_force.abs(),
+            "{a:?} {b:?}"
+        );
+        assert!(
+            (a.drop_force - b.drop_force).abs() < 1e-6 * b.drop_force.abs(),
+            "{a:?} {b:?}"
+        );
+        assert!((a.lift_length - b.lift_length).abs() < 1e-12, "{a:?} {b:?}");
+        assert!((a.drop_length - b.drop_length).abs() < 1e-12, "{a:?} {b:?}");
+    }
+    // The same equilibrium: the vehicle's mass and centre are those of the other modes.
+    let dz = (force_state.configuration.joint_position - locked_state.configuration.joint_position)
+        .norm();
+    assert!(dz < 1e-9, "{dz}");
+}
