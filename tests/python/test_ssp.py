@@ -33,7 +33,9 @@ import closed_loop  # noqa: E402
 SPEED = 0.42  # the chassis' start value of drive.speed, the system's start value (P runs)
 # The chassis' port inputs of issue 14 (crane wrench, wheel torques), free in the closed loop.
 PORT_INPUTS = ([f"crane.{kind}.{axis}" for kind in ("force", "torque") for axis in "xyz"]
-               + [f"wheel[{i}].driveTorque" for i in range(1, 7)])
+               + [f"wheel[{i}].driveTorque" for i in range(1, 7)]
+               + [f"leg[{i}].{cylinder}Cylinder.appliedForce" for i in range(1, 5)
+                  for cylinder in ("lift", "drop")])
 FREE_INPUTS = ["drive.speed", "steering.angle", *PORT_INPUTS]
 
 

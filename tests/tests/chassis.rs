@@ -189,7 +189,7 @@ fn out_of_range_start_values_are_refused_naming_the_variable() {
         let status = instance.set(name, value);
         instance.assert_error(status, &[name]);
     }
-    for (name, value) in [("legs.mode", 5), ("legs.clock", 2), ("obstacle.shape", -1)] {
+    for (name, value) in [("legs.mode", 6), ("legs.clock", 2), ("obstacle.shape", -1)] {
         let mut instance = fmu.instantiate("refused");
         let status = set_integer(&mut instance, name, value);
         instance.assert_error(status, &[name, "enumeration"]);

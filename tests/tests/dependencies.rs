@@ -391,6 +391,25 @@ fn leg_velocities() -> Vec<(String, Value)> {
         .collect()
 }
 
+/// Cylinder forces near the static ones of MODEL.md §4.4 (4227 N, 3414 N at the neutral pose),
+/// so that the force-driven legs (legs.mode 5) move only slowly over the checked steps.
+fn leg_forces() -> Vec<(String, Value)> {
+    (1..=4)
+        .flat_map(|leg| {
+            [
+                (
+                    format!("leg[{leg}].liftCylinder.appliedForce"),
+                    Value::Real(4200.0),
+                ),
+                (
+                    format!("leg[{leg}].dropCylinder.appliedForce"),
+                    Value::Real(3400.0),
+                ),
+            ]
+        })
+        .collect()
+}
+
 #[test]
 fn chassis_outputs_depend_on_no_more_than_declared_in_every_leg_mode() {
     let fmu = Fmu::open(CHASSIS);
@@ -398,16 +417,26 @@ fn chassis_outputs_depend_on_no_more_than_declared_in_every_leg_mode() {
     let mut observed = Pairs::new();
     let mut initial = Pairs::new();
     let mut states = 0;
-    for mode in 0..=4 {
+    for mode in 0..=5 {
         let moving = leg_velocities();
+        let pushing = leg_forces();
         let mut settings: Vec<(&str, Value)> = vec![("legs.mode", Value::Integer(mode))];
         if mode == 1 {
             settings.extend(moving.iter().map(|(name, value)| (name.as_str(), *value)));
         }
+        if mode == 5 {
+            settings.extend(pushing.iter().map(|(name, value)| (name.as_str(), *value)));
+        }
         let mut instance = initialized(&fmu, &settings, None).expect("initializes");
         let mut time = 0.0;
-        // t = 0, before the obstacle (1.5 s), the front wheels on it (5 s).
-        for steps in [0, 200, 467] {
+        // t = 0, before the obstacle (1.5 s), the front wheels on it (5 s); the force-driven
+        // legs (held by forces near the static ones, not exactly) only over the first 0.3 s.
+        let checkpoints: [usize; 3] = if mode == 5 {
+            [0, 20, 20]
+        } else {
+            [0, 200, 467]
+        };
+        for steps in checkpoints {
             for _ in 0..steps {
                 step(&mut instance, time, step_size);
                 time += step_size;
@@ -422,15 +451,20 @@ fn chassis_outputs_depend_on_no_more_than_declared_in_every_leg_mode() {
         &fmu,
         Phase::CommunicationPoint,
         &observed,
-        &format!("{states} states, legs.mode 0-4"),
+        &format!("{states} states, legs.mode 0-5"),
     );
-    report(&fmu, Phase::Initialization, &initial, "legs.mode 0-4");
+    report(&fmu, Phase::Initialization, &initial, "legs.mode 0-5");
     // The documented direct feedthrough is really there (docs/chassis-model.md).
     for (output, input) in [
         ("rearFrame.az", "drive.speed"),
         ("rearFrame.az", "leg[3].liftCylinder.velocity"),
         ("wheel[3].normalForce", "leg[1].dropCylinder.velocity"),
         ("leg[2].liftCylinder.force", "drive.speed"),
+        ("rearFrame.az", "leg[4].dropCylinder.appliedForce"),
+        (
+            "leg[1].liftCylinder.lengthRate",
+            "leg[1].liftCylinder.velocity",
+        ),
     ] {
         assert!(
             observed.contains(&(output.to_owned(), input.to_owned())),

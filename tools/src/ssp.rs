@@ -914,7 +914,7 @@ mod tests {
     }
 
     /// The chassis' port inputs (issue 14), free in the closed loop: inputs of the system.
-    const PORT_INPUTS: [&str; 12] = [
+    const PORT_INPUTS: [&str; 20] = [
         "crane.force.x",
         "crane.force.y",
         "crane.force.z",
@@ -927,6 +927,14 @@ mod tests {
         "wheel[4].driveTorque",
         "wheel[5].driveTorque",
         "wheel[6].driveTorque",
+        "leg[1].liftCylinder.appliedForce",
+        "leg[1].dropCylinder.appliedForce",
+        "leg[2].liftCylinder.appliedForce",
+        "leg[2].dropCylinder.appliedForce",
+        "leg[3].liftCylinder.appliedForce",
+        "leg[3].dropCylinder.appliedForce",
+        "leg[4].liftCylinder.appliedForce",
+        "leg[4].dropCylinder.appliedForce",
     ];
 
     fn parsed(description: &FmuDescription) -> FmiModelDescription {
@@ -949,7 +957,7 @@ mod tests {
             .filter(|v| v.causality == Causality::Input)
             .count();
         // 5 attitude/velocity inputs, 8 cylinder lengths, distance and speed; 8 velocity outputs;
-        // the system's drive.speed, steering.angle, the 12 port inputs of issue 14 and legs.mode
+        // the system's drive.speed, steering.angle, the 20 port inputs of issue 14 and legs.mode
         // into the chassis.
         assert_eq!(inputs, 15);
         assert_eq!(system.connections.len(), inputs + 8 + 3 + PORT_INPUTS.len());

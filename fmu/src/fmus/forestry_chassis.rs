@@ -591,6 +591,8 @@ struct ChassisDependencies {
     /// The crane wrench and the drive torques: every tyre and port force reaches the
     /// accelerations.
     port_inputs: Vec<String>,
+    /// The crane wrench and the drive torques alone (see `ports::wrench_inputs`).
+    wrench_inputs: Vec<String>,
 }
 
 impl ChassisDependencies {
@@ -609,6 +611,7 @@ impl ChassisDependencies {
             drive_speed: vec!["drive.speed".to_owned()],
             all_leg_velocities: (0..LEG_COUNT).flat_map(leg_velocity_inputs).collect(),
             port_inputs,
+            wrench_inputs: ports::wrench_inputs(),
         }
     }
 
@@ -643,10 +646,16 @@ impl ChassisDependencies {
         )
     }
 
-    /// Reads the tyre force of leg `leg`'s wheel (traction and normal force) and its rates.
+    /// Reads the tyre force of leg `leg`'s wheel (traction and normal force) and its rates;
+    /// with force-driven legs the holding forces also read the vehicle's legs-locked
+    /// acceleration, which the crane wrench and the drive torques reach.
     fn leg_force(&self, leg: usize) -> OutputDependencies {
         dependencies(
-            depends_on_groups(&[&self.drive_speed, &leg_velocity_inputs(leg)]),
+            depends_on_groups(&[
+                &self.drive_speed,
+                &leg_velocity_inputs(leg),
+                &self.wrench_inputs,
+            ]),
             self.equilibrium(),
         )
     }

@@ -18,11 +18,20 @@ const CRANE_TORQUE_RANGE: f64 = 1.0e4;
 /// The port inputs, by name: they reach the accelerations (hence `*.az`) within a
 /// communication point and the equilibrium at initialization.
 pub(super) fn port_inputs() -> Vec<String> {
+    let mut inputs = wrench_inputs();
+    inputs.extend(cylinder_force_inputs());
+    inputs
+}
+
+/// The crane wrench and the drive torques, by name: with force-driven legs they also reach the
+/// cylinders' holding forces (through the vehicle's legs-locked acceleration), the applied
+/// cylinder forces do not.
+pub(super) fn wrench_inputs() -> Vec<String> {
     let crane = ["force", "torque"]
         .into_iter()
         .flat_map(|kind| AXES.map(|axis| format!("crane.{kind}.{axis}")));
     let drives = (1..=WHEEL_COUNT).map(|index| format!("wheel[{index}].driveTorque"));
-    crane.chain(drives).chain(cylinder_force_inputs()).collect()
+    crane.chain(drives).collect()
 }
 
 /// The applied cylinder forces of `legs.mode` = force, by name.
