@@ -24,7 +24,7 @@ const CHASSIS: &str = "ForestryChassis";
 const STOP: f64 = 15.0;
 const STEP: f64 = 0.0075;
 /// The position loop of the force-driven legs' master (per cylinder, on its length and rate):
-/// weak enough for a loop sampled every 7.5 ms on the rotary structures' light mode (≈ 1.6 kg
+/// weak enough for a loop sampled every 7.5 ms on the rotary structures' light mode (≈ 1.4 kg
 /// in cylinder-length coordinates: ω·Δt < 0.5 and c·Δt/m < 1).
 const GAIN: f64 = 5000.0;
 const DAMPING: f64 = 150.0;

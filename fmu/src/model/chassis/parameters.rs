@@ -83,8 +83,9 @@ pub struct CylinderStops {
     /// k (N/m): 10⁷ N/m, 0.4 mm of overtravel under the 4.2 kN a lift cylinder holds at the
     /// neutral pose (MODEL.md §4.4), the stiffness of a rod bottoming on a cushioned head.
     pub stiffness: f64,
-    /// c (N·s/m): 10⁴ N·s/m, about 0.7 of critical for the rotary structure's 5 kg-class
-    /// effective mass on the lift cylinder and 0.1 for the leg's ≈ 70 kg on the drop cylinder.
+    /// c (N·s/m): 10⁴ N·s/m, 1.3 times critical for the light mode of the leg at the neutral
+    /// pose (the rotary structure, ≈ 1.4 kg in cylinder-length coordinates) and 0.1 for the
+    /// heavy one (the leg, ≈ 330 kg): a stop that does not ring.
     pub damping: f64,
 }
 
