@@ -337,3 +337,62 @@ fn leg_inputs_outside_external_mode_are_reported_once() {
     assert_eq!(notices.len(), 1, "{}", instance.log().dump());
     assert_eq!(notices[0].status, Status::Ok as i32);
 }
+
+/// The applied cylinder forces outside `legs.mode` = 5 are ignored with one notice; in force
+/// mode, applied forces that do not hold the legs at t0 are a notice naming the holding forces,
+/// and the holding forces applied then keep every step fmi2OK with the legs still.
+#[test]
+fn applied_cylinder_forces_are_reported_and_the_holding_forces_hold() {
+    let fmu = Fmu::open(CHASSIS);
+    let mut instance = fmu.instantiate("ignored forces");
+    instance.initialize(Some(1.0));
+    assert_eq!(
+        instance.set("leg[2].dropCylinder.appliedForce", 3000.0),
+        Status::Ok
+    );
+    for index in 0..5 {
+        assert_eq!(instance.do_step(index as f64 * 0.01, 0.01), Status::Ok);
+    }
+    let ignored = instance
+        .messages()
+        .into_iter()
+        .filter(|m| {
+            m.category == "logNotices" && m.text.contains("appliedForce inputs are ignored")
+        })
+        .count();
+    assert_eq!(ignored, 1, "{}", instance.log().dump());
+
+    let mut force = fmu.instantiate("force legs");
+    force.initialize_with(Some(1.0), |i| {
+        let mode = i.vr("legs.mode");
+        assert_eq!(i.set_integer(&[mode], &[5]), Status::Ok);
+    });
+    let unheld = force
+        .messages()
+        .into_iter()
+        .filter(|m| m.category == "logNotices" && m.text.contains("do not hold them"))
+        .count();
+    assert_eq!(unheld, 1, "{}", force.log().dump());
+    let cylinders: Vec<String> = (1..=4)
+        .flat_map(|leg| ["liftCylinder", "dropCylinder"].map(|c| format!("leg[{leg}].{c}")))
+        .collect();
+    let forces: Vec<String> = cylinders.iter().map(|c| format!("{c}.force")).collect();
+    let lengths: Vec<String> = cylinders.iter().map(|c| format!("{c}.length")).collect();
+    let held = force.reals(&forces.iter().map(String::as_str).collect::<Vec<_>>());
+    let start = force.reals(&lengths.iter().map(String::as_str).collect::<Vec<_>>());
+    for (cylinder, value) in cylinders.iter().zip(&held) {
+        assert!(*value > 1000.0, "{cylinder}.force = {value}");
+        assert_eq!(
+            force.set(&format!("{cylinder}.appliedForce"), *value),
+            Status::Ok
+        );
+    }
+    for index in 0..100 {
+        let status = force.do_step(index as f64 * 0.0075, 0.0075);
+        assert_eq!(status, Status::Ok, "{}", force.log().dump());
+    }
+    let end = force.reals(&lengths.iter().map(String::as_str).collect::<Vec<_>>());
+    for ((name, a), b) in lengths.iter().zip(&start).zip(&end) {
+        assert!((a - b).abs() < 1e-6, "{name}: {a} -> {b}");
+    }
+}

@@ -1062,6 +1062,45 @@ fn report_stops(
     }
 }
 
+/// With force-driven legs: the start is static at the neutral pose whatever the applied forces
+/// are (docs/chassis-model.md, "Force-driven legs"); say which forces hold it, and, as a notice,
+/// when the applied ones differ (by more than 1 % + 1 N), so that the legs start moving.
+fn report_holding_forces(
+    diagnostics: &mut dyn Diagnostics,
+    chassis: &Chassis,
+    state: &ChassisState,
+    inputs: &ChassisInputs,
+) {
+    let Ok(outputs) = chassis.outputs(state, inputs) else {
+        return;
+    };
+    let mut listed = Vec::new();
+    let mut differs = false;
+    for (leg, (held, applied)) in outputs.legs.iter().zip(&inputs.cylinder_forces).enumerate() {
+        listed.push(format!(
+            "leg[{}] lift {:.1} N, drop {:.1} N",
+            leg + 1,
+            held.lift_force,
+            held.drop_force
+        ));
+        let off = |held: f64, applied: f64| (held - applied).abs() > 0.01 * held.abs() + 1.0;
+        differs |= off(held.lift_force, applied.lift) || off(held.drop_force, applied.drop);
+    }
+    let forces = listed.join("; ");
+    if differs {
+        diagnostics.notice(&format!(
+            "legs.mode = 5 (force): the legs start at rest at the neutral pose, but the applied \
+             cylinder forces do not hold them there, so they start moving at t0; the forces that \
+             hold them (leg[i].*Cylinder.force): {forces}"
+        ));
+    } else {
+        diagnostics.event(&format!(
+            "legs.mode = 5 (force): the applied cylinder forces hold the legs at the neutral \
+             pose: {forces}"
+        ));
+    }
+}
+
 impl ForestryChassis {
     fn leg_inputs_nonzero(&self) -> bool {
         self.inputs
@@ -1221,6 +1260,9 @@ impl FmuModel for ForestryChassis {
             state.configuration.joint_position.z,
             state.configuration.joint_pitch.to_degrees()
         ));
+        if self.parameters.leg_mode == LegMode::Force {
+            report_holding_forces(diagnostics, &chassis, &state, &self.inputs);
+        }
         self.chassis = Some(chassis);
         self.state = Some(state);
         Ok(())

@@ -392,13 +392,17 @@ impl Chassis {
     ) -> Option<[Vector2<f64>; LEG_COUNT]> {
         let p = &self.parameters;
         let mut mass: SMatrix<f64, 8, 8> = self.mass_matrix_with(&self.rear_body_inertia, frames);
-        let all_bodies: Vec<[LegBody; 2]> = self
-            .legs
-            .iter()
-            .zip(legs)
-            .map(|(mount, motion)| leg_bodies(&p.leg_geometry, &p.leg_inertia, mount, &motion.pose))
-            .collect();
-        for body in all_bodies.iter().flatten() {
+        // Fixed-size (no allocation on the output path).
+        let all_bodies: [Option<[LegBody; 2]>; LEG_COUNT] = std::array::from_fn(|leg| {
+            let (mount, motion) = (self.legs.get(leg)?, legs.get(leg)?);
+            Some(leg_bodies(
+                &p.leg_geometry,
+                &p.leg_inertia,
+                mount,
+                &motion.pose,
+            ))
+        });
+        for body in all_bodies.iter().flatten().flatten() {
             let mut block = mass.fixed_view_mut::<6, 6>(0, 0);
             block += body.inertia.matrix();
         }
@@ -409,7 +413,7 @@ impl Chassis {
         );
         let mut forces = [Vector2::zeros(); LEG_COUNT];
         for ((force, bodies), dynamic) in forces.iter_mut().zip(&all_bodies).zip(dynamics) {
-            let [rotary, leg] = bodies;
+            let [rotary, leg] = bodies.as_ref()?;
             // d_b·q̈_b = u_b − h_bᵀ·a_R = 0 with u_b = passive_b + ((∂L/∂q)ᵀ·F)_b.
             let needed = Vector2::new(
                 base.dot(&rotary.inertia.momentum(&rotary.axis)),

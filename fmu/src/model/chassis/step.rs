@@ -10,7 +10,7 @@ use super::model::{Chassis, WHEEL_COUNT};
 use super::parameters::LegMode;
 use super::state::{
     ChassisInputs, ChassisState, Configuration, DerivativeCache, Packed, StepDrive, StopFlags,
-    BASE_PACKED, PACKED,
+    BASE_PACKED, LEG_PACKED, PACKED,
 };
 use super::ChassisError;
 use crate::model::comfort::{MeterInput, VibrationMeter};
@@ -51,7 +51,8 @@ pub fn integrator_description() -> String {
     format!(
         "classical RK4 with an embedded third-order error estimate; a sub-step is accepted when \
          the root mean square of its estimated error over the {BASE_PACKED} integrated components \
-         (and the {WHEEL_COUNT} wheel spins with the torque drive), each \
+         (and the {WHEEL_COUNT} wheel spins with the torque drive, the {LEG_PACKED} leg coordinates \
+         and rates with force-driven legs), each \
          relative to 1 + |y|, is within the local tolerance ({DEFAULT_TOLERANCE:e} by default; an \
          importer may ask for a tighter one, down to {TOLERANCE_FLOOR:e}), otherwise it is retried \
          shorter; sub-steps run from 1/{MIN_FRACTION} of the maximum sub-step up to the \
@@ -798,7 +799,7 @@ impl Chassis {
         };
         // The force-driven legs' (θ1, φ, θ̇1, φ̇) block moves only in legs.mode = force.
         let legs = match self.parameters.leg_mode {
-            LegMode::Force => PACKED - BASE_PACKED - WHEEL_COUNT,
+            LegMode::Force => LEG_PACKED,
             _ => 0,
         };
         BASE_PACKED + spins + legs
