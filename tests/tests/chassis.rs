@@ -396,3 +396,51 @@ fn applied_cylinder_forces_are_reported_and_the_holding_forces_hold() {
         assert!((a - b).abs() < 1e-6, "{name}: {a} -> {b}");
     }
 }
+
+/// An FMU state of a force-mode run (the leg block of the state, the straddling sub-step) set
+/// back, and one serialized and deserialized, go on bit for bit as the run it came from.
+#[test]
+fn a_force_mode_state_round_trip_continues_bit_for_bit() {
+    let fmu = Fmu::open(CHASSIS);
+    let mut instance = fmu.instantiate("force legs state");
+    instance.initialize_with(Some(3.0), |i| {
+        let mode = i.vr("legs.mode");
+        assert_eq!(i.set_integer(&[mode], &[5]), Status::Ok);
+    });
+    let names: Vec<String> = (1..=4)
+        .flat_map(|leg| {
+            ["liftCylinder", "dropCylinder"].map(|c| format!("leg[{leg}].{c}.lengthRate"))
+        })
+        .chain(["rearFrame.az".to_owned(), "joint.pitch".to_owned()])
+        .collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    // Slack cylinders: the legs swing from t0, every leg coordinate moves.
+    let step = 0.001;
+    for index in 0..50 {
+        assert_eq!(instance.do_step(index as f64 * step, step), Status::Ok);
+    }
+    let (status, state) = instance.get_fmu_state();
+    assert_eq!(status, Status::Ok);
+    let bytes = instance.serialize(state);
+    let run = |instance: &mut fmu_tests::Instance| -> Vec<u64> {
+        let mut trace = Vec::new();
+        for index in 50..120 {
+            assert_eq!(instance.do_step(index as f64 * step, step), Status::Ok);
+            trace.extend(instance.reals(&names).iter().map(|v| v.to_bits()));
+        }
+        trace
+    };
+    let first = run(&mut instance);
+    assert_eq!(instance.set_fmu_state(state), Status::Ok);
+    let again = run(&mut instance);
+    let (status, restored) = instance.deserialize(&bytes);
+    assert_eq!(status, Status::Ok);
+    assert_eq!(instance.set_fmu_state(restored), Status::Ok);
+    let deserialized = run(&mut instance);
+    assert!(first.iter().any(|&bits| f64::from_bits(bits).abs() > 1e-3));
+    assert_eq!(first, again);
+    assert_eq!(first, deserialized);
+    let (mut state, mut restored) = (state, restored);
+    assert_eq!(instance.free_fmu_state(&mut state), Status::Ok);
+    assert_eq!(instance.free_fmu_state(&mut restored), Status::Ok);
+}
