@@ -189,7 +189,7 @@ fn out_of_range_start_values_are_refused_naming_the_variable() {
         let status = instance.set(name, value);
         instance.assert_error(status, &[name]);
     }
-    for (name, value) in [("legs.mode", 5), ("legs.clock", 2), ("obstacle.shape", -1)] {
+    for (name, value) in [("legs.mode", 6), ("legs.clock", 2), ("obstacle.shape", -1)] {
         let mut instance = fmu.instantiate("refused");
         let status = set_integer(&mut instance, name, value);
         instance.assert_error(status, &[name, "enumeration"]);
@@ -336,4 +336,111 @@ fn leg_inputs_outside_external_mode_are_reported_once() {
         .collect();
     assert_eq!(notices.len(), 1, "{}", instance.log().dump());
     assert_eq!(notices[0].status, Status::Ok as i32);
+}
+
+/// The applied cylinder forces outside `legs.mode` = 5 are ignored with one notice; in force
+/// mode, applied forces that do not hold the legs at t0 are a notice naming the holding forces,
+/// and the holding forces applied then keep every step fmi2OK with the legs still.
+#[test]
+fn applied_cylinder_forces_are_reported_and_the_holding_forces_hold() {
+    let fmu = Fmu::open(CHASSIS);
+    let mut instance = fmu.instantiate("ignored forces");
+    instance.initialize(Some(1.0));
+    assert_eq!(
+        instance.set("leg[2].dropCylinder.appliedForce", 3000.0),
+        Status::Ok
+    );
+    for index in 0..5 {
+        assert_eq!(instance.do_step(index as f64 * 0.01, 0.01), Status::Ok);
+    }
+    let ignored = instance
+        .messages()
+        .into_iter()
+        .filter(|m| {
+            m.category == "logNotices" && m.text.contains("appliedForce inputs are ignored")
+        })
+        .count();
+    assert_eq!(ignored, 1, "{}", instance.log().dump());
+
+    let mut force = fmu.instantiate("force legs");
+    force.initialize_with(Some(1.0), |i| {
+        let mode = i.vr("legs.mode");
+        assert_eq!(i.set_integer(&[mode], &[5]), Status::Ok);
+    });
+    let unheld = force
+        .messages()
+        .into_iter()
+        .filter(|m| m.category == "logNotices" && m.text.contains("do not hold them"))
+        .count();
+    assert_eq!(unheld, 1, "{}", force.log().dump());
+    let cylinders: Vec<String> = (1..=4)
+        .flat_map(|leg| ["liftCylinder", "dropCylinder"].map(|c| format!("leg[{leg}].{c}")))
+        .collect();
+    let forces: Vec<String> = cylinders.iter().map(|c| format!("{c}.force")).collect();
+    let lengths: Vec<String> = cylinders.iter().map(|c| format!("{c}.length")).collect();
+    let held = force.reals(&forces.iter().map(String::as_str).collect::<Vec<_>>());
+    let start = force.reals(&lengths.iter().map(String::as_str).collect::<Vec<_>>());
+    for (cylinder, value) in cylinders.iter().zip(&held) {
+        assert!(*value > 1000.0, "{cylinder}.force = {value}");
+        assert_eq!(
+            force.set(&format!("{cylinder}.appliedForce"), *value),
+            Status::Ok
+        );
+    }
+    for index in 0..100 {
+        let status = force.do_step(index as f64 * 0.0075, 0.0075);
+        assert_eq!(status, Status::Ok, "{}", force.log().dump());
+    }
+    let end = force.reals(&lengths.iter().map(String::as_str).collect::<Vec<_>>());
+    for ((name, a), b) in lengths.iter().zip(&start).zip(&end) {
+        assert!((a - b).abs() < 1e-6, "{name}: {a} -> {b}");
+    }
+}
+
+/// An FMU state of a force-mode run (the leg block of the state, the straddling sub-step) set
+/// back, and one serialized and deserialized, go on bit for bit as the run it came from.
+#[test]
+fn a_force_mode_state_round_trip_continues_bit_for_bit() {
+    let fmu = Fmu::open(CHASSIS);
+    let mut instance = fmu.instantiate("force legs state");
+    instance.initialize_with(Some(3.0), |i| {
+        let mode = i.vr("legs.mode");
+        assert_eq!(i.set_integer(&[mode], &[5]), Status::Ok);
+    });
+    let names: Vec<String> = (1..=4)
+        .flat_map(|leg| {
+            ["liftCylinder", "dropCylinder"].map(|c| format!("leg[{leg}].{c}.lengthRate"))
+        })
+        .chain(["rearFrame.az".to_owned(), "joint.pitch".to_owned()])
+        .collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    // Slack cylinders: the legs swing from t0, every leg coordinate moves.
+    let step = 0.001;
+    for index in 0..50 {
+        assert_eq!(instance.do_step(index as f64 * step, step), Status::Ok);
+    }
+    let (status, state) = instance.get_fmu_state();
+    assert_eq!(status, Status::Ok);
+    let bytes = instance.serialize(state);
+    let run = |instance: &mut fmu_tests::Instance| -> Vec<u64> {
+        let mut trace = Vec::new();
+        for index in 50..120 {
+            assert_eq!(instance.do_step(index as f64 * step, step), Status::Ok);
+            trace.extend(instance.reals(&names).iter().map(|v| v.to_bits()));
+        }
+        trace
+    };
+    let first = run(&mut instance);
+    assert_eq!(instance.set_fmu_state(state), Status::Ok);
+    let again = run(&mut instance);
+    let (status, restored) = instance.deserialize(&bytes);
+    assert_eq!(status, Status::Ok);
+    assert_eq!(instance.set_fmu_state(restored), Status::Ok);
+    let deserialized = run(&mut instance);
+    assert!(first.iter().any(|&bits| f64::from_bits(bits).abs() > 1e-3));
+    assert_eq!(first, again);
+    assert_eq!(first, deserialized);
+    let (mut state, mut restored) = (state, restored);
+    assert_eq!(instance.free_fmu_state(&mut state), Status::Ok);
+    assert_eq!(instance.free_fmu_state(&mut restored), Status::Ok);
 }

@@ -49,6 +49,9 @@ pub struct ForestryChassis {
     /// Nonzero drive torques while `drive.mode` ignores them are reported once.
     #[serde(default)]
     ignored_drive_torques_reported: bool,
+    /// Nonzero applied cylinder forces while `legs.mode` is not force are reported once.
+    #[serde(default)]
+    ignored_cylinder_forces_reported: bool,
     /// The step-size control's tolerance: [`DEFAULT_TOLERANCE`], or the tighter one an importer
     /// passed to fmi2SetupExperiment (see [`step_tolerance_for`]); given to the chassis by
     /// `initialize`.
@@ -120,6 +123,7 @@ fn leg_mode_index(mode: LegMode) -> i32 {
         LegMode::ScheduleCylinder => 2,
         LegMode::ScheduleWheel => 3,
         LegMode::TerrainFollowing => 4,
+        LegMode::Force => 5,
     }
 }
 
@@ -370,7 +374,7 @@ fn declare_parameters(table: &mut VariableTable<ForestryChassis>) {
 
     table.enumeration_parameter(
         "legs.mode",
-        "Leg actuation: 0 locked at neutral (FC-3DOF), 1 external cylinder velocities, 2 paper schedule read as cylinder speed, 3 paper schedule read as wheel speed, 4 terrain following (MODEL.md §7.4)",
+        "Leg actuation: 0 locked at neutral (FC-3DOF), 1 external cylinder velocities, 2 paper schedule read as cylinder speed, 3 paper schedule read as wheel speed, 4 terrain following (MODEL.md §7.4), 5 force-driven legs (2-DOF leg dynamics of MODEL.md §4.4 driven by leg[i].*Cylinder.appliedForce)",
         "LegMode",
         leg_mode_index(d.leg_mode),
         |m| leg_mode_index(m.parameters.leg_mode),
@@ -593,6 +597,8 @@ struct ChassisDependencies {
     /// The crane wrench and the drive torques: every tyre and port force reaches the
     /// accelerations.
     port_inputs: Vec<String>,
+    /// The crane wrench and the drive torques alone (see `ports::wrench_inputs`).
+    wrench_inputs: Vec<String>,
 }
 
 impl ChassisDependencies {
@@ -611,6 +617,7 @@ impl ChassisDependencies {
             drive_speed: vec!["drive.speed".to_owned()],
             all_leg_velocities: (0..LEG_COUNT).flat_map(leg_velocity_inputs).collect(),
             port_inputs,
+            wrench_inputs: ports::wrench_inputs(),
         }
     }
 
@@ -636,10 +643,25 @@ impl ChassisDependencies {
         )
     }
 
-    /// Reads the tyre force of leg `leg`'s wheel (traction and normal force) and its rates.
+    /// Reads the cylinder rates of leg `leg`: its cylinder velocity inputs (legs.mode = 1), the
+    /// state otherwise.
+    fn leg_rates(&self, leg: usize) -> OutputDependencies {
+        dependencies(
+            depends_on_groups(&[&leg_velocity_inputs(leg)]),
+            self.equilibrium(),
+        )
+    }
+
+    /// Reads the tyre force of leg `leg`'s wheel (traction and normal force) and its rates;
+    /// with force-driven legs the holding forces also read the vehicle's legs-locked
+    /// acceleration, which the crane wrench and the drive torques reach.
     fn leg_force(&self, leg: usize) -> OutputDependencies {
         dependencies(
-            depends_on_groups(&[&self.drive_speed, &leg_velocity_inputs(leg)]),
+            depends_on_groups(&[
+                &self.drive_speed,
+                &leg_velocity_inputs(leg),
+                &self.wrench_inputs,
+            ]),
             self.equilibrium(),
         )
     }
@@ -803,11 +825,11 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
             depends.parameters_then_state(),
             move |m| get(m).drop_length,
         );
-        table.real_output(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing)"), real_unset().unit_only("N"), depends.leg_force(leg), move |m| get(m).lift_force);
+        table.real_output(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing); in legs.mode = 5 the force that holds the leg still relative to the rear frame (at t0 the static holding force to apply)"), real_unset().unit_only("N"), depends.leg_force(leg), move |m| get(m).lift_force);
         table.real_output(
             &format!("leg[{index}].dropCylinder.force"),
             &format!(
-                "Force in the dropping cylinder of leg {index} (MODEL.md §4.4; positive = pushing)"
+                "Force in the dropping cylinder of leg {index} (MODEL.md §4.4; positive = pushing); in legs.mode = 5 the force that holds the leg still relative to the rear frame (at t0 the static holding force to apply)"
             ),
             real_unset().unit_only("N"),
             depends.leg_force(leg),
@@ -1114,6 +1136,45 @@ fn report_stops(
     }
 }
 
+/// With force-driven legs: the start is static at the neutral pose whatever the applied forces
+/// are (docs/chassis-model.md, "Force-driven legs"); say which forces hold it, and, as a notice,
+/// when the applied ones differ (by more than 1 % + 1 N), so that the legs start moving.
+fn report_holding_forces(
+    diagnostics: &mut dyn Diagnostics,
+    chassis: &Chassis,
+    state: &ChassisState,
+    inputs: &ChassisInputs,
+) {
+    let Ok(outputs) = chassis.outputs(state, inputs) else {
+        return;
+    };
+    let mut listed = Vec::new();
+    let mut differs = false;
+    for (leg, (held, applied)) in outputs.legs.iter().zip(&inputs.cylinder_forces).enumerate() {
+        listed.push(format!(
+            "leg[{}] lift {:.1} N, drop {:.1} N",
+            leg + 1,
+            held.lift_force,
+            held.drop_force
+        ));
+        let off = |held: f64, applied: f64| (held - applied).abs() > 0.01 * held.abs() + 1.0;
+        differs |= off(held.lift_force, applied.lift) || off(held.drop_force, applied.drop);
+    }
+    let forces = listed.join("; ");
+    if differs {
+        diagnostics.notice(&format!(
+            "legs.mode = 5 (force): the legs start at rest at the neutral pose, but the applied \
+             cylinder forces do not hold them there, so they start moving at t0; the forces that \
+             hold them (leg[i].*Cylinder.force): {forces}"
+        ));
+    } else {
+        diagnostics.event(&format!(
+            "legs.mode = 5 (force): the applied cylinder forces hold the legs at the neutral \
+             pose: {forces}"
+        ));
+    }
+}
+
 impl ForestryChassis {
     fn leg_inputs_nonzero(&self) -> bool {
         self.inputs
@@ -1140,6 +1201,7 @@ impl FmuModel for ForestryChassis {
                     ("scheduleCylinder", "Paper schedule, 200 mm/s read as the cylinder rod speed"),
                     ("scheduleWheel", "Paper schedule, 200 mm/s read as the vertical wheel-centre speed"),
                     ("terrainFollowing", "Inverse kinematics so that every rear wheel follows the obstacle envelope"),
+                    ("force", "Force-driven legs: the 2-DOF leg dynamics driven by the leg[i].*Cylinder.appliedForce inputs, end-stop springs at the stroke ends"),
                 ]),
                 enumeration("LegClock", "Clock of the leg schedule", &[
                     ("time", "The paper's absolute time"),
@@ -1204,6 +1266,7 @@ impl FmuModel for ForestryChassis {
             outputs: ChassisOutputs::default(),
             ignored_leg_inputs_reported: false,
             ignored_drive_torques_reported: false,
+            ignored_cylinder_forces_reported: false,
             step_tolerance: DEFAULT_TOLERANCE,
             terrain: TerrainLayerParameters::default(),
             resources: None,
@@ -1299,6 +1362,9 @@ impl FmuModel for ForestryChassis {
             state.configuration.joint_position.z,
             state.configuration.joint_pitch.to_degrees()
         ));
+        if self.parameters.leg_mode == LegMode::Force {
+            report_holding_forces(diagnostics, &chassis, &state, &self.inputs);
+        }
         self.chassis = Some(chassis);
         self.state = Some(state);
         Ok(())
@@ -1322,6 +1388,19 @@ impl FmuModel for ForestryChassis {
             // The chosen mode ignores them by design: a notice (fmi2OK), once per run.
             diagnostics.notice(
                 "nonzero leg[i].*Cylinder.velocity inputs are ignored: legs.mode is not 1 (external)",
+            );
+        }
+        if !self.ignored_cylinder_forces_reported
+            && self.parameters.leg_mode != LegMode::Force
+            && self
+                .inputs
+                .cylinder_forces
+                .iter()
+                .any(|c| c.lift != 0.0 || c.drop != 0.0)
+        {
+            self.ignored_cylinder_forces_reported = true;
+            diagnostics.notice(
+                "nonzero leg[i].*Cylinder.appliedForce inputs are ignored: legs.mode is not 5 (force)",
             );
         }
         if !self.ignored_drive_torques_reported

@@ -6,6 +6,7 @@ mod crane_on_slope;
 mod energy;
 mod equilibrium;
 mod fixed_step;
+mod force_legs;
 mod layers;
 mod ports;
 mod roll;
