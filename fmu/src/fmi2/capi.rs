@@ -873,3 +873,6 @@ pub unsafe fn get_string_status<M: FmuModel>(
         })
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -273,3 +273,6 @@ impl Diagnostics for CallLog<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -5,3 +5,6 @@ pub mod forestry_chassis;
 mod info;
 pub mod leveling_controller;
 pub mod luffing_wheel_leg;
+
+#[cfg(test)]
+mod shell_tests;
