@@ -116,3 +116,18 @@ fn the_declarations_name_every_category_then_log_all() {
         .iter()
         .all(|declaration| !declaration.description.is_empty()));
 }
+
+/// A call answers `fmi2Warning` when its model warned: the call's log counts the warnings, and
+/// only them (events and notices answer `fmi2OK`).
+#[test]
+fn the_call_log_counts_the_warnings_alone() {
+    use crate::fmi2::model::Diagnostics;
+    let log = logger(true);
+    let mut call = super::CallLog::new(&log, "fmi2DoStep");
+    call.event("contact made");
+    call.notice("held on the stroke stop");
+    assert_eq!(call.warnings, 0);
+    call.warning("outside the validated range");
+    call.warning("outside the validated range again");
+    assert_eq!(call.warnings, 2);
+}
