@@ -4,6 +4,7 @@ mod across_steps;
 mod comfort;
 mod energy;
 mod equilibrium;
+mod errors;
 mod layers;
 mod ports;
 mod roll;
