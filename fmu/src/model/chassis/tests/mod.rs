@@ -5,6 +5,7 @@ mod comfort;
 mod energy;
 mod equilibrium;
 mod errors;
+mod finite;
 mod layers;
 mod ports;
 mod roll;
@@ -12,6 +13,7 @@ mod rough;
 mod scenarios;
 mod slopes;
 mod steps;
+mod stop_events;
 
 use super::*;
 use crate::model::terrain::Obstacle;
