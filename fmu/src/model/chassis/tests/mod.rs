@@ -14,6 +14,7 @@ mod scenarios;
 mod slopes;
 mod steps;
 mod stop_events;
+mod straddle_comfort;
 
 use super::*;
 use crate::model::terrain::Obstacle;
