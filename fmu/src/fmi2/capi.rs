@@ -1079,3 +1079,6 @@ pub unsafe fn get_nominals_of_continuous_states<M: FmuModel>(
         )
     }
 }
+
+#[cfg(test)]
+mod tests;

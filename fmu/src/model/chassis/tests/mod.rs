@@ -5,6 +5,8 @@ mod comfort;
 mod crane_on_slope;
 mod energy;
 mod equilibrium;
+mod errors;
+mod finite;
 mod fixed_step;
 mod force_legs;
 mod layers;
@@ -15,6 +17,8 @@ mod roughness_checks;
 mod scenarios;
 mod slopes;
 mod steps;
+mod stop_events;
+mod straddle_comfort;
 
 use super::*;
 use crate::model::terrain::Obstacle;
