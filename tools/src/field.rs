@@ -12,8 +12,8 @@
 //! * measured patch: `terrain.file` = the FMU's example `obstacle.asc`, 0.42 m/s, locked vs
 //!   closed loop (the closed loop sees the grid through the scanner only).
 //!
-//! Seeds: class D seed 0 and class E seeds 0 and 2 do not start today (the equilibrium search
-//! stalls, docs/chassis-model.md); every class here uses seed 1, which starts for C, D and E.
+//! Seeds: every class here uses seed 1, so that the classes differ by their PSD level only (the
+//! same random phases scaled; ISO 8608 classes are 6 dB apart).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -509,8 +509,7 @@ pub fn markdown(results: &[FieldResult]) -> String {
     let _ = writeln!(
         out,
         "{ROUGH_SPEED} m/s for {ROUGH_STOP} s over `terrain.roughness.class` C, D, E, seed {ROUGH_SEED} \
-         (class D seed 0 and class E seeds 0 and 2 do not start yet; seed 1 starts for all three). \
-         ISO 8608 classes the ground by its displacement PSD G_d(n0) at n0 = 0.1 cycle/m (C: 256, \
+         (the same random phases in every class, so that only the PSD level differs). ISO 8608 classes the ground by its displacement PSD G_d(n0) at n0 = 0.1 cycle/m (C: 256, \
          D: 1024, E: 4096·10⁻⁶ m³, each class 4× the one before, 6 dB). The comfort values are \
          ISO 2631-1's at the end of the run: a_w (Wk vertical, Wd horizontal, §6.4), a_v the \
          vibration total value (§7.2.3, k = 1.4, 1.4, 1), VDV (§6.3.2); the frames' a_wz at \
