@@ -78,10 +78,15 @@ pub fn probe_library() -> PathBuf {
         .join("release");
     let built = release.join("libprobe_fmu.so");
     let dependency = release.join("deps").join("libprobe_fmu.so");
-    if !built.is_file() && dependency.is_file() {
-        return dependency;
+    // `cargo test` rebuilds the copy in deps/ but copies it up to release/ only when the probe
+    // is built on its own, so release/ may hold a stale probe from an earlier build: take the
+    // newer of the two.
+    let modified = |path: &PathBuf| std::fs::metadata(path).and_then(|m| m.modified()).ok();
+    match (modified(&built), modified(&dependency)) {
+        (Some(up), Some(dep)) if dep > up => dependency,
+        (None, Some(_)) => dependency,
+        _ => built,
     }
-    built
 }
 
 /// The probe's model description, written from the same declarations its build script hashed
