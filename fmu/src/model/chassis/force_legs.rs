@@ -32,7 +32,7 @@
 //! pose are taken out of it, so that the vehicle's total mass, centre of mass and inertia at the
 //! neutral pose are those of the other modes.
 
-use nalgebra::{Matrix2, Matrix3, SMatrix, Vector2, Vector3};
+use nalgebra::{Complex, Matrix2, Matrix3, SMatrix, Vector2, Vector3};
 
 use super::dynamics::Velocities;
 use super::legs::LegMotion;
@@ -221,6 +221,112 @@ pub(crate) fn rear_body(
         range: "more than the four legs' moving masses, with a positive definite inertia once \
                 they are taken out (legs.mode = 5 (force): rearFrame.* include the legs at the \
                 neutral pose)",
+    })
+}
+
+/// The RK4 stability factor R(z) = 1 + z + z²/2 + z³/6 + z⁴/24 (Hairer & Wanner II, §IV.2): a
+/// linear mode ẏ = λ·y integrated in fixed steps h decays only where |R(h·λ)| ≤ 1.
+fn rk4_amplification(z: Complex<f64>) -> f64 {
+    (Complex::new(1.0, 0.0) + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0)))).norm()
+}
+
+/// The fastest eigenvalues of the force-driven leg on its end stops at `pose` (both cylinders
+/// engaged, the worst case: one stop alone meets a heavier effective mass): for the leg's
+/// inverse mass in cylinder-length coordinates M_L⁻¹ = (∂L/∂q)·diag(J_D, J_C)⁻¹·(∂L/∂q)ᵀ with
+/// the largest eigenvalue μ (1/μ the light mode's mass, ≈ 1.4 kg by default), the roots of
+/// s² + c·μ·s + k·μ = 0.
+pub(crate) fn end_stop_eigenvalues(
+    geometry: &LegGeometry,
+    inertia: &LegInertia,
+    stops: &CylinderStops,
+    pose: &LegPose,
+    lengths: Vector2<f64>,
+) -> [Complex<f64>; 2] {
+    let map = LengthMap::new(geometry, pose, lengths);
+    let inverse_mass = Matrix2::new(
+        1.0 / inertia.rotary_inertia_about_d,
+        0.0,
+        0.0,
+        1.0 / inertia.leg_inertia_about_c,
+    );
+    let inverse_length_mass = map.jacobian * inverse_mass * map.jacobian.transpose();
+    // Symmetric 2×2: the largest eigenvalue in closed form.
+    let (a, b, d) = (
+        inverse_length_mass.m11,
+        inverse_length_mass.m12,
+        inverse_length_mass.m22,
+    );
+    let mu = 0.5 * (a + d) + (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    let half_damping = 0.5 * stops.damping * mu;
+    let discriminant = Complex::new(half_damping * half_damping - stops.stiffness * mu, 0.0).sqrt();
+    [
+        Complex::new(-half_damping, 0.0) + discriminant,
+        Complex::new(-half_damping, 0.0) - discriminant,
+    ]
+}
+
+/// `solver.mode` = fixed step with `legs.mode` = force: the fixed RK4 sub-steps (at most
+/// `solver.maxStep` long) must keep the end stops' light mode stable at the neutral pose and at
+/// the four stroke-end corners (where the stops act), or the
+/// first stop contact (the default neutral L1 is the lift stroke's end) grows without bound
+/// within a fraction of a second (measured: a frame flips after 23 ms at 7.5 ms with slack
+/// cylinders, a wheel sinks after 0.15 s held by the holding forces). Refused at
+/// initialization, naming `solver.maxStep`, instead of integrating garbage; the variable-step
+/// mode's error control shortens its sub-steps on the stops by itself.
+pub(crate) fn check_fixed_step_stops(
+    parameters: &ChassisParameters,
+    neutral: &LegPose,
+) -> Result<(), ParameterError> {
+    if parameters.leg_mode != super::parameters::LegMode::Force
+        || parameters.solver_mode != super::parameters::SolverMode::FixedStep
+    {
+        return Ok(());
+    }
+    let geometry = &parameters.leg_geometry;
+    let (lift, drop) = (geometry.lift_stroke, geometry.drop_stroke);
+    // The stops engage at the stroke ends, where the light mode's mass differs from the
+    // neutral pose's (lighter when folded: a step stable at the neutral pose rang on the stops).
+    let corners = [
+        (
+            parameters.neutral_lift_length,
+            parameters.neutral_drop_length,
+        ),
+        (lift.min, drop.min),
+        (lift.min, drop.max),
+        (lift.max, drop.min),
+        (lift.max, drop.max),
+    ];
+    let h = parameters.max_step;
+    let stable = corners.iter().all(|&(lift_length, drop_length)| {
+        let pose = if (lift_length, drop_length)
+            == (
+                parameters.neutral_lift_length,
+                parameters.neutral_drop_length,
+            ) {
+            *neutral
+        } else {
+            geometry.pose(lift_length, drop_length)
+        };
+        end_stop_eigenvalues(
+            geometry,
+            &parameters.leg_inertia,
+            &parameters.cylinder_stops,
+            &pose,
+            Vector2::new(lift_length, drop_length),
+        )
+        .iter()
+        .all(|lambda| rk4_amplification(lambda * h) <= 1.0)
+    });
+    if stable {
+        return Ok(());
+    }
+    Err(ParameterError {
+        name: "solver.maxStep",
+        value: h,
+        range: "short enough for the end stops in solver.mode = 1 (fixedStep) with legs.mode = 5 \
+                (force): |R(h*lambda)| <= 1 for the classical RK4 on the stops' light leg mode \
+                (at most 0.38 ms with the default legs.endStop.*; docs/chassis-model.md, \
+                \"Fixed-step mode\")",
     })
 }
 

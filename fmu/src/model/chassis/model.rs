@@ -147,6 +147,7 @@ impl Chassis {
         );
         let front_inertia = inertia(&p.front_frame);
         let rear_body_inertia = super::force_legs::rear_body(p, &rear_inertia, &legs, &neutral)?;
+        super::force_legs::check_fixed_step_stops(p, &neutral)?;
         Ok(Self {
             rear_body_inertia,
             parameters: *parameters,

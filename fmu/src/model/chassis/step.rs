@@ -766,9 +766,11 @@ impl Chassis {
             error: 0.0,
             evaluations,
         };
+        // As in `integrate`: in force mode the lengths follow the leg coordinates (nothing is
+        // clamped), so a settled length needs no new evaluation.
         let lengths_from_state = !matches!(
             self.parameters.leg_mode,
-            LegMode::Locked | LegMode::TerrainFollowing
+            LegMode::Locked | LegMode::TerrainFollowing | LegMode::Force
         );
         let mut stops = start.stops;
         let mut report = StepReport::default();

@@ -175,3 +175,54 @@ fn the_holding_forces_at_rest_are_the_static_cylinder_forces() {
         .norm();
     assert!(dz < 1e-9, "{dz}");
 }
+
+/// `solver.mode` = fixed step with force legs: a `solver.maxStep` the end stops' light mode
+/// makes unstable for RK4 (its fastest root −6150 s⁻¹ at the neutral pose, faster at the folded
+/// stroke ends: h ≤ 0.38 ms with the default stops) is refused at initialization naming it (before, 7.5 ms flipped a frame after 23 ms with slack
+/// cylinders and sank a wheel after 0.15 s with held ones); a shorter one integrates the legs
+/// falling onto their stops to the pose the variable-step mode finds.
+#[test]
+fn fixed_steps_too_long_for_the_end_stops_are_refused() {
+    let fixed = |max_step: f64| ChassisParameters {
+        solver_mode: SolverMode::FixedStep,
+        max_step,
+        ..force_parameters()
+    };
+    for max_step in [super::super::DEFAULT_MAX_STEP, 0.001, 0.0005, 0.00039] {
+        match Chassis::new(&fixed(max_step)) {
+            Err(error) => {
+                assert_eq!(error.name, "solver.maxStep", "{error}");
+                assert!(error.to_string().contains("0.38 ms"), "{error}");
+            }
+            Ok(_) => panic!("solver.maxStep = {max_step} s accepted"),
+        }
+    }
+    // Only this combination: the variable-step mode and the other leg modes keep 7.5 ms.
+    assert!(Chassis::new(&fixed(0.00038)).is_ok());
+    assert!(Chassis::new(&force_parameters()).is_ok());
+    assert!(Chassis::new(&ChassisParameters {
+        leg_mode: LegMode::Locked,
+        ..fixed(super::super::DEFAULT_MAX_STEP)
+    })
+    .is_ok());
+    // Slack cylinders: the legs fold onto their stops within 1.5 s.
+    let end_pose = |parameters: &ChassisParameters| {
+        let chassis = build(parameters);
+        let inputs = ChassisInputs::default();
+        let mut state = settle(&chassis, &inputs);
+        for _ in 0..200 {
+            chassis
+                .step(&mut state, &inputs, 0.0075)
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+        state.configuration.leg_coordinates
+    };
+    let neutral_theta1 = build(&force_parameters()).neutral_pose.theta1;
+    let reference = end_pose(&force_parameters());
+    let fixed_end = end_pose(&fixed(0.0002));
+    for (a, b) in fixed_end.iter().zip(&reference) {
+        assert!((a.theta1 - b.theta1).abs() < 1e-4, "{a:?} against {b:?}");
+        assert!((a.phi - b.phi).abs() < 1e-4, "{a:?} against {b:?}");
+        assert!((b.theta1 - neutral_theta1).abs() > 0.1, "the legs fold");
+    }
+}
