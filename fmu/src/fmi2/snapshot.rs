@@ -16,10 +16,12 @@ const MAGIC: [u8; 8] = *b"FCLWFMU\0";
 /// step-error tolerance an importer passed to fmi2SetupExperiment. 4 since issues 13, 14 and 16 (one
 /// release): the chassis state carries the whole-body vibration meter, the wheel spins, the
 /// straddling sub-step and the last step's inputs, the inputs the port values, the parameters the
-/// seat, crane, spin-inertia and terrain values. 5 since issue 15: every state records the
-/// interface its instance was made for (Model Exchange or Co-Simulation); the chassis' and the
-/// controller's GUIDs did not change with it, so only this number refuses their version-4
-/// states. postcard is positional: the `serde(default)` of new fields does not make older
+/// seat, crane, spin-inertia and terrain values. 5 since issues 14, 15, 16 and 18 (one
+/// release, after main 686dd19 wrote 4): every state records the interface its instance was made
+/// for (Model Exchange or Co-Simulation), the chassis state the force-driven legs' coordinates
+/// (`leg_coordinates`) and its parameters `solver.mode`, the leg inertias and end stops, the
+/// scanner settings and the controller its preview scan map; the chassis' and the controller's GUIDs did not
+/// change with it, so only this number refuses their version-4 states. postcard is positional: the `serde(default)` of new fields does not make older
 /// payloads decode, this version number refuses them.
 const FORMAT_VERSION: u32 = 5;
 

@@ -226,3 +226,41 @@ fn fixed_steps_too_long_for_the_end_stops_are_refused() {
         assert!((b.theta1 - neutral_theta1).abs() > 0.1, "the legs fold");
     }
 }
+
+/// The rough-ground start where the creep search stalls (the pose at rest, issue 13) gives the
+/// force-driven legs the start of every other mode: the same frames' pose as with locked legs
+/// (the whole vehicle's mass distribution is the same at the neutral pose), the legs at their
+/// neutral coordinates at rest and the cylinder lengths the neutral ones.
+#[test]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+fn the_pose_at_rest_start_is_the_locked_legs_one() {
+    use super::rough::{rough_chassis, STALLED_STARTS};
+    for (class, seed) in STALLED_STARTS {
+        let locked = rough_chassis(class, seed, 0.8);
+        let force = Chassis::new(&ChassisParameters {
+            leg_mode: LegMode::Force,
+            ..*locked.parameters()
+        })
+        .unwrap_or_else(|e| panic!("{e}"))
+        .with_layers(&[crate::model::terrain::LayerSpec::Rough { class, seed }])
+        .unwrap_or_else(|e| panic!("{e}"));
+        let inputs = ChassisInputs::driving(1.0);
+        let a = locked
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{class:?} {seed}: {e}"));
+        let b = force
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{class:?} {seed}: {e}"));
+        let (a, b) = (&a.configuration, &b.configuration);
+        let moved = (a.joint_position - b.joint_position).norm();
+        let turned = a.rear_orientation.angle_to(&b.rear_orientation);
+        println!("{class:?} {seed}: J {moved:.3e} m, rear frame {turned:.3e} rad apart");
+        assert!(moved < 1e-6 && turned < 1e-6, "{class:?} {seed}");
+        assert!(
+            (a.joint_pitch - b.joint_pitch).abs() < 1e-6,
+            "{class:?} {seed}"
+        );
+        assert_eq!(b.leg_coordinates, force.neutral_leg_coordinates());
+        assert_eq!(b.cylinders, a.cylinders);
+    }
+}
