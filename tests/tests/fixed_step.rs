@@ -105,3 +105,68 @@ fn an_unknown_solver_mode_is_refused() {
     assert_eq!(instance.get_integer(&[vr]).1, vec![0]);
     instance.free();
 }
+
+/// Sets `names` = `values` in initialization mode and exits it: the exit's status.
+fn exit_with(instance: &mut Instance, integers: &[(&str, i32)], reals: &[(&str, f64)]) -> Status {
+    assert_eq!(instance.setup_experiment(Some(1e-6), 0.0, None), Status::Ok);
+    assert_eq!(instance.enter_initialization_mode(), Status::Ok);
+    for (name, value) in integers {
+        let vr = instance.vr(name);
+        assert_eq!(instance.set_integer(&[vr], &[*value]), Status::Ok);
+    }
+    for (name, value) in reals {
+        let vr = instance.vr(name);
+        assert_eq!(instance.set_real(&[vr], &[*value]), Status::Ok);
+    }
+    instance.exit_initialization_mode()
+}
+
+/// Fixed RK4 sub-steps too long for the force-driven legs' end stops (docs/chassis-model.md,
+/// "Fixed-step mode") are refused at initialization with the parameter named; a short enough
+/// `solver.maxStep` starts and steps at 1 ms, and the fixed mode says once that the importer's
+/// tolerance is not used.
+#[test]
+fn force_legs_in_fixed_steps_need_a_short_max_step() {
+    let fmu = Fmu::open(CHASSIS);
+    let mut refused = fmu.instantiate("fixed force 7.5 ms");
+    let status = exit_with(
+        &mut refused,
+        &[("solver.mode", FIXED), ("legs.mode", 5)],
+        &[],
+    );
+    assert_eq!(status, Status::Error, "{}", refused.log().dump());
+    assert!(
+        refused
+            .messages()
+            .iter()
+            .any(|m| m.text.contains("solver.maxStep") && m.text.contains("0.38 ms")),
+        "{}",
+        refused.log().dump()
+    );
+    refused.free();
+
+    let mut accepted = fmu.instantiate("fixed force 0.25 ms");
+    let status = exit_with(
+        &mut accepted,
+        &[("solver.mode", FIXED), ("legs.mode", 5)],
+        &[("solver.maxStep", 0.00025)],
+    );
+    assert_eq!(status, Status::Ok, "{}", accepted.log().dump());
+    let notices = accepted
+        .messages()
+        .iter()
+        .filter(|m| m.text.contains("tolerance") && m.text.contains("is not used"))
+        .count();
+    assert_eq!(notices, 1, "{}", accepted.log().dump());
+    for index in 0..200 {
+        let status = accepted.do_step(index as f64 * RIG_STEP, RIG_STEP);
+        assert_eq!(status, Status::Ok, "{}", accepted.log().dump());
+    }
+    // The slack legs fold onto their stops: the lift cylinder leaves its neutral 250 mm.
+    let lift = accepted.vr("leg[1].liftCylinder.length");
+    let (status, length) = accepted.get_real(&[lift]);
+    assert_eq!(status, Status::Ok);
+    println!("leg[1].liftCylinder.length after 0.2 s: {:?} m", length);
+    assert!(length.iter().all(|l| (l - 0.25).abs() > 1e-3), "{length:?}");
+    accepted.free();
+}

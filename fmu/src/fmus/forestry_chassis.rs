@@ -1354,6 +1354,15 @@ impl FmuModel for ForestryChassis {
                  that balance, so the wheels accelerate from t0 under the input torques",
             );
         }
+        if self.parameters.solver_mode == SolverMode::FixedStep {
+            // The setting is the user's (issue 16): what it leaves out is said once, fmi2OK.
+            diagnostics.notice(&format!(
+                "solver.mode = 1 (fixedStep): each step is ceil(dt / solver.maxStep) equal RK4 \
+                 sub-steps (solver.maxStep = {:e} s) without error control or event location; \
+                 the step-error tolerance {:e} (and an importer's tolerance) is not used",
+                self.parameters.max_step, self.step_tolerance
+            ));
+        }
         let state = chassis
             .equilibrium(&self.inputs)
             .map_err(|e| ModelError::Invalid(e.to_string()))?;
