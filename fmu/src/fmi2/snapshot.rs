@@ -155,4 +155,19 @@ mod tests {
         assert!(decode::<(f64, f64)>("{other}", &bytes).is_err());
         assert!(decode::<(f64, f64)>(GUID, b"garbage garbage garbage garbage").is_err());
     }
+
+    /// A state written by main 686dd19 (format 4: no interface record, no leg coordinates, no
+    /// `solver.mode`) is refused by its version, with a message, before any decoding: postcard
+    /// would read its fields at the wrong positions.
+    #[test]
+    fn refuses_the_previous_release_format() {
+        assert_eq!(FORMAT_VERSION, 5);
+        let mut bytes = encode(GUID, &(1.0_f64, 2.0_f64)).unwrap();
+        bytes[8..12].copy_from_slice(&4_u32.to_le_bytes());
+        let error = decode::<(f64, f64)>(GUID, &bytes).unwrap_err();
+        assert!(
+            error.contains("format version 4 is not the supported version 5"),
+            "{error}"
+        );
+    }
 }
