@@ -1093,7 +1093,7 @@ fn declare_scanner(table: &mut VariableTable<ForestryChassis>) {
 fn declare_solver_mode(table: &mut VariableTable<ForestryChassis>) {
     table.enumeration_parameter(
         "solver.mode",
-        "0 variable step: RK4 sub-steps under the step-size control, contact onsets and leg-schedule boundaries located, short communication steps continued along the integrator's sub-steps; 1 fixed step (real time, hardware in the loop): every fmi2DoStep is ceil(step / solver.maxStep) equal RK4 sub-steps, no rejections, no event location, bounded work per step at a documented accuracy loss (docs/chassis-model.md, fixed-step mode)",
+        "0 variable step: RK4 sub-steps under the step-size control, contact onsets and leg-schedule boundaries located, short communication steps continued along the integrator's sub-steps; 1 fixed step (real time, hardware in the loop): every fmi2DoStep is ceil(step / solver.maxStep) equal RK4 sub-steps, no rejections, no event location, bounded work per step at a documented accuracy loss (docs/chassis-model.md, fixed-step mode); with legs.mode = 5 (force) the end stops need solver.maxStep <= 0.38 ms (default legs.endStop.*), a longer one is refused at initialization",
         "SolverMode",
         0,
         |m| m.parameters.solver_mode.index(),
