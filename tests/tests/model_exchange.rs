@@ -394,3 +394,32 @@ fn co_simulation_only_fmus_refuse_model_exchange_instances() {
     );
     assert_eq!(MODEL_EXCHANGE_FUNCTIONS.len(), 10);
 }
+
+/// `fmi2SetupExperiment`'s tolerance in Model Exchange is the importer's integrator's: the
+/// notice says so, not the Co-Simulation one that names the leg's own RK4 sub-steps.
+#[test]
+fn the_tolerance_notice_names_the_importers_integrator() {
+    let instance = started(|_| {});
+    let texts: Vec<String> = instance.messages().into_iter().map(|m| m.text).collect();
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.contains("tolerance = 1e-6") && t.contains("importer's integrator")),
+        "{texts:?}"
+    );
+    assert!(
+        !texts.iter().any(|t| t.contains("solver.maxStep")),
+        "{texts:?}"
+    );
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let mut co_simulation = fmu.instantiate("cs tolerance");
+    assert_eq!(
+        co_simulation.setup_experiment(Some(1e-6), 0.0, None),
+        Status::Ok
+    );
+    assert!(co_simulation
+        .messages()
+        .iter()
+        .any(|m| m.text.contains("solver.maxStep")));
+    co_simulation.free();
+}

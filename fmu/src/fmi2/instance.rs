@@ -363,7 +363,20 @@ impl<M: FmuModel> Instance<M> {
         // the run (docs/fmi-shell.md, "Statuses"), so a model warns only where the user must
         // look, and then the call says so as every other call does.
         let mut log = CallLog::new(&self.logger, call.name());
-        self.simulation.model.use_tolerance(tolerance, &mut log);
+        if self.simulation.interface == Interface::ModelExchange {
+            // The model integrates nothing here: the tolerance is the importer's own
+            // integrator's (FMI 2.0 section 3.2.1), and the model's own integration settings
+            // (its Co-Simulation sub-steps) do not act. Said once, fmi2OK.
+            if let Some(tolerance) = tolerance {
+                log.notice(&format!(
+                    "tolerance = {tolerance:e}: in Model Exchange the importer's integrator \
+                     uses it; this instance only evaluates derivatives and event indicators, \
+                     so its Co-Simulation integration settings do not act"
+                ));
+            }
+        } else {
+            self.simulation.model.use_tolerance(tolerance, &mut log);
+        }
         let warnings = log.warnings;
         self.knowns_changed();
         self.simulation.time = start_time;
