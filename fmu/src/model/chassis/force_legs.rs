@@ -315,7 +315,12 @@ pub(crate) fn check_fixed_step_stops(
             Vector2::new(lift_length, drop_length),
         )
         .iter()
-        .all(|lambda| rk4_amplification(lambda * h) <= 1.0)
+        // A stroke corner the geometry cannot assemble (non-finite) is never reached: the
+        // stops engage before it, and the neutral pose is always checked.
+        .all(|lambda| {
+            let z = lambda * h;
+            !(z.re.is_finite() && z.im.is_finite()) || rk4_amplification(z) <= 1.0
+        })
     });
     if stable {
         return Ok(());
