@@ -16,10 +16,12 @@ const MAGIC: [u8; 8] = *b"FCLWFMU\0";
 /// step-error tolerance an importer passed to fmi2SetupExperiment. 4 since issues 13, 14 and 16 (one
 /// release): the chassis state carries the whole-body vibration meter, the wheel spins, the
 /// straddling sub-step and the last step's inputs, the inputs the port values, the parameters the
-/// seat, crane, spin-inertia and terrain values. 5 since issue 15: every state records the
-/// interface its instance was made for (Model Exchange or Co-Simulation); the chassis' and the
-/// controller's GUIDs did not change with it, so only this number refuses their version-4
-/// states. postcard is positional: the `serde(default)` of new fields does not make older
+/// seat, crane, spin-inertia and terrain values. 5 since issues 14, 15, 16 and 18 (one
+/// release, after main 686dd19 wrote 4): every state records the interface its instance was made
+/// for (Model Exchange or Co-Simulation), the chassis state the force-driven legs' coordinates
+/// (`leg_coordinates`) and its parameters `solver.mode`, the leg inertias and end stops, the
+/// scanner settings and the controller its preview scan map; the chassis' and the controller's GUIDs did not
+/// change with it, so only this number refuses their version-4 states. postcard is positional: the `serde(default)` of new fields does not make older
 /// payloads decode, this version number refuses them.
 const FORMAT_VERSION: u32 = 5;
 
@@ -152,5 +154,20 @@ mod tests {
         }
         assert!(decode::<(f64, f64)>("{other}", &bytes).is_err());
         assert!(decode::<(f64, f64)>(GUID, b"garbage garbage garbage garbage").is_err());
+    }
+
+    /// A state written by main 686dd19 (format 4: no interface record, no leg coordinates, no
+    /// `solver.mode`) is refused by its version, with a message, before any decoding: postcard
+    /// would read its fields at the wrong positions.
+    #[test]
+    fn refuses_the_previous_release_format() {
+        assert_eq!(FORMAT_VERSION, 5);
+        let mut bytes = encode(GUID, &(1.0_f64, 2.0_f64)).unwrap();
+        bytes[8..12].copy_from_slice(&4_u32.to_le_bytes());
+        let error = decode::<(f64, f64)>(GUID, &bytes).unwrap_err();
+        assert!(
+            error.contains("format version 4 is not the supported version 5"),
+            "{error}"
+        );
     }
 }

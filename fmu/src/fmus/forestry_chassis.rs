@@ -1093,7 +1093,7 @@ fn declare_scanner(table: &mut VariableTable<ForestryChassis>) {
 fn declare_solver_mode(table: &mut VariableTable<ForestryChassis>) {
     table.enumeration_parameter(
         "solver.mode",
-        "0 variable step: RK4 sub-steps under the step-size control, contact onsets and leg-schedule boundaries located, short communication steps continued along the integrator's sub-steps; 1 fixed step (real time, hardware in the loop): every fmi2DoStep is ceil(step / solver.maxStep) equal RK4 sub-steps, no rejections, no event location, bounded work per step at a documented accuracy loss (docs/chassis-model.md, fixed-step mode)",
+        "0 variable step: RK4 sub-steps under the step-size control, contact onsets and leg-schedule boundaries located, short communication steps continued along the integrator's sub-steps; 1 fixed step (real time, hardware in the loop): every fmi2DoStep is ceil(step / solver.maxStep) equal RK4 sub-steps, no rejections, no event location, bounded work per step at a documented accuracy loss (docs/chassis-model.md, fixed-step mode); with legs.mode = 5 (force) the end stops need solver.maxStep <= 0.38 ms (default legs.endStop.*), a longer one is refused at initialization",
         "SolverMode",
         0,
         |m| m.parameters.solver_mode.index(),
@@ -1353,6 +1353,15 @@ impl FmuModel for ForestryChassis {
                  the wheel spins set from drive.speed; the spins' own equations are not part of \
                  that balance, so the wheels accelerate from t0 under the input torques",
             );
+        }
+        if self.parameters.solver_mode == SolverMode::FixedStep {
+            // The setting is the user's (issue 16): what it leaves out is said once, fmi2OK.
+            diagnostics.notice(&format!(
+                "solver.mode = 1 (fixedStep): each step is ceil(dt / solver.maxStep) equal RK4 \
+                 sub-steps (solver.maxStep = {:e} s) without error control or event location; \
+                 the step-error tolerance {:e} (and an importer's tolerance) is not used",
+                self.parameters.max_step, self.step_tolerance
+            ));
         }
         let state = chassis
             .equilibrium(&self.inputs)
