@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use super::allocation::wheel_travel_per_stroke;
 use super::law::Measurements;
 use super::parameters::{LevelingParameters, PreviewSource};
-use super::scan_map::ScanMap;
+use super::scan_map::{Profile, ScanMap};
 use super::trail::{Trail, TrailGeometry, TrailSample};
 use crate::model::chassis::LEG_COUNT;
 use crate::model::terrain::Terrain;
@@ -56,25 +56,99 @@ fn track(leg: usize) -> usize {
     leg % 2
 }
 
-/// The scanner preview's reference before the start is subtracted (see [`Preview::reference`]).
+/// The wheels whose envelopes the scanner preview's reference reads, per track.
+#[derive(Debug, Clone, Copy)]
+enum Wheel {
+    Front,
+    FrontLeg,
+    RearLeg,
+}
+
+fn wheel_of_leg(leg: usize) -> Wheel {
+    if leg < 2 {
+        Wheel::FrontLeg
+    } else {
+        Wheel::RearLeg
+    }
+}
+
+/// Where `wheel` is along the path relative to J in the design pose (m).
+fn wheel_x(parameters: &LevelingParameters, wheel: Wheel) -> f64 {
+    match wheel {
+        Wheel::Front => parameters.layout.front_axle_x,
+        Wheel::FrontLeg => parameters.layout.front_legs_x,
+        Wheel::RearLeg => parameters.layout.rear_legs_x,
+    }
+}
+
+/// The scanner preview's reference before the start is subtracted (see [`Preview::reference`]),
+/// `envelope(track, wheel, u)` the wheel-centre envelope of that wheel on that track at u.
 fn scanned_reference(
+    parameters: &LevelingParameters,
+    distance: f64,
+    envelope: impl Fn(usize, Wheel, f64) -> f64,
+) -> [f64; LEG_COUNT] {
+    let front_u = distance + wheel_x(parameters, Wheel::Front);
+    // One front-wheel envelope per track, shared by that side's two legs.
+    let front: [f64; 2] = if parameters.preview.follow_front_axle {
+        std::array::from_fn(|side| envelope(side, Wheel::Front, front_u))
+    } else {
+        [0.0; 2]
+    };
+    std::array::from_fn(|leg| {
+        let wheel = wheel_of_leg(leg);
+        let leg_z = envelope(track(leg), wheel, distance + wheel_x(parameters, wheel));
+        front.get(track(leg)).copied().unwrap_or(0.0) - leg_z
+    })
+}
+
+/// The reference read straight from the map.
+fn mapped_reference(
     parameters: &LevelingParameters,
     map: &ScanMap,
     distance: f64,
 ) -> [f64; LEG_COUNT] {
     let radius = parameters.preview.tyre_radius;
-    let front_u = distance + parameters.layout.front_axle_x;
-    // One front-wheel envelope per track, shared by that side's two legs.
-    let front: [f64; 2] = if parameters.preview.follow_front_axle {
-        std::array::from_fn(|side| map.wheel_centre_envelope(side, front_u, radius))
-    } else {
-        [0.0; 2]
-    };
-    std::array::from_fn(|leg| {
-        let leg_z =
-            map.wheel_centre_envelope(track(leg), distance + leg_x(parameters, leg), radius);
-        front.get(track(leg)).copied().unwrap_or(0.0) - leg_z
+    scanned_reference(parameters, distance, |track, _, u| {
+        map.wheel_centre_envelope(track, u, radius)
     })
+}
+
+/// The mapped ground one request reads: per track (left, right) and wheel (front, front legs,
+/// rear legs), the node points under that wheel over the whole planning window, copied once.
+struct WindowGround<'a> {
+    profiles: [[Profile<'a>; 3]; 2],
+}
+
+impl<'a> WindowGround<'a> {
+    /// For J's distances within [`nearest`, `farthest`].
+    fn new(parameters: &LevelingParameters, map: &'a ScanMap, nearest: f64, farthest: f64) -> Self {
+        let radius = parameters.preview.tyre_radius;
+        let profile = |track: usize, wheel: Wheel| {
+            let x = wheel_x(parameters, wheel);
+            Profile::new(map, track, nearest + x, farthest + x, radius)
+        };
+        Self {
+            profiles: std::array::from_fn(|track| {
+                [
+                    profile(track, Wheel::Front),
+                    profile(track, Wheel::FrontLeg),
+                    profile(track, Wheel::RearLeg),
+                ]
+            }),
+        }
+    }
+
+    /// [`mapped_reference`], to the bit.
+    fn reference(&self, parameters: &LevelingParameters, distance: f64) -> [f64; LEG_COUNT] {
+        let radius = parameters.preview.tyre_radius;
+        scanned_reference(parameters, distance, |track, wheel, u| {
+            self.profiles
+                .get(track)
+                .and_then(|wheels| wheels.get(wheel as usize))
+                .map_or(0.0, |profile| profile.wheel_centre_envelope(u, radius))
+        })
+    }
 }
 
 /// The preview's model and the feed-forward displacement delivered so far per leg.
@@ -140,6 +214,16 @@ impl Preview {
 
     /// The reference wheel drop of every leg when J has travelled `distance` (m).
     pub fn reference(&self, parameters: &LevelingParameters, distance: f64) -> [f64; LEG_COUNT] {
+        self.reference_on(parameters, distance, None)
+    }
+
+    /// [`Self::reference`], the scanner preview's read from `window` if given (the same values).
+    fn reference_on(
+        &self,
+        parameters: &LevelingParameters,
+        distance: f64,
+        window: Option<&WindowGround>,
+    ) -> [f64; LEG_COUNT] {
         let layout = &parameters.layout;
         match &self.source {
             Source::Terrain(terrain) => {
@@ -166,7 +250,10 @@ impl Preview {
                 // Before the first scan is filed the ground is unknown: nothing to follow.
                 None => [0.0; LEG_COUNT],
                 Some(start) => {
-                    let raw = scanned_reference(parameters, &scanned.map, distance);
+                    let raw = match window {
+                        Some(window) => window.reference(parameters, distance),
+                        None => mapped_reference(parameters, &scanned.map, distance),
+                    };
                     std::array::from_fn(|leg| {
                         raw.get(leg).copied().unwrap_or(0.0)
                             - start.get(leg).copied().unwrap_or(0.0)
@@ -194,11 +281,30 @@ impl Preview {
         });
         let next = measured.distance + measured.speed * step;
         let samples = ((parameters.preview.horizon / step).ceil() as i64).clamp(0, MAX_WINDOW);
+        let distance_at = |j: i64| next + measured.speed * (j as f64 * step);
+        // The scanner preview reads the map under each wheel over the whole window: copied out
+        // once, not per sample (2·samples + 1 references of six envelopes each).
+        let window = match &self.source {
+            Source::Scanner(Scanned {
+                map,
+                start: Some(_),
+            }) => {
+                let (first, last) = (distance_at(-samples), distance_at(samples));
+                Some(WindowGround::new(
+                    parameters,
+                    map,
+                    first.min(last),
+                    first.max(last),
+                ))
+            }
+            _ => None,
+        };
         let mut upper = [f64::INFINITY; LEG_COUNT];
         let mut lower = [f64::NEG_INFINITY; LEG_COUNT];
         for j in -samples..=samples {
             let offset = j as f64 * step;
-            let reference = self.reference(parameters, next + measured.speed * offset);
+            let reference =
+                self.reference_on(parameters, next + measured.speed * offset, window.as_ref());
             for (((u, l), r), v) in upper
                 .iter_mut()
                 .zip(lower.iter_mut())
@@ -235,7 +341,7 @@ impl Preview {
                 .map
                 .record(measured.distance, &measured.scan_left, &measured.scan_right);
             if scanned.start.is_none() {
-                scanned.start = Some(scanned_reference(
+                scanned.start = Some(mapped_reference(
                     parameters,
                     &scanned.map,
                     measured.distance,

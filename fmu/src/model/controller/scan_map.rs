@@ -64,6 +64,19 @@ impl Slot {
         offset_sum: 0.0,
         weight: 0.0,
     };
+
+    /// Files `height` at u to node `node` with `weight` (the slot reset if it held another).
+    fn add(&mut self, node: i64, u: f64, height: f64, weight: f64) {
+        if self.node != node {
+            *self = Slot {
+                node,
+                ..Slot::EMPTY
+            };
+        }
+        self.sum += weight * height;
+        self.offset_sum += weight * (u - node as f64 * SPACING);
+        self.weight += weight;
+    }
 }
 
 /// The mapped ground of both wheel tracks (0 left, 1 right).
@@ -138,18 +151,9 @@ impl ScanMap {
         if capacity == 0 {
             return;
         }
-        let Some(slot) = slots.get_mut(node.rem_euclid(capacity) as usize) else {
-            return;
-        };
-        if slot.node != node {
-            *slot = Slot {
-                node,
-                ..Slot::EMPTY
-            };
+        if let Some(slot) = slots.get_mut(node.rem_euclid(capacity) as usize) {
+            slot.add(node, u, height, weight);
         }
-        slot.sum += weight * height;
-        slot.offset_sum += weight * (u - node as f64 * SPACING);
-        slot.weight += weight;
     }
 
     /// Files one sample's scan (`left`, `right`: the 16 heights each, point 1 first).
@@ -183,16 +187,29 @@ impl ScanMap {
                 }
                 let first = node_below(*u0).saturating_add(1);
                 let last = node_below(*u1);
-                // At most (range/15)/SPACING + 1 nodes: the points' spacing, a parameter.
+                let Some(slots) = self.tracks.get_mut(track) else {
+                    continue;
+                };
+                let capacity = slots.len() as i64;
+                if capacity == 0 || last < first {
+                    continue;
+                }
+                // At most (range/15)/SPACING + 1 nodes (the points' spacing, a parameter), far
+                // fewer than the ring holds: consecutive slots from the first node's on,
+                // wrapping once at most, without a modulo per node.
+                let count = last.saturating_sub(first).saturating_add(1).min(capacity);
+                let start = (first.rem_euclid(capacity) as usize).min(slots.len());
+                let (before_start, from_start) = slots.split_at_mut(start);
                 let mut node = first;
-                while node <= last {
+                for slot in from_start
+                    .iter_mut()
+                    .chain(before_start)
+                    .take(count as usize)
+                {
                     let u = node as f64 * SPACING;
                     let along = ((u - u0) / (u1 - u0)).clamp(0.0, 1.0);
-                    self.add(track, node, u, h0 + along * (h1 - h0), INTERPOLATION_WEIGHT);
+                    slot.add(node, u, h0 + along * (h1 - h0), INTERPOLATION_WEIGHT);
                     node = node.saturating_add(1);
-                    if node == i64::MAX {
-                        break;
-                    }
                 }
             }
         }
@@ -265,6 +282,143 @@ impl ScanMap {
             node = node.saturating_add(1);
             if node == i64::MAX {
                 break;
+            }
+        }
+        best
+    }
+}
+
+/// Most nodes a [`Profile`] copies out of the map: its ring's capacity (a window wider than the
+/// ring reads the map directly). Bounds a profile's cost by the parameters, whatever the speed.
+fn profile_limit(map: &ScanMap, track: usize) -> usize {
+    map.tracks.get(track).map_or(0, Vec::len)
+}
+
+/// The node points of one track over a stretch of path, copied out of the ring once, so that
+/// the many envelopes one request evaluates there (every sample of the planning window, see
+/// `preview.rs`) read a plain slice instead of addressing the ring modulo its capacity and
+/// dividing the sums per node each time. Its results are those of the map to the bit: the same
+/// node points by the same arithmetic; a node outside the stretch is read from the map.
+#[derive(Debug, Clone)]
+pub struct Profile<'a> {
+    map: &'a ScanMap,
+    track: usize,
+    /// Node index of `points[0]`.
+    first: i64,
+    points: Vec<(f64, f64)>,
+}
+
+impl<'a> Profile<'a> {
+    /// The node points of `track` for every node a wheel of radius `radius` reads anywhere in
+    /// [`from`, `to`] (m of path); empty (everything read from the map) when they are more than
+    /// the ring holds or the bounds are not finite.
+    pub fn new(map: &'a ScanMap, track: usize, from: f64, to: f64, radius: f64) -> Self {
+        let mut profile = Self {
+            map,
+            track,
+            first: 0,
+            points: Vec::new(),
+        };
+        let (from, to) = (clamp_path(from - radius), clamp_path(to + radius));
+        if !(from.is_finite() && to.is_finite() && from <= to) {
+            return profile;
+        }
+        // One node of margin either side: `height` reads the nodes below and above u.
+        let first = node_below(from).saturating_sub(1);
+        let last = node_below(to).saturating_add(2);
+        let Ok(count) = usize::try_from(last.saturating_sub(first).saturating_add(1)) else {
+            return profile;
+        };
+        let Some(slots) = map.tracks.get(track) else {
+            return profile;
+        };
+        if count > profile_limit(map, track) || slots.is_empty() {
+            return profile;
+        }
+        let capacity = slots.len() as i64;
+        let start = first.rem_euclid(capacity) as usize;
+        let (a, b) = map
+            .trend
+            .and_then(|t| t.get(track).copied())
+            .unwrap_or((0.0, 0.0));
+        profile.first = first;
+        profile.points.reserve(count);
+        // The ring from the first node's slot on, wrapping once: no modulo per node.
+        let ring = slots
+            .get(start..)
+            .unwrap_or_default()
+            .iter()
+            .chain(slots.get(..start).unwrap_or_default());
+        let mut node = first;
+        for slot in ring.take(count) {
+            // As `ScanMap::node_point`.
+            let at = node as f64 * SPACING;
+            profile
+                .points
+                .push(if slot.node == node && slot.weight > 0.0 {
+                    (at + slot.offset_sum / slot.weight, slot.sum / slot.weight)
+                } else {
+                    (at, a + b * at)
+                });
+            node = node.saturating_add(1);
+        }
+        profile
+    }
+
+    /// The points of nodes `first..=last` if the profile holds them all.
+    fn stretch(&self, first: i64, last: i64) -> Option<&[(f64, f64)]> {
+        let begin = usize::try_from(first.checked_sub(self.first)?).ok()?;
+        let end = usize::try_from(last.checked_sub(self.first)?).ok()?;
+        self.points.get(begin..=end)
+    }
+
+    /// [`ScanMap::height`] of this track.
+    pub fn height(&self, u: f64) -> f64 {
+        let u = clamp_path(u);
+        let below = node_below(u);
+        let Some(&[(u0, h0), (u1, h1)]) = self.stretch(below, below.saturating_add(1)) else {
+            return self.map.height(self.track, u);
+        };
+        if u1 > u0 {
+            h0 + (h1 - h0) * (u - u0) / (u1 - u0)
+        } else {
+            0.5 * (h0 + h1)
+        }
+    }
+
+    /// [`ScanMap::wheel_centre_envelope`] of this track, to the bit.
+    pub fn wheel_centre_envelope(&self, u: f64, radius: f64) -> f64 {
+        let u = clamp_path(u);
+        let first = node_below(u - radius).saturating_add(1);
+        let last = node_below(u + radius);
+        let start = self.height(u) + radius;
+        if last < first {
+            return start;
+        }
+        let Some(nodes) = self.stretch(first, last) else {
+            return self.map.wheel_centre_envelope(self.track, u, radius);
+        };
+        if start.is_nan() {
+            return self.map.wheel_centre_envelope(self.track, u, radius);
+        }
+        // No node lifts the wheel above its height plus the largest root the loop can take,
+        // √(r·r) rounded (the reach never exceeds r·r rounded, and the root and the sum round
+        // monotonically): a node whose height plus that does not exceed the best so far cannot
+        // change the maximum, and its root is not taken. On even ground that is most nodes.
+        let root_bound = (radius * radius).sqrt();
+        let mut best = start;
+        for &(at, height) in nodes {
+            if height + root_bound <= best {
+                continue;
+            }
+            let dx = at - u;
+            let reach = radius * radius - dx * dx;
+            if reach > 0.0 {
+                let candidate = height + reach.sqrt();
+                // `best` is a number here, so this is `best.max(candidate)`.
+                if candidate > best {
+                    best = candidate;
+                }
             }
         }
         best
@@ -360,6 +514,60 @@ mod tests {
         // One scan's r.m.s. is 5.8 mm; the map's is a third of it or less.
         assert!(rms < 1.9e-3, "{rms}");
         assert!(worst < 6e-3, "{worst}");
+    }
+
+    #[test]
+    fn a_profile_reads_the_map_to_the_bit() {
+        let mut map = ScanMap::new(3.0, 0.8);
+        let mut state = 7u64;
+        let noise: Vec<f64> = (0..40_000)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02
+            })
+            .collect();
+        // Rough ground, a step and noise; driven far enough that the ring has wrapped.
+        let ground = |track: usize, u: f64| step_at(u) + 0.05 * (3.0 * u + track as f64).sin();
+        drive(&mut map, 14.0, 0.0031, ground, |i| {
+            noise.get(i % 40_000).copied().unwrap_or(0.0)
+        });
+        for track in 0..2 {
+            for radius in [0.004, 0.1785, 0.5] {
+                let profile = Profile::new(&map, track, 12.0, 12.4, radius);
+                assert!(!profile.points.is_empty());
+                // Inside the profile, across its edges and far outside (read from the map);
+                // behind the ring's reach and ahead of the scans (the first scan's line).
+                let mut u = 11.0;
+                while u < 13.5 {
+                    assert_eq!(
+                        profile.wheel_centre_envelope(u, radius).to_bits(),
+                        map.wheel_centre_envelope(track, u, radius).to_bits(),
+                        "{track} {radius} {u}"
+                    );
+                    assert_eq!(profile.height(u).to_bits(), map.height(track, u).to_bits());
+                    u += 0.000_731;
+                }
+                for u in [-5.0, 0.3, 19.0, 1e13, f64::NAN] {
+                    assert_eq!(
+                        profile.wheel_centre_envelope(u, radius).to_bits(),
+                        map.wheel_centre_envelope(track, u, radius).to_bits()
+                    );
+                }
+                // Behind the ring's reach, wider than the ring, and not finite: the map itself.
+                for (from, to) in [(0.0, 0.5), (0.0, 40.0), (f64::NAN, 1.0)] {
+                    let profile = Profile::new(&map, track, from, to, radius);
+                    for u in [0.1, 0.4, 12.2] {
+                        assert_eq!(
+                            profile.wheel_centre_envelope(u, radius).to_bits(),
+                            map.wheel_centre_envelope(track, u, radius).to_bits()
+                        );
+                    }
+                }
+            }
+        }
+        assert!(Profile::new(&map, 0, 0.0, 40.0, 0.2).points.is_empty());
     }
 
     #[test]

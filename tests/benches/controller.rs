@@ -1,0 +1,154 @@
+//! Cost of one LevelingController sample (issue 18: the scanner preview), plain Rust, no FMI.
+//!
+//! The P1 (0.42 m/s) and V1 (2 m/s) closed loops of the plain-Rust chassis and controller are run
+//! once per preview (scanner, the default `preview.source`; obstacle parameters; wheelbase) to
+//! record the controller's measurements at every communication step (7.5 ms, 15 s); then a fresh
+//! controller replays them, each `LevelingController::step` timed on its own. Printed per case:
+//! the median and the 90th percentile of the per-step times over all repetitions, and the
+//! median of the whole replays. The controller's work does not depend on whether its commands
+//! act (the recorded measurements are those of the closed loop), so this is the cost a closed
+//! loop pays per sample. `cargo bench -p fmu-tests --bench controller` (`-- --quick` for fewer
+//! repetitions, `-- --once` one replay of the scanner P1 case, for `valgrind --tool=callgrind`).
+
+use std::time::Instant;
+
+use fmu::model::chassis::{Chassis, ChassisInputs, ChassisParameters, LegMode, ScannerParameters};
+use fmu::model::controller::closed_loop::measurements;
+use fmu::model::controller::{LevelingController, LevelingParameters, Measurements, PreviewSource};
+
+const STEP: f64 = 0.0075;
+const STOP: f64 = 15.0;
+
+#[derive(Clone, Copy)]
+enum Preview {
+    Scanner,
+    Obstacle,
+    Wheelbase,
+}
+
+fn controller_parameters(preview: Preview, chassis: &ChassisParameters) -> LevelingParameters {
+    let mut p = LevelingParameters::default();
+    match preview {
+        Preview::Scanner | Preview::Obstacle => {
+            p.preview.enabled = true;
+            p.preview.source = if matches!(preview, Preview::Scanner) {
+                PreviewSource::Scanner
+            } else {
+                PreviewSource::Obstacle
+            };
+            p.preview.obstacle = chassis.obstacle;
+        }
+        Preview::Wheelbase => p.wheelbase_preview = true,
+    }
+    p
+}
+
+/// The measurements of the closed loop at `speed` (MODEL.md §6.3's placement: the front wheel
+/// meets the obstacle at 3.8 s), one per communication step, Gauss–Seidel.
+fn record(speed: f64, preview: Preview) -> Result<(LevelingParameters, Vec<Measurements>), String> {
+    let mut chassis = ChassisParameters::default();
+    chassis.obstacle.start_x = speed * 3.8 + 0.0478;
+    chassis.leg_mode = LegMode::External;
+    let controller = controller_parameters(preview, &chassis);
+    let model = Chassis::new(&chassis).map_err(|e| e.to_string())?;
+    let mut inputs = ChassisInputs::driving(speed);
+    let mut state = model.equilibrium(&inputs).map_err(|e| e.to_string())?;
+    let mut law = LevelingController::new(controller).map_err(|e| e.to_string())?;
+    let scanner = ScannerParameters {
+        range: controller.preview.scanner_range,
+        ..ScannerParameters::default()
+    };
+    let mut recorded = Vec::new();
+    for _ in 0..(STOP / STEP).round() as usize {
+        model
+            .advance(&mut state, &inputs, STEP)
+            .map_err(|e| e.to_string())?;
+        let outputs = model.outputs(&state, &inputs).map_err(|e| e.to_string())?;
+        let scan = model.scan(&outputs, state.configuration.time, &scanner);
+        let measured = measurements(&outputs, &scan);
+        inputs.cylinder_velocities = law.step(&measured, STEP).cylinder_velocities;
+        recorded.push(measured);
+    }
+    Ok((controller, recorded))
+}
+
+/// One replay: the time of every step (s), appended to `times`; returns the whole replay's.
+fn replay(
+    parameters: LevelingParameters,
+    recorded: &[Measurements],
+    times: &mut Vec<f64>,
+) -> Result<f64, String> {
+    let mut law = LevelingController::new(parameters).map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    let mut checksum = 0.0;
+    for measured in recorded {
+        let before = Instant::now();
+        let commands = law.step(std::hint::black_box(measured), STEP);
+        times.push(before.elapsed().as_secs_f64());
+        checksum += commands.cylinder_velocities[0].lift;
+    }
+    std::hint::black_box(checksum);
+    Ok(start.elapsed().as_secs_f64())
+}
+
+fn percentile(values: &[f64], share: f64) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let index = ((sorted.len() - 1) as f64 * share).round() as usize;
+    sorted[index.min(sorted.len() - 1)]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let once = args.iter().any(|a| a == "--once");
+    let quick = args.iter().any(|a| a == "--quick");
+    let repetitions = if once {
+        1
+    } else if quick {
+        3
+    } else {
+        10
+    };
+    let cases: &[(&str, f64, Preview)] = if once {
+        &[("scanner P1", 0.42, Preview::Scanner)]
+    } else {
+        &[
+            ("scanner P1", 0.42, Preview::Scanner),
+            ("scanner V1", 2.0, Preview::Scanner),
+            ("obstacle P1", 0.42, Preview::Obstacle),
+            ("wheelbase P1", 0.42, Preview::Wheelbase),
+        ]
+    };
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("load average: {}", load.trim());
+    for &(name, speed, preview) in cases {
+        let (parameters, recorded) = match record(speed, preview) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("{name}: {e}");
+                std::process::exit(1);
+            }
+        };
+        let mut steps = Vec::new();
+        let mut replays = Vec::new();
+        for _ in 0..repetitions {
+            match replay(parameters, &recorded, &mut steps) {
+                Ok(t) => replays.push(t),
+                Err(e) => {
+                    eprintln!("{name}: {e}");
+                    std::process::exit(1);
+                }
+            }
+        }
+        println!(
+            "{name:<14} per step: median {:8.2} us, p90 {:8.2} us; whole replay ({} steps) median {:8.2} ms",
+            1e6 * percentile(&steps, 0.5),
+            1e6 * percentile(&steps, 0.9),
+            recorded.len(),
+            1e3 * percentile(&replays, 0.5),
+        );
+    }
+}
