@@ -77,18 +77,34 @@ fn replay(
     parameters: LevelingParameters,
     recorded: &[Measurements],
     times: &mut Vec<f64>,
-) -> Result<f64, String> {
+) -> Result<(f64, u64), String> {
     let mut law = LevelingController::new(parameters).map_err(|e| e.to_string())?;
     let start = Instant::now();
-    let mut checksum = 0.0;
+    let mut commanded = Vec::with_capacity(recorded.len());
     for measured in recorded {
         let before = Instant::now();
         let commands = law.step(std::hint::black_box(measured), STEP);
         times.push(before.elapsed().as_secs_f64());
-        checksum += commands.cylinder_velocities[0].lift;
+        commanded.push(commands);
     }
-    std::hint::black_box(checksum);
-    Ok(start.elapsed().as_secs_f64())
+    let elapsed = start.elapsed().as_secs_f64();
+    Ok((elapsed, fingerprint(&commanded)))
+}
+
+/// FNV-1a over the bits of every commanded cylinder velocity: equal fingerprints of two builds
+/// mean the same commands to the bit.
+fn fingerprint(commanded: &[fmu::model::controller::Commands]) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325_u64;
+    for commands in commanded {
+        for c in &commands.cylinder_velocities {
+            for value in [c.lift, c.drop] {
+                for byte in value.to_bits().to_le_bytes() {
+                    hash = (hash ^ u64::from(byte)).wrapping_mul(0x100_0000_01b3);
+                }
+            }
+        }
+    }
+    hash
 }
 
 fn percentile(values: &[f64], share: f64) -> f64 {
@@ -134,9 +150,13 @@ fn main() {
         };
         let mut steps = Vec::new();
         let mut replays = Vec::new();
+        let mut commands_fingerprint = 0;
         for _ in 0..repetitions {
             match replay(parameters, &recorded, &mut steps) {
-                Ok(t) => replays.push(t),
+                Ok((t, fingerprint)) => {
+                    replays.push(t);
+                    commands_fingerprint = fingerprint;
+                }
                 Err(e) => {
                     eprintln!("{name}: {e}");
                     std::process::exit(1);
@@ -144,7 +164,7 @@ fn main() {
             }
         }
         println!(
-            "{name:<14} per step: median {:8.2} us, p90 {:8.2} us; whole replay ({} steps) median {:8.2} ms",
+            "{name:<14} per step: median {:8.2} us, p90 {:8.2} us; whole replay ({} steps) median {:8.2} ms; commands {commands_fingerprint:016x}",
             1e6 * percentile(&steps, 0.5),
             1e6 * percentile(&steps, 0.9),
             recorded.len(),

@@ -416,6 +416,45 @@ mod tests {
     }
 
     #[test]
+    fn the_window_ground_gives_the_maps_reference_to_the_bit() {
+        let mut p = LevelingParameters::default();
+        p.preview.enabled = true;
+        p.preview.source = PreviewSource::Scanner;
+        let mut map = ScanMap::new(p.preview.scanner_range, p.layout.front_axle_x);
+        let ground = |track: usize, u: f64| {
+            let block = if (4.0..4.3).contains(&u) { 0.1 } else { 0.0 };
+            block + 0.02 * (2.0 * u + track as f64).sin()
+        };
+        let step = 0.0075;
+        for k in 0..1600 {
+            let distance = 0.005 * f64::from(k);
+            let scan = |track: usize| -> [f64; crate::model::chassis::SCANNER_POINTS] {
+                std::array::from_fn(|point| {
+                    let ahead = p.preview.scanner_range * point as f64 / 15.0;
+                    ground(track, distance + p.layout.front_axle_x + ahead)
+                })
+            };
+            map.record(distance, &scan(0), &scan(1));
+            // The window of a request at 0.42 and at 2 m/s, forwards and backwards.
+            for speed in [0.42, 2.0, -1.0] {
+                let samples = (p.preview.horizon / step).ceil() as i64;
+                let at = |j: i64| distance + speed * (j as f64 * step);
+                let (a, b) = (at(-samples), at(samples));
+                let window = WindowGround::new(&p, &map, a.min(b), a.max(b));
+                for j in -samples..=samples {
+                    let direct = mapped_reference(&p, &map, at(j));
+                    let windowed = window.reference(&p, at(j));
+                    assert_eq!(
+                        direct.map(f64::to_bits),
+                        windowed.map(f64::to_bits),
+                        "{k} {j}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn a_half_width_obstacle_moves_only_the_left_legs() {
         let mut p = parameters_with_obstacle_at(2.0);
         p.preview.obstacle.full_width = false;

@@ -115,9 +115,18 @@ fn clamp_path(u: f64) -> f64 {
     }
 }
 
-/// The node index nearest below u (saturating for huge or non-finite u).
+/// The node index nearest below u (saturating for huge or non-finite u): ⌊u/SPACING⌋, by the
+/// truncating conversion corrected downwards for negative fractions, which equals `floor` (as
+/// i64, NaN 0) for every f64 and needs no library call on a processor without a rounding
+/// instruction (the preview takes some 500 per sample).
 fn node_below(u: f64) -> i64 {
-    (u / SPACING).floor() as i64
+    let x = u / SPACING;
+    let truncated = x as i64;
+    if (truncated as f64) > x {
+        truncated.saturating_sub(1)
+    } else {
+        truncated
+    }
 }
 
 impl ScanMap {
@@ -306,7 +315,12 @@ pub struct Profile<'a> {
     /// Node index of `points[0]`.
     first: i64,
     points: Vec<(f64, f64)>,
+    /// The largest height of each [`BLOCK`] consecutive points from `points[0]` on.
+    block_tops: Vec<f64>,
 }
+
+/// Points per block of [`Profile::block_tops`].
+const BLOCK: usize = 8;
 
 impl<'a> Profile<'a> {
     /// The node points of `track` for every node a wheel of radius `radius` reads anywhere in
@@ -318,6 +332,7 @@ impl<'a> Profile<'a> {
             track,
             first: 0,
             points: Vec::new(),
+            block_tops: Vec::new(),
         };
         let (from, to) = (clamp_path(from - radius), clamp_path(to + radius));
         if !(from.is_finite() && to.is_finite() && from <= to) {
@@ -362,7 +377,18 @@ impl<'a> Profile<'a> {
                 });
             node = node.saturating_add(1);
         }
+        profile.block_tops = profile
+            .points
+            .chunks(BLOCK)
+            .map(|block| block.iter().fold(f64::NEG_INFINITY, |top, p| top.max(p.1)))
+            .collect();
         profile
+    }
+
+    /// Where node `node` is in `points`, if the profile holds it.
+    fn index(&self, node: i64) -> Option<usize> {
+        let index = usize::try_from(node.checked_sub(self.first)?).ok()?;
+        (index < self.points.len()).then_some(index)
     }
 
     /// The points of nodes `first..=last` if the profile holds them all.
@@ -395,7 +421,7 @@ impl<'a> Profile<'a> {
         if last < first {
             return start;
         }
-        let Some(nodes) = self.stretch(first, last) else {
+        let (Some(begin), Some(end)) = (self.index(first), self.index(last)) else {
             return self.map.wheel_centre_envelope(self.track, u, radius);
         };
         if start.is_nan() {
@@ -406,8 +432,21 @@ impl<'a> Profile<'a> {
         // monotonically): a node whose height plus that does not exceed the best so far cannot
         // change the maximum, and its root is not taken. On even ground that is most nodes.
         let root_bound = (radius * radius).sqrt();
+        // The same holds for a whole block by its top height.
         let mut best = start;
-        for &(at, height) in nodes {
+        let mut index = begin;
+        while index <= end {
+            if index % BLOCK == 0 && index + BLOCK - 1 <= end {
+                let top = self.block_tops.get(index / BLOCK).copied();
+                if top.is_some_and(|top| top + root_bound <= best) {
+                    index += BLOCK;
+                    continue;
+                }
+            }
+            let Some(&(at, height)) = self.points.get(index) else {
+                break;
+            };
+            index += 1;
             if height + root_bound <= best {
                 continue;
             }
@@ -516,6 +555,111 @@ mod tests {
         assert!(worst < 6e-3, "{worst}");
     }
 
+    /// [`ScanMap::record`] as first written: every node filed through `add` (a modulo each).
+    fn record_node_by_node(
+        map: &mut ScanMap,
+        distance: f64,
+        left: &[f64; SCANNER_POINTS],
+        right: &[f64; SCANNER_POINTS],
+    ) {
+        let positions = map.point_positions(distance);
+        if !positions.iter().all(|u| u.abs() < MAX_PATH) {
+            return;
+        }
+        for (track, heights) in [left, right].into_iter().enumerate() {
+            if !heights.iter().all(|h| h.abs() <= MAX_HEIGHT) {
+                continue;
+            }
+            for (&u, &height) in positions.iter().zip(heights) {
+                let below = node_below(u);
+                let share = u / SPACING - below as f64;
+                map.add(track, below, u, height, 1.0 - share);
+                map.add(track, below.saturating_add(1), u, height, share);
+            }
+            for (us, hs) in positions.windows(2).zip(heights.windows(2)) {
+                let ([u0, u1], [h0, h1]) = (us, hs) else {
+                    continue;
+                };
+                if u1 <= u0 {
+                    continue;
+                }
+                for node in node_below(*u0) + 1..=node_below(*u1) {
+                    let u = node as f64 * SPACING;
+                    let along = ((u - u0) / (u1 - u0)).clamp(0.0, 1.0);
+                    map.add(track, node, u, h0 + along * (h1 - h0), INTERPOLATION_WEIGHT);
+                }
+            }
+        }
+        if map.trend.is_none() {
+            let fit = |heights: &[f64; SCANNER_POINTS]| {
+                let points: Vec<(f64, f64)> = positions
+                    .iter()
+                    .zip(heights)
+                    .map(|(&u, &h)| (u, h))
+                    .collect();
+                line_fit(&points)
+            };
+            map.trend = Some([fit(left), fit(right)]);
+        }
+    }
+
+    #[test]
+    fn the_map_files_every_node_as_node_by_node_filing_does() {
+        let mut fast = ScanMap::new(3.0, 0.8);
+        let mut oracle = fast.clone();
+        // Through a wrap of the ring, from behind the origin.
+        let mut distance = -1.3;
+        let mut k = 0u32;
+        while distance < 15.0 {
+            let ground = |track: usize, point: usize| {
+                0.1 * f64::from(k % 7) * (point as f64 + track as f64).sin()
+            };
+            let left = std::array::from_fn(|point| ground(0, point));
+            let right = std::array::from_fn(|point| ground(1, point));
+            fast.record(distance, &left, &right);
+            record_node_by_node(&mut oracle, distance, &left, &right);
+            distance += 0.0137;
+            k += 1;
+        }
+        assert_eq!(format!("{fast:?}"), format!("{oracle:?}"));
+        assert!(fast == oracle);
+    }
+
+    #[test]
+    fn node_below_is_the_floor() {
+        let mut state = 3u64;
+        for _ in 0..100_000 {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let u = f64::from_bits(state);
+            assert_eq!(node_below(u), (u / SPACING).floor() as i64, "{u:e}");
+        }
+        for u in [
+            0.0,
+            -0.0,
+            SPACING,
+            -SPACING,
+            -1e-300,
+            1e-300,
+            0.0049999,
+            -0.0050001,
+            1e12,
+            -1e12,
+            9.3e16,
+            -9.3e16,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ] {
+            assert_eq!(node_below(u), (u / SPACING).floor() as i64, "{u:e}");
+        }
+    }
+
     #[test]
     fn a_profile_reads_the_map_to_the_bit() {
         let mut map = ScanMap::new(3.0, 0.8);
@@ -528,10 +672,22 @@ mod tests {
                 ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02
             })
             .collect();
-        // Rough ground, a step and noise; driven far enough that the ring has wrapped.
-        let ground = |track: usize, u: f64| step_at(u) + 0.05 * (3.0 * u + track as f64).sin();
+        // A step on rough ground (left) and on even ground (right: whole blocks skipped), with
+        // noise on the left; driven far enough that the ring has wrapped.
+        let ground = |track: usize, u: f64| {
+            step_at(u)
+                + if track == 0 {
+                    0.05 * (3.0 * u).sin()
+                } else {
+                    0.0
+                }
+        };
         drive(&mut map, 14.0, 0.0031, ground, |i| {
-            noise.get(i % 40_000).copied().unwrap_or(0.0)
+            if i % 32 < 16 {
+                noise.get(i % 40_000).copied().unwrap_or(0.0)
+            } else {
+                0.0
+            }
         });
         for track in 0..2 {
             for radius in [0.004, 0.1785, 0.5] {
