@@ -1,6 +1,6 @@
 //! Cost of one LevelingController sample (issue 18: the scanner preview), plain Rust, no FMI.
 //!
-//! The P1 (0.42 m/s) and V1 (2 m/s) closed loops of the plain-Rust chassis and controller are run
+//! The P1 (0.42 m/s) and V1 (2 m/s) closed loops and the rough ground of ISO 8608 class E (1 m/s) of the plain-Rust chassis and controller are run
 //! once per preview (scanner, the default `preview.source`; obstacle parameters; wheelbase) to
 //! record the controller's measurements at every communication step (7.5 ms, 15 s); then a fresh
 //! controller replays them, each `LevelingController::step` timed on its own. Printed per case:
@@ -15,6 +15,7 @@ use std::time::Instant;
 use fmu::model::chassis::{Chassis, ChassisInputs, ChassisParameters, LegMode, ScannerParameters};
 use fmu::model::controller::closed_loop::measurements;
 use fmu::model::controller::{LevelingController, LevelingParameters, Measurements, PreviewSource};
+use fmu::model::terrain::{LayerSpec, RoughnessClass};
 
 const STEP: f64 = 0.0075;
 const STOP: f64 = 15.0;
@@ -44,13 +45,24 @@ fn controller_parameters(preview: Preview, chassis: &ChassisParameters) -> Level
 }
 
 /// The measurements of the closed loop at `speed` (MODEL.md §6.3's placement: the front wheel
-/// meets the obstacle at 3.8 s), one per communication step, Gauss–Seidel.
-fn record(speed: f64, preview: Preview) -> Result<(LevelingParameters, Vec<Measurements>), String> {
+/// meets the obstacle at 3.8 s; with `rough`, ISO 8608 class E ground of seed 1 instead, as the
+/// field study's), one per communication step, Gauss–Seidel.
+fn record(
+    speed: f64,
+    preview: Preview,
+    rough: bool,
+) -> Result<(LevelingParameters, Vec<Measurements>), String> {
     let mut chassis = ChassisParameters::default();
-    chassis.obstacle.start_x = speed * 3.8 + 0.0478;
+    chassis.obstacle.start_x = if rough { 1e4 } else { speed * 3.8 + 0.0478 };
     chassis.leg_mode = LegMode::External;
     let controller = controller_parameters(preview, &chassis);
-    let model = Chassis::new(&chassis).map_err(|e| e.to_string())?;
+    let mut model = Chassis::new(&chassis).map_err(|e| e.to_string())?;
+    if rough {
+        model = model.with_layers(&[LayerSpec::Rough {
+            class: RoughnessClass::E,
+            seed: 1,
+        }])?;
+    }
     let mut inputs = ChassisInputs::driving(speed);
     let mut state = model.equilibrium(&inputs).map_err(|e| e.to_string())?;
     let mut law = LevelingController::new(controller).map_err(|e| e.to_string())?;
@@ -128,20 +140,21 @@ fn main() {
     } else {
         10
     };
-    let cases: &[(&str, f64, Preview)] = if once {
-        &[("scanner P1", 0.42, Preview::Scanner)]
+    let cases: &[(&str, f64, Preview, bool)] = if once {
+        &[("scanner P1", 0.42, Preview::Scanner, false)]
     } else {
         &[
-            ("scanner P1", 0.42, Preview::Scanner),
-            ("scanner V1", 2.0, Preview::Scanner),
-            ("obstacle P1", 0.42, Preview::Obstacle),
-            ("wheelbase P1", 0.42, Preview::Wheelbase),
+            ("scanner P1", 0.42, Preview::Scanner, false),
+            ("scanner V1", 2.0, Preview::Scanner, false),
+            ("scanner ISO E", 1.0, Preview::Scanner, true),
+            ("obstacle P1", 0.42, Preview::Obstacle, false),
+            ("wheelbase P1", 0.42, Preview::Wheelbase, false),
         ]
     };
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!("load average: {}", load.trim());
-    for &(name, speed, preview) in cases {
-        let (parameters, recorded) = match record(speed, preview) {
+    for &(name, speed, preview, rough) in cases {
+        let (parameters, recorded) = match record(speed, preview, rough) {
             Ok(r) => r,
             Err(e) => {
                 eprintln!("{name}: {e}");
