@@ -5,13 +5,18 @@
 //! record the controller's measurements at every communication step (7.5 ms, 15 s); then a fresh
 //! controller replays them, each `LevelingController::step` timed on its own. Printed per case:
 //! the median and the 90th percentile of the per-step times over all repetitions, and the
-//! median of the whole replays. The controller's work does not depend on whether its commands
+//! median of the whole replays (and "FMU": the same replay through the LevelingController FMU's
+//! shell in-process, inputs set, outputs read, `fmi2DoStep`, per communication step),. The controller's work does not depend on whether its commands
 //! act (the recorded measurements are those of the closed loop), so this is the cost a closed
 //! loop pays per sample. `cargo bench -p fmu-tests --bench controller` (`-- --quick` for fewer
 //! repetitions, `-- --once` one replay of the scanner P1 case, for `valgrind --tool=callgrind`).
 
 use std::time::Instant;
 
+use fmu::fmi2::instance::Instance;
+use fmu::fmi2::logging::Logger;
+use fmu::fmi2::FmuModel;
+use fmu::fmus::leveling_controller::LevelingController as ControllerFmu;
 use fmu::model::chassis::{Chassis, ChassisInputs, ChassisParameters, LegMode, ScannerParameters};
 use fmu::model::controller::closed_loop::measurements;
 use fmu::model::controller::{LevelingController, LevelingParameters, Measurements, PreviewSource};
@@ -119,6 +124,105 @@ fn fingerprint(commanded: &[fmu::model::controller::Commands]) -> u64 {
     hash
 }
 
+/// The measurements as the controller FMU's inputs, in [`input_names`]' order.
+fn input_values(m: &Measurements) -> Vec<f64> {
+    let mut values = vec![
+        m.rear_pitch,
+        m.rear_roll,
+        m.rear_vz,
+        m.joint_pitch,
+        m.joint_roll,
+    ];
+    for c in &m.cylinders {
+        values.extend([c.lift, c.drop]);
+    }
+    values.extend([m.distance, m.speed]);
+    values.extend(m.scan_left);
+    values.extend(m.scan_right);
+    values
+}
+
+fn input_names() -> Vec<String> {
+    let mut names: Vec<String> = [
+        "rearFrame.pitch",
+        "rearFrame.roll",
+        "rearFrame.vz",
+        "joint.pitch",
+        "joint.roll",
+    ]
+    .map(String::from)
+    .to_vec();
+    for leg in 1..=4 {
+        names.push(format!("leg[{leg}].liftCylinder.length"));
+        names.push(format!("leg[{leg}].dropCylinder.length"));
+    }
+    names.extend(["distance".to_owned(), "speed".to_owned()]);
+    for side in ["left", "right"] {
+        for point in 1..=16 {
+            names.push(format!("scanner.{side}.height[{point}]"));
+        }
+    }
+    names
+}
+
+/// The replay through the LevelingController FMU's shell in-process (no dlopen), as a
+/// Gauss–Seidel master drives it: all 46 inputs set, the 8 cylinder velocities read, one
+/// `fmi2DoStep`, timed per communication step. Scanner preview.
+fn fmu_replay(recorded: &[Measurements], times: &mut Vec<f64>) -> Result<(f64, u64), String> {
+    let variables = ControllerFmu::variables();
+    let reference = |name: &str| {
+        variables
+            .by_name(name)
+            .map(|v| v.decl.value_reference)
+            .ok_or_else(|| format!("no variable {name}"))
+    };
+    let inputs = input_names()
+        .iter()
+        .map(|n| reference(n))
+        .collect::<Result<Vec<u32>, String>>()?;
+    let mut outputs = Vec::new();
+    for leg in 1..=4 {
+        outputs.push(reference(&format!("leg[{leg}].liftCylinder.velocity"))?);
+        outputs.push(reference(&format!("leg[{leg}].dropCylinder.velocity"))?);
+    }
+    let ok = |status: fmu::fmi2::ffi::fmi2Status, call: &str| {
+        if status == fmu::fmi2::ffi::fmi2Status::OK {
+            Ok(())
+        } else {
+            Err(format!("{call}: {status:?}"))
+        }
+    };
+    let logger = Logger::new(None, std::ptr::null_mut(), "bench", false);
+    let mut instance = Instance::<ControllerFmu>::new("bench", logger, None);
+    ok(instance.setup_experiment(None, 0.0, None), "setup")?;
+    ok(instance.enter_initialization_mode(), "enter")?;
+    ok(
+        instance.set_boolean(&[reference("preview.enabled")?], &[true]),
+        "preview.enabled",
+    )?;
+    ok(instance.exit_initialization_mode(), "exit")?;
+    let mut velocities = [0.0; 8];
+    let mut commanded = Vec::with_capacity(recorded.len());
+    let start = Instant::now();
+    for (k, measured) in recorded.iter().enumerate() {
+        let values = input_values(measured);
+        let before = Instant::now();
+        ok(instance.set_real(&inputs, &values), "set")?;
+        ok(instance.get_real(&outputs, &mut velocities), "get")?;
+        ok(instance.do_step(k as f64 * STEP, STEP), "step")?;
+        times.push(before.elapsed().as_secs_f64());
+        commanded.push(velocities);
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let mut hash = 0xcbf2_9ce4_8422_2325_u64;
+    for value in commanded.iter().flatten() {
+        for byte in value.to_bits().to_le_bytes() {
+            hash = (hash ^ u64::from(byte)).wrapping_mul(0x100_0000_01b3);
+        }
+    }
+    Ok((elapsed, hash))
+}
+
 fn percentile(values: &[f64], share: f64) -> f64 {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
@@ -146,6 +250,7 @@ fn main() {
         &[
             ("scanner P1", 0.42, Preview::Scanner, false),
             ("scanner V1", 2.0, Preview::Scanner, false),
+            ("scanner P1 FMU", 0.42, Preview::Scanner, false),
             ("scanner ISO E", 1.0, Preview::Scanner, true),
             ("obstacle P1", 0.42, Preview::Obstacle, false),
             ("wheelbase P1", 0.42, Preview::Wheelbase, false),
@@ -165,7 +270,13 @@ fn main() {
         let mut replays = Vec::new();
         let mut commands_fingerprint = 0;
         for _ in 0..repetitions {
-            match replay(parameters, &recorded, &mut steps) {
+            let through_fmu = matches!(preview, Preview::Scanner) && name.ends_with("FMU");
+            let result = if through_fmu {
+                fmu_replay(&recorded, &mut steps)
+            } else {
+                replay(parameters, &recorded, &mut steps)
+            };
+            match result {
                 Ok((t, fingerprint)) => {
                     replays.push(t);
                     commands_fingerprint = fingerprint;
