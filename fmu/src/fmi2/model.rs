@@ -104,8 +104,9 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
 
     /// Whether `update_outputs` only computes outputs (no effect on the model's future), so that
     /// the shell may defer it after a step to the first getter (issue 16: an output nobody reads
-    /// costs nothing). A model whose `update_outputs` also prepares the next step (the leveling
-    /// controller samples its law there) keeps the default: outputs after every step.
+    /// costs nothing). A model whose `update_outputs` also prepares the next step keeps the
+    /// default (outputs after every step), or, as the leveling controller does, prepares it in
+    /// its next `advance` if no getter came.
     const OUTPUTS_WHEN_READ: bool = false;
 
     /// The FMU's `resources` folder from `fmuResourceLocation` (`None` when the importer gave

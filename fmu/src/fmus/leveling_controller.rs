@@ -11,7 +11,10 @@
 //! speeds at once (direct feedthrough: a master that passes the chassis outputs first and then
 //! reads the controller closes the loop without delay). `fmi2DoStep` commits that sample and
 //! advances. Until a master sets an input after `fmi2ExitInitializationMode`, no sample is taken
-//! and the outputs are zero.
+//! and the outputs are zero. After a step the sample of the inputs then held is evaluated when a
+//! getter first reads (the shell's deferred outputs), or by the next `fmi2DoStep` if none does:
+//! the same samples are committed as with an evaluation right after every step, and a master
+//! that sets the inputs before reading pays for one evaluation per step instead of two.
 
 use std::sync::OnceLock;
 
@@ -37,6 +40,12 @@ pub struct LevelingController {
     law: Option<Law>,
     /// The sample at the current communication point, committed by the next `advance`.
     pending: Option<Evaluation>,
+    /// The inputs at the end of the last step while its sample is not evaluated yet: the
+    /// evaluation after a step waits for the first getter (it is then of the inputs as they are,
+    /// as always after a setter) or, if none comes, for the next `advance`, which evaluates
+    /// these, as an evaluation right after the step would have.
+    #[serde(default)]
+    deferred: Option<Measurements>,
     /// Whether a master has set an input since initialization (before that no sample is taken).
     inputs_set: bool,
     /// Length of the last communication step (s); the default experiment's before the first.
@@ -221,6 +230,10 @@ fn table() -> VariableTable<LevelingController> {
 }
 
 impl FmuModel for LevelingController {
+    /// The evaluation after a step waits for a getter (`deferred`): a master that sets the
+    /// inputs before it reads evaluates the law once per step, not twice.
+    const OUTPUTS_WHEN_READ: bool = true;
+
     fn info() -> ModelInfo {
         project_model_info(
             "LevelingController",
@@ -266,6 +279,7 @@ impl FmuModel for LevelingController {
             },
             law: None,
             pending: None,
+            deferred: None,
             inputs_set: false,
             last_step: None,
             commands: Commands {
@@ -280,6 +294,7 @@ impl FmuModel for LevelingController {
         self.commands = *law.commands();
         self.law = Some(law);
         self.pending = None;
+        self.deferred = None;
         self.last_step = None;
         // The shell applies the start values through the setters, and inputs set before
         // fmi2ExitInitializationMode are start values too: the first sample is the first input a
@@ -314,6 +329,13 @@ impl FmuModel for LevelingController {
                 "the controller was not initialized".to_owned(),
             ));
         };
+        if self.pending.is_none() {
+            // No getter since the last step: its sample, with the parameters it had then.
+            if let Some(inputs) = self.deferred.take() {
+                let step = self.last_step.unwrap_or(DEFAULT_STEP);
+                self.pending = Some(law.evaluate(&inputs, step, step));
+            }
+        }
         if law.parameters() != &self.parameters {
             // A tunable parameter changed between steps.
             law.set_parameters(self.parameters)
@@ -323,6 +345,7 @@ impl FmuModel for LevelingController {
             law.commit(&sample);
         }
         self.last_step = Some(dt);
+        self.deferred = self.inputs_set.then_some(self.inputs);
         Ok(())
     }
 
@@ -341,6 +364,7 @@ impl FmuModel for LevelingController {
         let sample = law.evaluate(&self.inputs, step, step);
         self.commands = sample.commands;
         self.pending = Some(sample);
+        self.deferred = None;
     }
 }
 
@@ -391,6 +415,138 @@ mod tests {
             };
             assert_eq!(other.decl.causality, wanted, "{}", decl.name);
             assert!(matches!(other.access, Access::Real(..)), "{}", decl.name);
+        }
+    }
+
+    struct Quiet;
+
+    impl Diagnostics for Quiet {
+        fn report(&mut self, _severity: crate::fmi2::Severity, _message: &str) {}
+    }
+
+    /// The shell's side of the sampling: setters mark the outputs stale, a getter updates stale
+    /// outputs, a step either updates them at once (`deferred` false: how the controller was
+    /// driven before it deferred) or marks them stale (`OUTPUTS_WHEN_READ`).
+    struct Shell {
+        model: LevelingController,
+        stale: bool,
+        deferred: bool,
+    }
+
+    impl Shell {
+        fn new(deferred: bool) -> Self {
+            let mut model = crate::fmi2::instance::fresh_model::<LevelingController>();
+            model.parameters.preview.enabled = true;
+            model
+                .initialize(&mut Quiet)
+                .unwrap_or_else(|e| panic!("{e:?}"));
+            model.update_outputs();
+            Self {
+                model,
+                stale: false,
+                deferred,
+            }
+        }
+        fn set(&mut self, inputs: &Measurements) {
+            self.model.inputs = *inputs;
+            self.model.inputs_set = true;
+            self.stale = true;
+        }
+        fn set_gain(&mut self, gain: f64) {
+            self.model.parameters.pitch.gain = gain;
+            self.stale = true;
+        }
+        fn get(&mut self) -> Commands {
+            if self.stale {
+                self.model.update_outputs();
+                self.stale = false;
+            }
+            self.model.commands
+        }
+        fn step(&mut self, dt: f64) {
+            self.model
+                .advance(0.0, dt, &mut Quiet)
+                .unwrap_or_else(|e| panic!("{e:?}"));
+            if self.deferred {
+                self.stale = true;
+            } else {
+                self.model.update_outputs();
+                self.stale = false;
+            }
+        }
+    }
+
+    #[test]
+    fn deferring_the_evaluation_after_a_step_commits_the_same_samples() {
+        let h = 0.0075;
+        let inputs = |k: usize| {
+            let distance = 0.42 * h * k as f64;
+            let bump = |u: f64| if (1.5..1.8).contains(&u) { 0.1 } else { 0.0 };
+            Measurements {
+                rear_pitch: 0.01 * (0.05 * k as f64).sin(),
+                rear_roll: 0.005 * (0.03 * k as f64).cos(),
+                joint_pitch: 0.02 * (0.02 * k as f64).sin(),
+                distance,
+                speed: 0.42,
+                cylinders: [Cylinders {
+                    lift: 0.25,
+                    drop: 0.38,
+                }; LEG_COUNT],
+                scan_left: std::array::from_fn(|p| bump(distance + 1.18 + 0.2 * p as f64)),
+                scan_right: [0.0; SCANNER_POINTS],
+                ..Measurements::default()
+            }
+        };
+        // Gauss–Seidel (set, get, step), Jacobi (get, set, step), a master that never reads,
+        // and one that reads only now and then and changes a tunable gain without reading.
+        for pattern in 0..4 {
+            let (mut before, mut now) = (Shell::new(false), Shell::new(true));
+            let mut reads: [Vec<Commands>; 2] = [Vec::new(), Vec::new()];
+            for k in 0..700 {
+                for (shell, read) in [&mut before, &mut now].into_iter().zip(reads.iter_mut()) {
+                    match pattern {
+                        0 => {
+                            shell.set(&inputs(k));
+                            read.push(shell.get());
+                        }
+                        1 => {
+                            read.push(shell.get());
+                            shell.set(&inputs(k));
+                        }
+                        2 => shell.set(&inputs(k)),
+                        _ => {
+                            if k % 3 == 0 {
+                                read.push(shell.get());
+                            }
+                            shell.set(&inputs(k));
+                            if k % 7 == 0 {
+                                shell.set_gain(1.0 + 0.01 * (k % 5) as f64);
+                            }
+                            if k % 5 == 0 {
+                                read.push(shell.get());
+                            }
+                        }
+                    }
+                }
+                before.step(h);
+                now.step(h);
+                assert_eq!(before.model.law, now.model.law, "{pattern} {k}");
+            }
+            let [read_before, read_now] = &reads;
+            assert_eq!(read_before, read_now, "{pattern}");
+            // The samples reached the law: the legs were commanded (the bump under the left
+            // track, the attitudes' swings).
+            let commanded = before
+                .get()
+                .cylinder_velocities
+                .iter()
+                .chain(
+                    read_before
+                        .iter()
+                        .flat_map(|c| c.cylinder_velocities.iter()),
+                )
+                .any(|c| c.lift != 0.0 || c.drop != 0.0);
+            assert!(commanded, "{pattern}");
         }
     }
 
