@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use super::allocation::wheel_travel_per_stroke;
 use super::law::Measurements;
 use super::parameters::{LevelingParameters, PreviewSource};
-use super::scan_map::ScanMap;
+use super::scan_map::{Profile, ScanMap};
 use super::trail::{Trail, TrailGeometry, TrailSample};
 use crate::model::chassis::LEG_COUNT;
 use crate::model::terrain::Terrain;
@@ -56,25 +56,99 @@ fn track(leg: usize) -> usize {
     leg % 2
 }
 
-/// The scanner preview's reference before the start is subtracted (see [`Preview::reference`]).
+/// The wheels whose envelopes the scanner preview's reference reads, per track.
+#[derive(Debug, Clone, Copy)]
+enum Wheel {
+    Front,
+    FrontLeg,
+    RearLeg,
+}
+
+fn wheel_of_leg(leg: usize) -> Wheel {
+    if leg < 2 {
+        Wheel::FrontLeg
+    } else {
+        Wheel::RearLeg
+    }
+}
+
+/// Where `wheel` is along the path relative to J in the design pose (m).
+fn wheel_x(parameters: &LevelingParameters, wheel: Wheel) -> f64 {
+    match wheel {
+        Wheel::Front => parameters.layout.front_axle_x,
+        Wheel::FrontLeg => parameters.layout.front_legs_x,
+        Wheel::RearLeg => parameters.layout.rear_legs_x,
+    }
+}
+
+/// The scanner preview's reference before the start is subtracted (see [`Preview::reference`]),
+/// `envelope(track, wheel, u)` the wheel-centre envelope of that wheel on that track at u.
 fn scanned_reference(
+    parameters: &LevelingParameters,
+    distance: f64,
+    envelope: impl Fn(usize, Wheel, f64) -> f64,
+) -> [f64; LEG_COUNT] {
+    let front_u = distance + wheel_x(parameters, Wheel::Front);
+    // One front-wheel envelope per track, shared by that side's two legs.
+    let front: [f64; 2] = if parameters.preview.follow_front_axle {
+        std::array::from_fn(|side| envelope(side, Wheel::Front, front_u))
+    } else {
+        [0.0; 2]
+    };
+    std::array::from_fn(|leg| {
+        let wheel = wheel_of_leg(leg);
+        let leg_z = envelope(track(leg), wheel, distance + wheel_x(parameters, wheel));
+        front.get(track(leg)).copied().unwrap_or(0.0) - leg_z
+    })
+}
+
+/// The reference read straight from the map.
+fn mapped_reference(
     parameters: &LevelingParameters,
     map: &ScanMap,
     distance: f64,
 ) -> [f64; LEG_COUNT] {
     let radius = parameters.preview.tyre_radius;
-    let front_u = distance + parameters.layout.front_axle_x;
-    // One front-wheel envelope per track, shared by that side's two legs.
-    let front: [f64; 2] = if parameters.preview.follow_front_axle {
-        std::array::from_fn(|side| map.wheel_centre_envelope(side, front_u, radius))
-    } else {
-        [0.0; 2]
-    };
-    std::array::from_fn(|leg| {
-        let leg_z =
-            map.wheel_centre_envelope(track(leg), distance + leg_x(parameters, leg), radius);
-        front.get(track(leg)).copied().unwrap_or(0.0) - leg_z
+    scanned_reference(parameters, distance, |track, _, u| {
+        map.wheel_centre_envelope(track, u, radius)
     })
+}
+
+/// The mapped ground one request reads: per track (left, right) and wheel (front, front legs,
+/// rear legs), the node points under that wheel over the whole planning window, copied once.
+struct WindowGround<'a> {
+    profiles: [[Profile<'a>; 3]; 2],
+}
+
+impl<'a> WindowGround<'a> {
+    /// For J's distances within [`nearest`, `farthest`].
+    fn new(parameters: &LevelingParameters, map: &'a ScanMap, nearest: f64, farthest: f64) -> Self {
+        let radius = parameters.preview.tyre_radius;
+        let profile = |track: usize, wheel: Wheel| {
+            let x = wheel_x(parameters, wheel);
+            Profile::new(map, track, nearest + x, farthest + x, radius)
+        };
+        Self {
+            profiles: std::array::from_fn(|track| {
+                [
+                    profile(track, Wheel::Front),
+                    profile(track, Wheel::FrontLeg),
+                    profile(track, Wheel::RearLeg),
+                ]
+            }),
+        }
+    }
+
+    /// [`mapped_reference`], to the bit.
+    fn reference(&self, parameters: &LevelingParameters, distance: f64) -> [f64; LEG_COUNT] {
+        let radius = parameters.preview.tyre_radius;
+        scanned_reference(parameters, distance, |track, wheel, u| {
+            self.profiles
+                .get(track)
+                .and_then(|wheels| wheels.get(wheel as usize))
+                .map_or(0.0, |profile| profile.wheel_centre_envelope(u, radius))
+        })
+    }
 }
 
 /// The preview's model and the feed-forward displacement delivered so far per leg.
@@ -140,6 +214,16 @@ impl Preview {
 
     /// The reference wheel drop of every leg when J has travelled `distance` (m).
     pub fn reference(&self, parameters: &LevelingParameters, distance: f64) -> [f64; LEG_COUNT] {
+        self.reference_on(parameters, distance, None)
+    }
+
+    /// [`Self::reference`], the scanner preview's read from `window` if given (the same values).
+    fn reference_on(
+        &self,
+        parameters: &LevelingParameters,
+        distance: f64,
+        window: Option<&WindowGround>,
+    ) -> [f64; LEG_COUNT] {
         let layout = &parameters.layout;
         match &self.source {
             Source::Terrain(terrain) => {
@@ -166,7 +250,10 @@ impl Preview {
                 // Before the first scan is filed the ground is unknown: nothing to follow.
                 None => [0.0; LEG_COUNT],
                 Some(start) => {
-                    let raw = scanned_reference(parameters, &scanned.map, distance);
+                    let raw = match window {
+                        Some(window) => window.reference(parameters, distance),
+                        None => mapped_reference(parameters, &scanned.map, distance),
+                    };
                     std::array::from_fn(|leg| {
                         raw.get(leg).copied().unwrap_or(0.0)
                             - start.get(leg).copied().unwrap_or(0.0)
@@ -194,11 +281,30 @@ impl Preview {
         });
         let next = measured.distance + measured.speed * step;
         let samples = ((parameters.preview.horizon / step).ceil() as i64).clamp(0, MAX_WINDOW);
+        let distance_at = |j: i64| next + measured.speed * (j as f64 * step);
+        // The scanner preview reads the map under each wheel over the whole window: copied out
+        // once, not per sample (2·samples + 1 references of six envelopes each).
+        let window = match &self.source {
+            Source::Scanner(Scanned {
+                map,
+                start: Some(_),
+            }) => {
+                let (first, last) = (distance_at(-samples), distance_at(samples));
+                Some(WindowGround::new(
+                    parameters,
+                    map,
+                    first.min(last),
+                    first.max(last),
+                ))
+            }
+            _ => None,
+        };
         let mut upper = [f64::INFINITY; LEG_COUNT];
         let mut lower = [f64::NEG_INFINITY; LEG_COUNT];
         for j in -samples..=samples {
             let offset = j as f64 * step;
-            let reference = self.reference(parameters, next + measured.speed * offset);
+            let reference =
+                self.reference_on(parameters, next + measured.speed * offset, window.as_ref());
             for (((u, l), r), v) in upper
                 .iter_mut()
                 .zip(lower.iter_mut())
@@ -235,7 +341,7 @@ impl Preview {
                 .map
                 .record(measured.distance, &measured.scan_left, &measured.scan_right);
             if scanned.start.is_none() {
-                scanned.start = Some(scanned_reference(
+                scanned.start = Some(mapped_reference(
                     parameters,
                     &scanned.map,
                     measured.distance,
@@ -307,6 +413,45 @@ mod tests {
         let later = preview.reference(&p, 2.25 + 1.18);
         assert!((later[0] + 0.1).abs() < 1e-12 && (later[1] + 0.1).abs() < 1e-12);
         assert!(later[2].abs() < 1e-12 && later[3].abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_window_ground_gives_the_maps_reference_to_the_bit() {
+        let mut p = LevelingParameters::default();
+        p.preview.enabled = true;
+        p.preview.source = PreviewSource::Scanner;
+        let mut map = ScanMap::new(p.preview.scanner_range, p.layout.front_axle_x);
+        let ground = |track: usize, u: f64| {
+            let block = if (4.0..4.3).contains(&u) { 0.1 } else { 0.0 };
+            block + 0.02 * (2.0 * u + track as f64).sin()
+        };
+        let step = 0.0075;
+        for k in 0..1600 {
+            let distance = 0.005 * f64::from(k);
+            let scan = |track: usize| -> [f64; crate::model::chassis::SCANNER_POINTS] {
+                std::array::from_fn(|point| {
+                    let ahead = p.preview.scanner_range * point as f64 / 15.0;
+                    ground(track, distance + p.layout.front_axle_x + ahead)
+                })
+            };
+            map.record(distance, &scan(0), &scan(1));
+            // The window of a request at 0.42 and at 2 m/s, forwards and backwards.
+            for speed in [0.42, 2.0, -1.0] {
+                let samples = (p.preview.horizon / step).ceil() as i64;
+                let at = |j: i64| distance + speed * (j as f64 * step);
+                let (a, b) = (at(-samples), at(samples));
+                let window = WindowGround::new(&p, &map, a.min(b), a.max(b));
+                for j in -samples..=samples {
+                    let direct = mapped_reference(&p, &map, at(j));
+                    let windowed = window.reference(&p, at(j));
+                    assert_eq!(
+                        direct.map(f64::to_bits),
+                        windowed.map(f64::to_bits),
+                        "{k} {j}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
