@@ -487,6 +487,38 @@ impl Chassis {
         }
     }
 
+    /// What both solver modes' sub-steps start from: the first stage's derivative (the cached
+    /// one, or evaluated into `work`), the vibration meter restarted there (it reads every
+    /// accepted sub-step's end, `work` being the evaluation there, linear in between, so this
+    /// step's first piece starts at the start's evaluation) and the first attempt, which counts
+    /// that evaluation.
+    fn begin_substeps(
+        &self,
+        start: &StepStart,
+        yaw_rate: f64,
+        inputs: &ChassisInputs,
+        work: &mut Evaluation,
+    ) -> Result<(Packed, VibrationMeter, Attempt), ChassisError> {
+        let mut first = [0.0; PACKED];
+        let mut evaluations = 0;
+        match start.first {
+            Some(derivative) => first = derivative,
+            None => {
+                evaluations = 1;
+                self.derivative(&start.configuration, yaw_rate, inputs, work, &mut first)?;
+            }
+        }
+        let mut comfort = start.comfort;
+        comfort.restart(start.configuration.time, &self.comfort_input(work));
+        let candidate = Attempt {
+            next: start.configuration,
+            derivative: first,
+            error: 0.0,
+            evaluations,
+        };
+        Ok((first, comfort, candidate))
+    }
+
     /// The sub-steps of one `step` from `start` to `target`, evaluating into `work`. An open
     /// target lets the last sub-step run past its time (see `step`); it is then the returned
     /// `straddle`.
@@ -502,25 +534,8 @@ impl Chassis {
         let open = target.open;
         let max_step = self.parameters.max_step;
         let mut current = start.configuration;
-        let mut first = [0.0; PACKED];
-        let mut first_evaluations = 0;
-        match start.first {
-            Some(derivative) => first = derivative,
-            None => {
-                first_evaluations = 1;
-                self.derivative(&current, yaw_rate, inputs, work, &mut first)?;
-            }
-        }
-        // The vibration meter reads every accepted sub-step's end (`work` is the evaluation
-        // there), linear in between; this step's first piece starts at the start's evaluation.
-        let mut comfort = start.comfort;
-        comfort.restart(current.time, &self.comfort_input(work));
-        let mut candidate = Attempt {
-            next: current,
-            derivative: first,
-            error: 0.0,
-            evaluations: first_evaluations,
-        };
+        let (mut first, mut comfort, mut candidate) =
+            self.begin_substeps(start, yaw_rate, inputs, work)?;
         // On its own grid (open) the integrator's sub-steps do not depend on the step's length.
         let shortest = if open {
             max_step / MIN_FRACTION
@@ -749,23 +764,8 @@ impl Chassis {
         let h = target.dt / count as f64;
         let origin = start.configuration;
         let mut current = origin;
-        let mut first = [0.0; PACKED];
-        let mut evaluations = 0;
-        match start.first {
-            Some(derivative) => first = derivative,
-            None => {
-                evaluations = 1;
-                self.derivative(&current, yaw_rate, inputs, work, &mut first)?;
-            }
-        }
-        let mut comfort = start.comfort;
-        comfort.restart(current.time, &self.comfort_input(work));
-        let mut candidate = Attempt {
-            next: current,
-            derivative: first,
-            error: 0.0,
-            evaluations,
-        };
+        let (mut first, mut comfort, mut candidate) =
+            self.begin_substeps(start, yaw_rate, inputs, work)?;
         // As in `integrate`: in force mode the lengths follow the leg coordinates (nothing is
         // clamped), so a settled length needs no new evaluation.
         let lengths_from_state = !matches!(
