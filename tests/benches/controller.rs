@@ -15,6 +15,7 @@ use std::time::Instant;
 
 use fmu::fmi2::instance::Instance;
 use fmu::fmi2::logging::Logger;
+use fmu::fmi2::state::Interface;
 use fmu::fmi2::FmuModel;
 use fmu::fmus::leveling_controller::LevelingController as ControllerFmu;
 use fmu::model::chassis::{Chassis, ChassisInputs, ChassisParameters, LegMode, ScannerParameters};
@@ -193,7 +194,8 @@ fn fmu_replay(recorded: &[Measurements], times: &mut Vec<f64>) -> Result<(f64, u
         }
     };
     let logger = Logger::new(None, std::ptr::null_mut(), "bench", false);
-    let mut instance = Instance::<ControllerFmu>::new("bench", logger, None);
+    let mut instance =
+        Instance::<ControllerFmu>::new("bench", Interface::CoSimulation, logger, None);
     ok(instance.setup_experiment(None, 0.0, None), "setup")?;
     ok(instance.enter_initialization_mode(), "enter")?;
     ok(
