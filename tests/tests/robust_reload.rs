@@ -58,8 +58,10 @@ fn fifty_dlopen_dlclose_cycles_per_fmu() {
             "{}: resident memory grew {growth} bytes over {CYCLES} cycles",
             subject.name()
         );
+        // The variable tables are freed by each library's finalizer (`TableCell`): about 0.2 MB
+        // over the 50 cycles was measured against 10.6 MB for the chassis while they leaked.
         assert!(
-            growth < 8 << 20,
+            growth < 2 << 20,
             "{}: {growth} bytes more after {CYCLES} dlopen/dlclose cycles",
             subject.name()
         );

@@ -15,6 +15,23 @@ macro_rules! export_fmu {
             use $crate::fmi2::state::Call;
             use ::std::os::raw::c_char;
 
+            /// Frees the model's variable table when the loader unloads the library (dlclose
+            /// or process exit): an ELF finalizer, so that an importer that loads and unloads
+            /// the FMU repeatedly does not leak a table per cycle. (Other targets keep the table
+            /// until the process ends.)
+            #[cfg(target_os = "linux")]
+            #[used]
+            #[link_section = ".fini_array"]
+            static RELEASE_VARIABLES_ON_UNLOAD: extern "C" fn() = {
+                extern "C" fn release_variables_on_unload() {
+                    // SAFETY: the loader runs finalizers once no code of this library runs and
+                    // none will: no reference into the table is used afterwards (importers hold
+                    // only instances, which FMI 2.0 has them free before unloading).
+                    unsafe { <$model as $crate::fmi2::FmuModel>::release_variables() }
+                }
+                release_variables_on_unload
+            };
+
             #[no_mangle]
             pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
                 capi::TYPES_PLATFORM.as_ptr()

@@ -115,6 +115,16 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
     /// `fmi2Reset`). A model that reads files from it keeps it; the default ignores it.
     fn use_resources(&mut self, _folder: Option<&std::path::Path>) {}
 
+    /// Frees the variable table when the library is unloaded: `export_fmu!` registers a
+    /// finalizer that calls it at dlclose (ELF targets). A model whose table lives in a
+    /// [`super::variables::TableCell`] releases it there, so that repeated loading and unloading
+    /// does not leak a table per cycle; the default keeps the table (for a table in a `OnceLock`).
+    ///
+    /// # Safety
+    /// No reference returned by [`Self::variables`] is used afterwards, and no other call into
+    /// the library runs meanwhile.
+    unsafe fn release_variables() {}
+
     /// After a serialized FMU state was decoded by an instance whose resources folder is
     /// `folder` (`None` when its importer gave none): a model whose state refers to files in a
     /// resources folder finds them again there, since the state may have been saved by an

@@ -6,6 +6,9 @@
 //! all read this table. Value references are assigned in declaration order (0, 1, 2, ...), so they
 //! are unique by construction.
 
+use std::sync::atomic::{AtomicPtr, Ordering};
+use std::sync::Mutex;
+
 use modeldescription::{
     BooleanAttributes, Causality, Dependencies, EnumerationAttributes, Initial, IntegerAttributes,
     RealAttributes, ScalarType, StringAttributes, Variability, VariableDecl,
@@ -55,6 +58,77 @@ pub enum Access<M> {
 pub struct Variable<M> {
     pub decl: VariableDecl,
     pub access: Access<M>,
+}
+
+/// Where a model keeps its [`VariableTable`]: built on first use, like a `OnceLock`, and freed by
+/// [`TableCell::release`] when the library is unloaded (`export_fmu!` registers the finalizer), so
+/// that an importer that loads and unloads the FMU again and again does not leak a table per
+/// cycle (a `OnceLock` in a static is never dropped: Rust runs no destructors of statics).
+pub struct TableCell<M: 'static> {
+    table: AtomicPtr<VariableTable<M>>,
+    building: Mutex<()>,
+}
+
+impl<M: 'static> Default for TableCell<M>
+where
+    VariableTable<M>: Send + Sync,
+{
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<M: 'static> TableCell<M>
+where
+    VariableTable<M>: Send + Sync,
+{
+    pub const fn new() -> Self {
+        Self {
+            table: AtomicPtr::new(std::ptr::null_mut()),
+            building: Mutex::new(()),
+        }
+    }
+
+    /// The table, built by `build` on the first call (one thread builds; the others wait).
+    pub fn get_or_init(
+        &'static self,
+        build: impl FnOnce() -> VariableTable<M>,
+    ) -> &'static VariableTable<M> {
+        let existing = self.table.load(Ordering::Acquire);
+        if !existing.is_null() {
+            // SAFETY: a non-null pointer is the box stored below, freed only by `release`, whose
+            // contract is that no reference handed out here is used after it.
+            return unsafe { &*existing };
+        }
+        let _building = self
+            .building
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let existing = self.table.load(Ordering::Acquire);
+        if !existing.is_null() {
+            // SAFETY: as above (another thread built it while this one waited).
+            return unsafe { &*existing };
+        }
+        let built = Box::into_raw(Box::new(build()));
+        self.table.store(built, Ordering::Release);
+        // SAFETY: the box just stored; as above.
+        unsafe { &*built }
+    }
+
+    /// Drops the table (a later [`Self::get_or_init`] would build it anew).
+    ///
+    /// # Safety
+    /// No reference returned by [`Self::get_or_init`] is used after this call, and no call of it
+    /// runs meanwhile: the library's finalizer, run by the loader when no code of the library
+    /// runs any more, is the one caller.
+    pub unsafe fn release(&self) {
+        let table = self.table.swap(std::ptr::null_mut(), Ordering::AcqRel);
+        if !table.is_null() {
+            // SAFETY: the pointer came from `Box::into_raw` in `get_or_init` and was swapped out,
+            // so it is freed once; the caller guarantees no reference to it is used any more.
+            drop(unsafe { Box::from_raw(table) });
+        }
+    }
 }
 
 /// All variables of a model, indexed by value reference.

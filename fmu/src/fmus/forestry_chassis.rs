@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use super::info::{enumeration, project_model_info};
 use crate::fmi2::variables::{
     dependencies, depends_on, depends_on_groups, real, real_unset, OutputDependencies,
-    RealAttributesExt,
+    RealAttributesExt, TableCell,
 };
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
 use crate::model::chassis::SEAT_REACH;
@@ -1184,6 +1184,9 @@ impl ForestryChassis {
     }
 }
 
+/// The variable table, freed when the library is unloaded (`FmuModel::release_variables`).
+static TABLE: TableCell<ForestryChassis> = TableCell::new();
+
 impl FmuModel for ForestryChassis {
     // `update_outputs` only computes outputs: deferred to the first getter after a step.
     const OUTPUTS_WHEN_READ: bool = true;
@@ -1253,8 +1256,12 @@ impl FmuModel for ForestryChassis {
     }
 
     fn variables() -> &'static VariableTable<Self> {
-        static TABLE: OnceLock<VariableTable<ForestryChassis>> = OnceLock::new();
         TABLE.get_or_init(table)
+    }
+
+    unsafe fn release_variables() {
+        // SAFETY: forwarded contract (the library's finalizer is the one caller).
+        unsafe { TABLE.release() }
     }
 
     fn new() -> Self {

@@ -24,13 +24,11 @@
 //! FMI 2.0 function (full-API importers load it); the Model Exchange ones answer fmi2Error with
 //! [`CO_SIMULATION_ONLY`], and fmi2Instantiate refuses `fmi2ModelExchange` with it.
 
-use std::sync::OnceLock;
-
 use modeldescription::{ModelInfo, RealAttributes, Variability};
 use serde::{Deserialize, Serialize};
 
 use super::info::{enumeration, project_model_info};
-use crate::fmi2::variables::{real, real_unset, RealAttributesExt};
+use crate::fmi2::variables::{real, real_unset, RealAttributesExt, TableCell};
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
 use crate::model::chassis::{Cylinders, LEG_COUNT, SCANNER_POINTS};
 use crate::model::controller::law::Evaluation;
@@ -241,6 +239,9 @@ fn table() -> VariableTable<LevelingController> {
 const CO_SIMULATION_ONLY: &str = "a sampled control law discretized for its communication \
      step: it advances once per fmi2DoStep and has no continuous-time ODE";
 
+/// The variable table, freed when the library is unloaded (`FmuModel::release_variables`).
+static TABLE: TableCell<LevelingController> = TableCell::new();
+
 impl FmuModel for LevelingController {
     fn co_simulation_only_reason() -> &'static str {
         CO_SIMULATION_ONLY
@@ -279,8 +280,12 @@ impl FmuModel for LevelingController {
     }
 
     fn variables() -> &'static VariableTable<Self> {
-        static TABLE: OnceLock<VariableTable<LevelingController>> = OnceLock::new();
         TABLE.get_or_init(table)
+    }
+
+    unsafe fn release_variables() {
+        // SAFETY: forwarded contract (the library's finalizer is the one caller).
+        unsafe { TABLE.release() }
     }
 
     fn new() -> Self {

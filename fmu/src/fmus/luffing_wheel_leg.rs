@@ -16,7 +16,6 @@
 //! derivatives, stop events) is in `luffing_wheel_leg_ode.rs`.
 
 use std::cell::OnceCell;
-use std::sync::OnceLock;
 
 use modeldescription::{Dependencies, ModelInfo, RealAttributes, Variability};
 use nalgebra::Vector2;
@@ -24,7 +23,9 @@ use serde::{Deserialize, Serialize};
 
 use super::info::{enumeration, project_model_info};
 use crate::fmi2::ode::declare_derivatives;
-use crate::fmi2::variables::{dependencies, depends_on, real, real_unset, RealAttributesExt};
+use crate::fmi2::variables::{
+    dependencies, depends_on, real, real_unset, RealAttributesExt, TableCell,
+};
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, ModelExchange, VariableTable};
 use crate::model::leg::{
     advance_force_driven, cylinder_forces, stop_response, LegGeometry, LegInertia, LegJacobian,
@@ -490,6 +491,9 @@ fn build_table() -> VariableTable<LuffingWheelLeg> {
     t
 }
 
+/// The variable table, freed when the library is unloaded (`FmuModel::release_variables`).
+static TABLE: TableCell<LuffingWheelLeg> = TableCell::new();
+
 impl FmuModel for LuffingWheelLeg {
     // `update_outputs` only computes outputs: deferred to the first getter after a step.
     const OUTPUTS_WHEN_READ: bool = true;
@@ -522,8 +526,12 @@ impl FmuModel for LuffingWheelLeg {
     }
 
     fn variables() -> &'static VariableTable<Self> {
-        static TABLE: OnceLock<VariableTable<LuffingWheelLeg>> = OnceLock::new();
         TABLE.get_or_init(build_table)
+    }
+
+    unsafe fn release_variables() {
+        // SAFETY: forwarded contract (the library's finalizer is the one caller).
+        unsafe { TABLE.release() }
     }
 
     fn new() -> Self {
