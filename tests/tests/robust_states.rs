@@ -223,11 +223,21 @@ fn standard_allows(function: &str, state: State) -> bool {
 
 /// The standard's answer with the project's named readings applied.
 fn expected_by_standard(function: &str, state: State) -> bool {
-    EXCEPTIONS
+    with_readings(EXCEPTIONS, function, state, standard_allows)
+}
+
+/// `standard`'s answer unless `exceptions` name a reading for this function and state.
+fn with_readings(
+    exceptions: &[(&str, State, bool, &str)],
+    function: &str,
+    state: State,
+    standard: fn(&str, State) -> bool,
+) -> bool {
+    exceptions
         .iter()
         .find(|(name, s, _, _)| *name == function && *s == state)
         .map(|(_, _, answer, _)| *answer)
-        .unwrap_or_else(|| standard_allows(function, state))
+        .unwrap_or_else(|| standard(function, state))
 }
 
 fn expected_by_shell(call: Call, state: State) -> bool {
@@ -236,12 +246,34 @@ fn expected_by_shell(call: Call, state: State) -> bool {
 
 #[test]
 fn the_shell_table_is_the_standard_table_except_for_the_named_readings() {
+    let calls: Vec<Call> = LEGALITY.iter().map(|(call, _)| *call).collect();
+    assert_tables_agree(
+        &calls,
+        &State::ALL,
+        &STANDARD_TABLE,
+        standard_allows,
+        EXCEPTIONS,
+        expected_by_shell,
+    );
+}
+
+/// A table transcribed from the standard against the shell's (`calls` × `states`): every cell
+/// agrees except the named readings, none of which restates the standard, and both tables list
+/// the same functions.
+fn assert_tables_agree(
+    calls: &[Call],
+    states: &[State],
+    standard_table: &[(&str, &str)],
+    standard_allows: fn(&str, State) -> bool,
+    exceptions: &[(&str, State, bool, &str)],
+    shell_allows: fn(Call, State) -> bool,
+) {
     let mut differences = Vec::new();
-    for (call, _) in LEGALITY.iter() {
-        for state in State::ALL {
-            let shell = expected_by_shell(*call, state);
+    for call in calls {
+        for &state in states {
+            let shell = shell_allows(*call, state);
             let standard = standard_allows(call.name(), state);
-            let exception = EXCEPTIONS
+            let exception = exceptions
                 .iter()
                 .find(|(n, s, _, _)| *n == call.name() && *s == state);
             match exception {
@@ -274,11 +306,10 @@ fn the_shell_table_is_the_standard_table_except_for_the_named_readings() {
         "the tables disagree:\n{}",
         differences.join("\n")
     );
-    // Both tables list the same functions.
-    assert_eq!(LEGALITY.len(), STANDARD_TABLE.len());
-    for (call, _) in LEGALITY.iter() {
+    assert_eq!(calls.len(), standard_table.len());
+    for call in calls {
         assert!(
-            STANDARD_TABLE.iter().any(|(n, _)| *n == call.name()),
+            standard_table.iter().any(|(n, _)| *n == call.name()),
             "{}",
             call.name()
         );
@@ -733,11 +764,7 @@ fn standard_me_allows(function: &str, state: State) -> bool {
 }
 
 fn expected_me_by_standard(function: &str, state: State) -> bool {
-    ME_EXCEPTIONS
-        .iter()
-        .find(|(name, s, _, _)| *name == function && *s == state)
-        .map(|(_, _, answer, _)| *answer)
-        .unwrap_or_else(|| standard_me_allows(function, state))
+    with_readings(ME_EXCEPTIONS, function, state, standard_me_allows)
 }
 
 fn expected_me_by_shell(call: Call, state: State) -> bool {
@@ -746,50 +773,15 @@ fn expected_me_by_shell(call: Call, state: State) -> bool {
 
 #[test]
 fn the_model_exchange_table_is_the_standard_table_except_for_the_named_readings() {
-    let mut differences = Vec::new();
-    for (call, _) in ME_LEGALITY.iter() {
-        for state in State::MODEL_EXCHANGE {
-            let shell = expected_me_by_shell(*call, state);
-            let standard = standard_me_allows(call.name(), state);
-            let exception = ME_EXCEPTIONS
-                .iter()
-                .find(|(n, s, _, _)| *n == call.name() && *s == state);
-            match exception {
-                Some((_, _, answer, why)) => {
-                    assert_ne!(
-                        standard,
-                        *answer,
-                        "{}: `{why}` restates the standard",
-                        call.name()
-                    );
-                    if shell != *answer {
-                        differences.push(format!(
-                            "{} in {state:?}: shell {shell} ({why})",
-                            call.name()
-                        ));
-                    }
-                }
-                None if shell != standard => differences.push(format!(
-                    "{} in {state:?}: shell {shell}, FMI 2.0.4 {standard}",
-                    call.name()
-                )),
-                None => {}
-            }
-        }
-    }
-    assert!(
-        differences.is_empty(),
-        "the tables disagree:\n{}",
-        differences.join("\n")
+    let calls: Vec<Call> = ME_LEGALITY.iter().map(|(call, _)| *call).collect();
+    assert_tables_agree(
+        &calls,
+        &State::MODEL_EXCHANGE,
+        &STANDARD_ME_TABLE,
+        standard_me_allows,
+        ME_EXCEPTIONS,
+        expected_me_by_shell,
     );
-    assert_eq!(ME_LEGALITY.len(), STANDARD_ME_TABLE.len());
-    for (call, _) in ME_LEGALITY.iter() {
-        assert!(
-            STANDARD_ME_TABLE.iter().any(|(n, _)| *n == call.name()),
-            "{}",
-            call.name()
-        );
-    }
 }
 
 /// The Model Exchange states the C ABI can reach (Fatal needs a panicking model; the probe
