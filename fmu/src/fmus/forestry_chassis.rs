@@ -1105,13 +1105,20 @@ fn declare_solver_mode(table: &mut VariableTable<ForestryChassis>) {
     );
 }
 
-/// Which cylinder reached a stop: a notice (held there as designed, fmi2OK; docs/fmi-shell.md).
+/// Which cylinder reached a stop: a notice (held there, or with force-driven legs on its
+/// end-stop spring, as designed: fmi2OK; docs/fmi-shell.md).
 fn report_stops(
     diagnostics: &mut dyn Diagnostics,
     stops: &StopFlags,
     state: &ChassisState,
     time: f64,
+    force_legs: bool,
 ) {
+    let held = if force_legs {
+        "its end stop is engaged (a spring-damper, legs.endStop.*)"
+    } else {
+        "it is held there (MODEL.md §7.2)"
+    };
     for leg in 0..LEG_COUNT {
         let cylinders = state
             .configuration
@@ -1121,14 +1128,14 @@ fn report_stops(
             .unwrap_or_default();
         if stops.lift.get(leg).copied().unwrap_or(false) {
             diagnostics.notice(&format!(
-                "leg[{}].liftCylinder reached a stroke stop at L1 = {:.4} m at t = {time:.6} s; it is held there (MODEL.md §7.2)",
+                "leg[{}].liftCylinder reached a stroke stop at L1 = {:.4} m at t = {time:.6} s; {held}",
                 leg + 1,
                 cylinders.lift
             ));
         }
         if stops.drop.get(leg).copied().unwrap_or(false) {
             diagnostics.notice(&format!(
-                "leg[{}].dropCylinder reached a stroke stop at L2 = {:.4} m at t = {time:.6} s; it is held there (MODEL.md §7.2)",
+                "leg[{}].dropCylinder reached a stroke stop at L2 = {:.4} m at t = {time:.6} s; {held}",
                 leg + 1,
                 cylinders.drop
             ));
@@ -1445,7 +1452,8 @@ impl FmuModel for ForestryChassis {
                 other => ModelError::Invalid(other.to_string()),
             })?;
         if report.new_stops.any() {
-            report_stops(diagnostics, &report.new_stops, state, time + dt);
+            let force_legs = chassis.parameters().leg_mode == LegMode::Force;
+            report_stops(diagnostics, &report.new_stops, state, time + dt, force_legs);
         }
         Ok(())
     }

@@ -96,6 +96,17 @@ pub(crate) fn end_stop_force(
     -stops.stiffness * beyond - stops.damping * rate
 }
 
+/// How far (m) a force-driven cylinder must run past a stroke end before its stop counts as
+/// engaged for the notices (10 N on the default 10⁷ N/m stop): the default neutral L1 is the
+/// lift stroke's end, where a held cylinder sits within rounding of the stop and would
+/// otherwise announce an engagement at every other sub-step.
+pub(crate) const ENGAGED_OVERTRAVEL: f64 = 1e-6;
+
+/// Whether a cylinder at `length` is on its end stop (beyond `ENGAGED_OVERTRAVEL`).
+fn engaged(stroke: &crate::model::leg::Stroke, length: f64) -> bool {
+    length > stroke.max + ENGAGED_OVERTRAVEL || length < stroke.min - ENGAGED_OVERTRAVEL
+}
+
 /// Spring energy (J) and damper dissipation (W) of one end stop.
 pub(crate) fn end_stop_energy_and_dissipation(
     stops: &CylinderStops,
@@ -346,9 +357,10 @@ impl Chassis {
         }; LEG_COUNT]
     }
 
-    /// The force-driven legs' poses and cylinder lengths from their coordinates (the rates
-    /// follow in [`Chassis::force_leg_dynamics`]; the Jacobian of the length-driven modes is not
-    /// used in this mode and keeps its neutral value).
+    /// The force-driven legs' poses and cylinder lengths from their coordinates, and which
+    /// cylinders are on an end stop (`pushing_stop`, for the notices; the rates follow in
+    /// [`Chassis::force_leg_dynamics`]; the Jacobian of the length-driven modes is not used in
+    /// this mode and keeps its neutral value).
     pub(crate) fn force_leg_motions(
         &self,
         state: &Configuration,
@@ -360,7 +372,11 @@ impl Chassis {
                 .pose_at_angles(coordinates.theta1, coordinates.phi);
             motion.pose = pose;
             motion.lengths = Cylinders { lift, drop };
-            motion.pushing_stop = (false, false);
+            let geometry = &self.parameters.leg_geometry;
+            motion.pushing_stop = (
+                engaged(&geometry.lift_stroke, lift),
+                engaged(&geometry.drop_stroke, drop),
+            );
         }
     }
 

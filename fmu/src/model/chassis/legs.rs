@@ -65,7 +65,8 @@ pub(crate) struct LegMotion {
     pub rates: Cylinders,
     pub pose: LegPose,
     pub jacobian: LegJacobian,
-    /// The commanded rates before the stroke stops (for stop events).
+    /// The commanded rates push into a stroke stop (for stop events); with force-driven legs:
+    /// the cylinder is on its end-stop spring.
     pub pushing_stop: (bool, bool),
 }
 
@@ -332,7 +333,8 @@ impl Chassis {
         motion.pushing_stop = beyond;
     }
 
-    /// Clamps integrated cylinder lengths to their strokes and flags the ones on a stop.
+    /// Clamps integrated cylinder lengths to their strokes and flags the ones on a stop (force
+    /// mode: takes the lengths of the leg coordinates and flags the engaged end stops).
     pub(crate) fn settle_cylinders(
         &self,
         lengths: &mut [Cylinders; LEG_COUNT],
@@ -343,17 +345,17 @@ impl Chassis {
         for (leg, (cylinders, motion)) in lengths.iter_mut().zip(motions).enumerate() {
             if self.parameters.leg_mode == LegMode::Force {
                 // The lengths follow the leg coordinates; past a stroke end an end-stop spring
-                // acts (no clamp).
+                // acts (no clamp), and the flag says it is engaged.
                 *cylinders = motion.lengths;
-                continue;
+            } else {
+                if self.parameters.leg_mode == LegMode::TerrainFollowing
+                    || self.parameters.leg_mode == LegMode::Locked
+                {
+                    *cylinders = motion.lengths;
+                }
+                cylinders.lift = geometry.lift_stroke.clamp(cylinders.lift);
+                cylinders.drop = geometry.drop_stroke.clamp(cylinders.drop);
             }
-            if self.parameters.leg_mode == LegMode::TerrainFollowing
-                || self.parameters.leg_mode == LegMode::Locked
-            {
-                *cylinders = motion.lengths;
-            }
-            cylinders.lift = geometry.lift_stroke.clamp(cylinders.lift);
-            cylinders.drop = geometry.drop_stroke.clamp(cylinders.drop);
             if let Some(flag) = flags.lift.get_mut(leg) {
                 *flag = motion.pushing_stop.0;
             }

@@ -264,3 +264,48 @@ fn the_pose_at_rest_start_is_the_locked_legs_one() {
         assert_eq!(b.cylinders, a.cylinders);
     }
 }
+
+/// End stops engaged in force mode are reported like the kinematic modes' stroke stops (a
+/// notice from the FMU, once per engagement), but not a cylinder that sits within rounding of
+/// its stroke end: the holding forces keep the lift cylinders at the default neutral L1, which
+/// is the lift stroke's end.
+#[test]
+fn an_engaged_end_stop_is_reported_once() {
+    let chassis = build(&force_parameters());
+    let mut inputs = ChassisInputs::default();
+    let mut state = settle(&chassis, &inputs);
+    inputs.cylinder_forces = holding(&chassis, &state, &inputs);
+    let events = |state: &mut ChassisState, inputs: &ChassisInputs| {
+        let mut count = StopFlags::default();
+        for _ in 0..40 {
+            let report = chassis
+                .advance(state, inputs, 0.0075)
+                .unwrap_or_else(|e| panic!("{e}"));
+            for (total, new) in count
+                .lift
+                .iter_mut()
+                .chain(count.drop.iter_mut())
+                .zip(report.new_stops.lift.iter().chain(&report.new_stops.drop))
+            {
+                *total |= *new;
+            }
+        }
+        count
+    };
+    // Held at the neutral pose: the lift cylinders on their stroke end, the stops idle.
+    let held = events(&mut state, &inputs);
+    assert!(!held.any(), "{held:?}");
+    // Leg 1's lift cylinder pushed 2 kN beyond its holding force runs onto its stop.
+    inputs.cylinder_forces[0].lift += 2000.0;
+    let pushed = events(&mut state, &inputs);
+    let expected = StopFlags {
+        lift: [true, false, false, false],
+        drop: [false; 4],
+    };
+    assert_eq!(pushed, expected);
+    assert_eq!(state.stops, expected);
+    let overtravel =
+        state.configuration.cylinders[0].lift - force_parameters().leg_geometry.lift_stroke.max;
+    // 2 kN on the 10⁷ N/m stop: 0.2 mm.
+    assert!((overtravel - 2e-4).abs() < 2e-5, "{overtravel}");
+}
