@@ -127,7 +127,7 @@ def test_the_valves_moved_the_legs_and_the_oil_carried_them(runs):
     assert hydraulic["forces"][early][-1] == pytest.approx(hydraulic["holding"], rel=0.02)
 
 
-COMPARED = 6.0  # s, through the front wheel's crossing, where the levelled peak is (4.16 s)
+COMPARED = 4.5  # s, through the front wheel's climb, where the levelled peak is (4.16 s)
 
 
 def test_the_extrapolated_coupling_at_four_times_the_step_agrees_with_the_held_one(runs):

@@ -149,6 +149,21 @@ class Slave:
         shutil.rmtree(self.unzipped, ignore_errors=True)
 
 
+def initialize(slaves: tuple, stop_time: float) -> None:
+    """Set up, set the start values of and initialize each (slave, values) pair."""
+    for slave, values in slaves:
+        slave.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
+        slave.set(values)
+        slave.fmu.enterInitializationMode()
+        slave.fmu.exitInitializationMode()
+
+
+def stroke_ends(controller: Slave) -> dict:
+    """(min, max) length per cylinder kind, as the controller instance states them."""
+    ends = controller.fmu.getReal(controller.references(STROKE_ENDS))
+    return {c: (ends[2 * i], ends[2 * i + 1]) for i, c in enumerate(CYLINDERS)}
+
+
 def wiring(chassis: Slave, controller: Slave) -> tuple[list, list]:
     """(names chassis -> controller, names controller -> chassis), connected by equal names."""
     to_controller, to_chassis = [], []
@@ -203,13 +218,8 @@ def run_closed_loop(
         recorded_vr = chassis.references(recorded)
         lengths_vr = chassis.references(LENGTHS)
         held_vr = chassis.references(VELOCITIES)
-        for slave, values in ((chassis, chassis_values), (controller, controller_values)):
-            slave.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
-            slave.set(values)
-            slave.fmu.enterInitializationMode()
-            slave.fmu.exitInitializationMode()
-        ends = controller.fmu.getReal(controller.references(STROKE_ENDS))
-        strokes = {c: (ends[2 * i], ends[2 * i + 1]) for i, c in enumerate(CYLINDERS)}
+        initialize(((chassis, chassis_values), (controller, controller_values)), stop_time)
+        strokes = stroke_ends(controller)
         steps = int(round(stop_time / step))
         rows = [chassis.fmu.getReal(recorded_vr)]
         lengths = [chassis.fmu.getReal(lengths_vr)]

@@ -292,24 +292,20 @@ def run(stop_time: float = STOP, step: float = STEP, speed: float = SPEED,
         measured_vr = chassis.references(to_controller)
         measured_in_vr = controller.references(to_controller)
         command_vr = controller.references(VELOCITIES)
-        lengths_vr = chassis.references(LENGTHS)
-        rates_vr = chassis.references(RATES)
-        applied_vr = chassis.references(APPLIED)
         recorded_vr = chassis.references(RECORDED)
-        for slave, values in ((chassis, chassis_values), (controller, controller_values)):
-            slave.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
-            slave.set(values)
-            slave.fmu.enterInitializationMode()
-            slave.fmu.exitInitializationMode()
-        ends = controller.fmu.getReal(controller.references(closed_loop.STROKE_ENDS))
-        strokes = {c: (ends[2 * i], ends[2 * i + 1]) for i, c in enumerate(CYLINDERS)}
+        closed_loop.initialize(((chassis, chassis_values), (controller, controller_values)),
+                               stop_time)
+        strokes = closed_loop.stroke_ends(controller)
         low = np.array([strokes[c][0] for _ in LEGS for c in CYLINDERS])
         high = np.array([strokes[c][1] for _ in LEGS for c in CYLINDERS])
-        holding = np.array(chassis.fmu.getReal(chassis.references(HOLDING)))
-        lengths = np.array(chassis.fmu.getReal(lengths_vr))
+        measured = Port(chassis, LENGTHS + RATES)
+        applied = Port(chassis, APPLIED)
+        count = len(LENGTHS)
+        holding = Port(chassis, HOLDING).get()
+        lengths = measured.get()[:count]
         bank = CylinderBank(hydraulics, low, high, lengths, holding)
         forces = holding.copy()
-        chassis.fmu.setReal(applied_vr, list(forces))
+        applied.set(forces)
         commands = np.zeros(len(LENGTHS))
         records = {name: [] for name in ("lengths", "commands", "spools", "forces",
                                          "capPressure", "rodPressure", "recorded")}
@@ -324,9 +320,6 @@ def run(stop_time: float = STOP, step: float = STEP, speed: float = SPEED,
 
         spools = np.zeros(len(LENGTHS))
         record(spools)
-        measured = Port(chassis, LENGTHS + RATES)
-        applied = Port(chassis, APPLIED)
-        count = len(LENGTHS)
         for j in range(samples):
             t_j = j * CONTROL_PERIOD
             spools = spool_for_velocity(hydraulics, commands, forces)  # 1
