@@ -188,10 +188,10 @@ class CylinderBank:
         p' = r + λ·(p − p(t)), with r the mean rate at the step's start pressures and λ the
         valve's and the leakage's pressure feedback β·(∂Q/∂p)/V. In r the displacement is
         integrated exactly (V' = A·L' constant over the step: ∫(−β·V'/V)dt = −β·ln(V(t+h)/V(t)),
-        and ∫dt/V = h·ln(1 + e)/(V(t)·e), e = ΔV/V(t), by its series as e ≈ 10⁻⁵). An open
-        valve near its laminar range drives a chamber with a time constant of 0.5 ms, a few
-        communication steps: the exponential step stays exact there where explicit Euler
-        would not, with one flow evaluation instead of RK4's four."""
+        and ∫dt/V = h·ln(1 + e)/(V(t)·e), e = ΔV/V(t), by its series to e², as |e| < 10⁻³).
+        An open valve near its laminar range drives a chamber with a time constant of 0.5 ms,
+        as short as one communication step: the exponential step stays exact there where
+        explicit Euler would not, with one flow evaluation instead of RK4's four."""
         new_length = np.asarray(new_length, dtype=float)
         beta = self.h.bulk_modulus
         before, after = self.volumes(self.length), self.volumes(new_length)
