@@ -1,7 +1,8 @@
 """Issue 14's hydraulic example: ForestryChassis with force-driven legs (legs.mode = 5) on eight
 valve-controlled cylinders in the master (tools/python/hydraulic_chassis.py), levelled by
 LevelingController through the valves, P1 shortened to the first 9 s (the locked legs' peak is
-at 7.6 s, the hydraulically levelled one at 4.16 s)."""
+at 7.6 s, the hydraulically levelled one at 4.16 s); and the force mode's end-stop notices the
+example's cylinders meet."""
 
 import dataclasses
 import sys
@@ -155,3 +156,46 @@ def test_a_step_past_the_stability_limit_diverges(runs, coupling, step, stop):
     assert hydraulic_chassis.STEP < limits["extrapolated"] < 1.25e-3
     with pytest.raises(FMICallException):
         hydraulic_chassis.run(stop_time=stop, step=step, coupling=coupling)
+
+
+def test_an_engaged_end_stop_is_a_notice():
+    """Through the FMU: the legs held by the reported holding forces engage no end stop; 2 kN
+    more on leg 1's lift cylinder runs it onto its stop, which the chassis reports once, as a
+    notice answered fmi2OK (issue 14: as the kinematic modes report their stroke stops)."""
+    import ctypes
+
+    from fmpy.fmi1 import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    messages = []
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(
+        lambda _e, _i, status, _c, message: messages.append((status, message.decode())))
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(ctypes.byref(callbacks))
+    chassis = closed_loop.Slave(fmu_dir() / "ForestryChassis.fmu", "stops", callbacks=callbacks)
+    step = 0.0075
+    try:
+        chassis.fmu.setDebugLogging(True, [])
+        closed_loop.initialize(((chassis, {"legs.mode": hydraulic_chassis.FORCE_MODE}),), 1.0)
+        holding = chassis.fmu.getReal(chassis.references(hydraulic_chassis.HOLDING))
+        applied = chassis.references(hydraulic_chassis.APPLIED)
+        chassis.fmu.setReal(applied, holding)
+        for k in range(40):
+            chassis.fmu.doStep(k * step, step)
+        held = [m for _, m in messages if "stroke stop" in m]
+        chassis.fmu.setReal(applied, [holding[0] + 2000.0, *holding[1:]])
+        for k in range(40, 80):
+            chassis.fmu.doStep(k * step, step)
+    finally:
+        chassis.close()
+    stops = [(status, m) for status, m in messages if "stroke stop" in m]
+    assert held == []
+    assert len(stops) == 1, stops
+    status, message = stops[0]
+    assert status == 0  # fmi2OK
+    assert "leg[1].liftCylinder reached a stroke stop" in message
+    assert "end stop is engaged" in message
