@@ -103,7 +103,8 @@ FORCE_MODE = 5  # the LegMode item `force`
 
 # The cylinders of hydraulic_leg.py with a leakage that lets a closed valve hold a leg for the
 # run (2e-12 m³/(s·Pa) sinks a loaded leg by about a centimetre per second) and a valve sized
-# for the controller's commands (≈ 0.15 m/s at full opening under the neutral load).
+# for the controller's commands (0.21 m/s extending, 0.27 m/s retracting at full opening under
+# the neutral 4.8 kN).
 HYDRAULICS = dataclasses.replace(hydraulic_leg.Hydraulics(), leakage=2e-14,
                                  valve_coefficient=6e-8)
 
