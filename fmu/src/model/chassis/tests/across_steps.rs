@@ -89,25 +89,13 @@ fn short_steps_go_on_along_the_integrators_own_sub_steps() {
 /// served state.
 #[test]
 fn a_state_inside_a_straddling_sub_step_goes_on_bit_for_bit() {
-    let chassis = build(&scenario(
-        0.42,
-        LegMode::ScheduleWheel,
-        0.1,
-        DEFAULT_MAX_STEP,
-    ));
-    let inputs = ChassisInputs::driving(0.42);
-    let step = 0.0005;
-    let mut state = settle(&chassis, &inputs);
-    for _ in 0..7 {
-        chassis
-            .advance(&mut state, &inputs, step)
-            .unwrap_or_else(|e| panic!("{e}"));
-    }
-    assert!(
-        state.straddle.is_some(),
-        "after 3.5 ms the integrator should be inside a longer sub-step"
-    );
-    let go_on = |mut state: ChassisState| {
+    let (chassis, inputs, state, step) = inside_a_straddle();
+    // The run takes its start by reference and copies it: a closure that takes a large state by
+    // value and steps it in place was miscompiled by rustc 1.95 at opt-level 3 (the caller's
+    // variable passed by pointer without the copy, so a second call went on from where the first
+    // ended: rust-lang/rust#155241; docs/performance.md, "A copied state").
+    let go_on = |start: &ChassisState| {
+        let mut state = *start;
         let mut trace = Vec::new();
         for _ in 0..40 {
             chassis
@@ -122,17 +110,17 @@ fn a_state_inside_a_straddling_sub_step_goes_on_bit_for_bit() {
     let restored: ChassisState =
         postcard::from_bytes(&serialized).unwrap_or_else(|e| panic!("{e}"));
     assert!(restored.cache.is_none());
-    let reference = go_on(state);
-    assert_eq!(go_on(state), reference, "a copy of the state");
+    let reference = go_on(&state);
+    assert_eq!(go_on(&state), reference, "a copy of the state");
     let mut without_cache = state;
     without_cache.cache = None;
     assert_eq!(
-        go_on(without_cache),
+        go_on(&without_cache),
         reference,
         "the state without its cache"
     );
     assert_eq!(
-        go_on(restored),
+        go_on(&restored),
         reference,
         "a deserialized copy of the state"
     );

@@ -135,7 +135,12 @@ fn the_fixed_step_mode_is_deterministic() {
             .step(&mut state, &inputs, RIG_STEP)
             .unwrap_or_else(|e| panic!("{e}"));
     }
-    let go_on = |mut state: ChassisState| {
+    // The run takes its start by reference and copies it: a closure that takes a large state by
+    // value and steps it in place was miscompiled by rustc 1.95 at opt-level 3 (the caller's
+    // variable passed by pointer without the copy, so a second call went on from where the first
+    // ended: rust-lang/rust#155241; docs/performance.md, "A copied state").
+    let go_on = |start: &ChassisState| {
+        let mut state = *start;
         (0..500)
             .map(|_| {
                 chassis
@@ -148,9 +153,9 @@ fn the_fixed_step_mode_is_deterministic() {
     let serialized = postcard::to_stdvec(&state).unwrap_or_else(|e| panic!("{e}"));
     let restored: ChassisState =
         postcard::from_bytes(&serialized).unwrap_or_else(|e| panic!("{e}"));
-    let reference = go_on(state);
-    assert!(go_on(state) == reference, "a copy of the state");
-    assert!(go_on(restored) == reference, "a deserialized copy");
+    let reference = go_on(&state);
+    assert!(go_on(&state) == reference, "a copy of the state");
+    assert!(go_on(&restored) == reference, "a deserialized copy");
 }
 
 /// The accuracy the fixed step costs: the P1/P3/P4/V1 peaks read on the 7.5 ms points, in

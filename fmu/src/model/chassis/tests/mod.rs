@@ -50,6 +50,31 @@ pub(super) fn settle(chassis: &Chassis, inputs: &ChassisInputs) -> ChassisState 
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// P3's chassis (0.42 m/s, wheel-schedule legs) with its inputs, a state after 7 steps of
+/// 0.5 ms (3.5 ms: inside a longer sub-step, which straddles the state's time) and that step
+/// length: the start of the straddle tests (`across_steps.rs`, `straddle_comfort.rs`).
+pub(super) fn inside_a_straddle() -> (Chassis, ChassisInputs, ChassisState, f64) {
+    let chassis = build(&scenarios::scenario(
+        0.42,
+        LegMode::ScheduleWheel,
+        0.1,
+        DEFAULT_MAX_STEP,
+    ));
+    let inputs = ChassisInputs::driving(0.42);
+    let step = 0.0005;
+    let mut state = settle(&chassis, &inputs);
+    for _ in 0..7 {
+        chassis
+            .advance(&mut state, &inputs, step)
+            .unwrap_or_else(|e| panic!("{e}"));
+    }
+    assert!(
+        state.straddle.is_some(),
+        "after 3.5 ms the integrator should be inside a longer sub-step"
+    );
+    (chassis, inputs, state, step)
+}
+
 pub(super) fn outputs(
     chassis: &Chassis,
     state: &ChassisState,
