@@ -335,21 +335,84 @@ fn real_time(current: &Build, baseline: Option<&Build>, runs: usize) -> String {
     json
 }
 
-/// Every Real output of P3 at 7.5 ms after every step, for comparing two builds' results.
-fn p3_trace(fmu: &Arc<Fmu>) -> Vec<f64> {
-    let vrs = outputs_of_type(fmu, VariableType::Real);
-    let mut values = vec![0.0; vrs.len()];
+/// Every Real output of P3 at 7.5 ms after every step, for comparing two builds' results: the
+/// outputs' names, and per step their values in that order.
+struct Trace {
+    names: Vec<String>,
+    steps: Vec<Vec<f64>>,
+}
+
+fn p3_trace(fmu: &Arc<Fmu>) -> Trace {
+    let outputs: Vec<(String, u32)> = fmu
+        .description
+        .of_causality("output")
+        .filter(|v| v.ty == VariableType::Real)
+        .map(|v| (v.name.clone(), v.value_reference))
+        .collect();
+    let vrs: Vec<u32> = outputs.iter().map(|(_, vr)| *vr).collect();
     let step = 0.0075;
-    let mut trace = Vec::new();
+    let mut steps = Vec::new();
     let mut instance = fmu.instantiate("trace");
     instance.initialize(Some(P3_STOP));
     for index in 0..(P3_STOP / step).round() as usize {
+        let mut values = vec![0.0; vrs.len()];
         assert_eq!(instance.do_step(index as f64 * step, step), Status::Ok);
         assert_eq!(instance.get_real_into(&vrs, &mut values), 0);
-        trace.extend_from_slice(&values);
+        steps.push(values);
     }
     instance.free();
-    trace
+    Trace {
+        names: outputs.into_iter().map(|(name, _)| name).collect(),
+        steps,
+    }
+}
+
+/// Compares two traces output by output, matched by name (a build with outputs added or
+/// reordered compares only what both have): the values compared, how many differ in any bit,
+/// the largest difference with the output it is in, and the outputs only one build has.
+fn compare_traces(ours: &Trace, theirs: &Trace) -> String {
+    let position_of_theirs: std::collections::HashMap<&str, usize> = theirs
+        .names
+        .iter()
+        .enumerate()
+        .map(|(index, name)| (name.as_str(), index))
+        .collect();
+    let shared: Vec<(usize, usize)> = ours
+        .names
+        .iter()
+        .enumerate()
+        .filter_map(|(mine, name)| position_of_theirs.get(name.as_str()).map(|&t| (mine, t)))
+        .collect();
+    let (mut compared, mut differing) = (0_usize, 0_usize);
+    let mut largest = (0.0_f64, "");
+    for (mine, other) in ours.steps.iter().zip(&theirs.steps) {
+        for &(m, t) in &shared {
+            let (a, b) = (mine[m], other[t]);
+            compared += 1;
+            if a.to_bits() != b.to_bits() {
+                differing += 1;
+                let difference = (a - b).abs();
+                if difference > largest.0 || (difference.is_nan() && !largest.0.is_nan()) {
+                    largest = (difference, ours.names[m].as_str());
+                }
+            }
+        }
+    }
+    let only = |a: &Trace, b: &Trace| a.names.iter().filter(|n| !b.names.contains(n)).count();
+    format!(
+        "{differing} of {compared} values ({} outputs both builds have, matched by name) differ \
+         from the baseline's (largest difference {:e}{}); outputs only in this build: {}, only \
+         in the baseline: {}",
+        shared.len(),
+        largest.0,
+        if largest.1.is_empty() {
+            String::new()
+        } else {
+            format!(", in {}", largest.1)
+        },
+        only(ours, theirs),
+        only(theirs, ours)
+    )
 }
 
 /// The force-mode leg of tools/python/hydraulic_leg.py: held at mid-stroke by the forces of its
@@ -527,20 +590,9 @@ fn main() {
     // The default 7.5 ms results of both builds, value for value.
     if let Some((_, b)) = &baseline {
         let (ours, theirs) = (p3_trace(&current.chassis), p3_trace(&b.chassis));
-        let differing = ours
-            .iter()
-            .zip(&theirs)
-            .filter(|(a, b)| a.to_bits() != b.to_bits())
-            .count();
-        let largest = ours
-            .iter()
-            .zip(&theirs)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0_f64, f64::max);
         println!(
-            "P3 at 7.5 ms, every Real output after every step: {differing} of {} values differ \
-             from the baseline's (largest difference {largest:e})",
-            ours.len()
+            "P3 at 7.5 ms, every Real output after every step: {}",
+            compare_traces(&ours, &theirs)
         );
     }
     let figures = [

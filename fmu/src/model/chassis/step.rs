@@ -351,7 +351,8 @@ impl Chassis {
                 return Ok(StepReport::default());
             }
         }
-        let straddle = state.straddle.filter(|_| continuing);
+        // Borrowed, not copied: a straddle is ≈ 1 kB, and the copy was made at every step.
+        let straddle = state.straddle.as_ref().filter(|_| continuing);
         let cached_first = |state: &ChassisState, configuration: &Configuration| {
             state
                 .cache
@@ -363,7 +364,7 @@ impl Chassis {
                 })
                 .map(|cache| cache.derivative)
         };
-        let (start, carried) = match &straddle {
+        let (start, carried) = match straddle {
             // From the straddling sub-step's end, where the integrator is; its stops are
             // reported now that a step passes them.
             Some(straddle) => (
@@ -420,19 +421,14 @@ impl Chassis {
         // poses seed the pose cache. When it does not belong to the start (a deserialized state
         // going on from a straddling sub-step), the first stage is evaluated anew into it, so
         // that its contact gaps are the start's.
-        let start = if start.first.is_some()
-            && state
-                .cache
-                .as_ref()
-                .is_some_and(|cache| cache.configuration == start.configuration)
+        let mut start = start;
+        if !state
+            .cache
+            .as_ref()
+            .is_some_and(|cache| cache.configuration == start.configuration)
         {
-            start
-        } else {
-            StepStart {
-                first: None,
-                ..start
-            }
-        };
+            start.first = None;
+        }
         // A failed step drops the cache (see above) and leaves the state as it was.
         let cache = state
             .cache
