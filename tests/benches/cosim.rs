@@ -36,7 +36,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use fmu_tests::description::VariableType;
-use fmu_tests::robust::outputs_of_type;
+use fmu_tests::robust::{named_outputs_of_type, outputs_of_type};
 use fmu_tests::{Fmu, Instance, Status};
 
 const CHASSIS: &str = "ForestryChassis";
@@ -343,12 +343,7 @@ struct Trace {
 }
 
 fn p3_trace(fmu: &Arc<Fmu>) -> Trace {
-    let outputs: Vec<(String, u32)> = fmu
-        .description
-        .of_causality("output")
-        .filter(|v| v.ty == VariableType::Real)
-        .map(|v| (v.name.clone(), v.value_reference))
-        .collect();
+    let outputs = named_outputs_of_type(fmu, VariableType::Real);
     let vrs: Vec<u32> = outputs.iter().map(|(_, vr)| *vr).collect();
     let step = 0.0075;
     let mut steps = Vec::new();

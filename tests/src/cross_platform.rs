@@ -170,12 +170,7 @@ pub fn check_runner_agrees_with_linux64(
 ) {
     let fmu = Fmu::open(id);
     let experiment = default_experiment(&fmu);
-    let outputs: Vec<(String, u32)> = fmu
-        .description
-        .of_causality("output")
-        .filter(|v| v.ty == VariableType::Real)
-        .map(|v| (v.name.clone(), v.value_reference))
-        .collect();
+    let outputs = crate::robust::named_outputs_of_type(&fmu, VariableType::Real);
     assert!(!outputs.is_empty(), "{id} has no Real outputs");
     let vrs: Vec<u32> = outputs.iter().map(|o| o.1).collect();
 

@@ -139,6 +139,15 @@ pub fn real_inputs(fmu: &Fmu) -> Vec<ModelVariable> {
         .collect()
 }
 
+/// The outputs of type `ty` with their names, in the model description's order.
+pub fn named_outputs_of_type(fmu: &Fmu, ty: VariableType) -> Vec<(String, u32)> {
+    fmu.description
+        .of_causality("output")
+        .filter(|v| v.ty == ty)
+        .map(|v| (v.name.clone(), v.value_reference))
+        .collect()
+}
+
 /// Every value reference of type `ty` with causality `output`.
 pub fn outputs_of_type(fmu: &Fmu, ty: VariableType) -> Vec<u32> {
     fmu.description
