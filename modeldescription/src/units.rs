@@ -83,6 +83,7 @@ const RADIANS_PER_DEGREE: f64 = PI / 180.0;
 pub static UNITS: &[UnitSpec] = &[
     UnitSpec { name: "1", base: mechanical(0, 0, 0, 0), display_units: &[scaled("%", 100.0)] },
     UnitSpec { name: "s", base: mechanical(0, 0, 1, 0), display_units: &[scaled("ms", 1000.0)] },
+    UnitSpec { name: "1/s", base: mechanical(0, 0, -1, 0), display_units: &[] },
     UnitSpec { name: "m", base: mechanical(0, 1, 0, 0), display_units: &[scaled("mm", 1000.0)] },
     UnitSpec { name: "m/s", base: mechanical(0, 1, -1, 0), display_units: &[scaled("mm/s", 1000.0)] },
     UnitSpec { name: "m/s2", base: mechanical(0, 1, -2, 0), display_units: &[scaled("mm/s2", 1000.0)] },

@@ -1,5 +1,6 @@
-"""LuffingWheelLeg as a Model Exchange FMU under fmpy's CVODE (issue 15): both interfaces in one
-binary, the ME run agreeing with the Co-Simulation run, and the Co-Simulation-only FMUs.
+"""LuffingWheelLeg and ForestryChassis as Model Exchange FMUs under fmpy's CVODE (issue 15): both
+interfaces in one binary, the ME runs agreeing with the Co-Simulation runs (the chassis: P3's
+peak joint pitch within 0.05 deg), and the Co-Simulation-only controller.
 
 fmpy 0.3.32 sometimes calls its CVODE right-hand side with a NULL vector (and then crashes the
 interpreter) when several Model Exchange simulations run in one process, independently of the
@@ -7,12 +8,17 @@ FMU (its solver objects are freed out of order); each ME simulation therefore ru
 process."""
 
 import multiprocessing
+import sys
+import time
 
 import fmpy
 import numpy as np
 import pytest
 
-from conftest import fmu_dir
+from conftest import REPOSITORY, fmu_dir
+
+sys.path.insert(0, str(REPOSITORY / "tools" / "python"))
+from paper_scenario import OUTPUT_INTERVAL, SCENARIOS  # noqa: E402
 
 LENGTHS = ["liftCylinder.length", "dropCylinder.length"]
 
@@ -60,7 +66,7 @@ def test_the_leg_offers_both_interfaces(luffing_wheel_leg):
     assert not description.modelExchange.providesDirectionalDerivative
 
 
-@pytest.mark.parametrize("name", ["ForestryChassis", "LevelingController"])
+@pytest.mark.parametrize("name", ["LevelingController"])
 def test_the_other_fmus_are_co_simulation_only(name):
     description = fmpy.read_model_description(str(fmu_dir() / f"{name}.fmu"))
     assert description.modelExchange is None
@@ -110,3 +116,45 @@ def test_force_mode_agrees_with_co_simulation(luffing_wheel_leg, tolerance, max_
     assert exchanged["dropCylinder.length"].min() >= 0.32 - 1.1e-9
     assert 0.32 in exchanged["dropCylinder.length"]
     assert deviation(exchanged, stepped, outputs) <= bound
+
+
+CHASSIS = str(fmu_dir() / "ForestryChassis.fmu")
+
+
+def test_the_chassis_offers_both_interfaces():
+    description = fmpy.read_model_description(CHASSIS)
+    assert description.modelExchange.modelIdentifier == "ForestryChassis"
+    assert description.coSimulation.modelIdentifier == "ForestryChassis"
+    states = [d.variable.derivative.name for d in description.derivatives]
+    assert len(states) == 49
+    assert states[:3] == ["state.joint.x", "state.joint.y", "state.joint.z"]
+    assert states[-1] == "state.joint.yaw"
+    # Tyre segments 30, strokes 16, joint stops 2, schedule 12, quaternion drift, steering.
+    assert description.numberOfEventIndicators == 62
+
+
+def peak_pitch_deg(result):
+    """MODEL.md §11's peak joint pitch: max |psi - psi(0)|, psi = -joint.pitch (deg)."""
+    psi = -np.degrees(result["joint.pitch"])
+    return float(np.max(np.abs(psi - psi[0])))
+
+
+def test_p3_under_cvode_gives_the_co_simulation_peak():
+    """The paper scenario P3 (schedule on the distance clock) integrated by fmpy's CVODE through
+    the ODE form: its peak joint pitch within 0.05 deg of the Co-Simulation run's."""
+    options = dict(
+        stop_time=15.0,
+        start_values=SCENARIOS["P3"],
+        output=["joint.pitch", "distance"],
+        output_interval=OUTPUT_INTERVAL,
+    )
+    started = time.perf_counter()
+    exchanged = simulate(CHASSIS, fmi_type="ModelExchange", relative_tolerance=1e-6, **options)
+    wall = time.perf_counter() - started
+    stepped = fmpy.simulate_fmu(CHASSIS, fmi_type="CoSimulation", **options)
+    print(f"P3 Model Exchange under fmpy CVODE: {wall:.2f} s wall (process start included)")
+    assert exchanged["time"][-1] == pytest.approx(15.0)
+    difference = abs(peak_pitch_deg(exchanged) - peak_pitch_deg(stepped))
+    print(f"peak joint pitch: ME {peak_pitch_deg(exchanged):.4f} deg, CS {peak_pitch_deg(stepped):.4f} deg")
+    assert difference <= 0.05
+    assert exchanged["distance"][-1] == pytest.approx(stepped["distance"][-1], abs=1e-3)

@@ -2,7 +2,9 @@
 //! driven by hand on LuffingWheelLeg (instantiate → set-up → initialization → event iteration →
 //! continuous-time mode → derivatives → completed integrator step → a state event at a stroke
 //! stop → terminate), with a small explicit integrator playing the importer; argument checks
-//! and illegal calls; and the Co-Simulation-only FMUs refusing `fmi2ModelExchange`.
+//! and illegal calls; ForestryChassis driven the same way through a tyre touchdown on the
+//! obstacle with an FMU-state round trip; and the Co-Simulation-only FMU refusing
+//! `fmi2ModelExchange`.
 
 use fmu_tests::fmi2::{self, MODEL_EXCHANGE_FUNCTIONS};
 use fmu_tests::{Fmu, Instance, Status, LUFFING_WHEEL_LEG};
@@ -359,7 +361,7 @@ fn illegal_calls_of_the_sequence_are_refused() {
 
 #[test]
 fn co_simulation_only_fmus_refuse_model_exchange_instances() {
-    for id in ["ForestryChassis", "LevelingController"] {
+    for id in ["LevelingController"] {
         let fmu = Fmu::open(id);
         assert!(
             fmu.description.root.child("ModelExchange").is_none(),
@@ -422,4 +424,166 @@ fn the_tolerance_notice_names_the_importers_integrator() {
         .iter()
         .any(|m| m.text.contains("solver.maxStep")));
     co_simulation.free();
+}
+
+/// The chassis' state and event-indicator counts (the packed configuration and the yaw joint;
+/// 30 tyre segments, 16 stroke ends, 2 joint stops, 12 schedule boundaries, the quaternion's
+/// drift and the steering limit).
+const CHASSIS_NX: usize = 49;
+const CHASSIS_NZ: usize = 62;
+const TYRE_SEGMENTS: usize = 30;
+
+/// One classical RK4 step of `h` over the chassis' ODE, as an importer takes it.
+fn chassis_rk4(instance: &mut Instance, time: f64, h: f64) {
+    let (status, x0) = instance.get_continuous_states(CHASSIS_NX);
+    ok(instance, status);
+    let mut slope = |instance: &mut Instance, t: f64, x: &[f64]| {
+        let status = instance.set_time(t);
+        ok(instance, status);
+        let status = instance.set_continuous_states(x);
+        ok(instance, status);
+        let (status, dx) = instance.get_derivatives(CHASSIS_NX);
+        ok(instance, status);
+        dx
+    };
+    let stage = |k: &[f64], factor: f64| -> Vec<f64> {
+        x0.iter().zip(k).map(|(x, k)| x + factor * h * k).collect()
+    };
+    let k1 = slope(instance, time, &x0);
+    let k2 = slope(instance, time + 0.5 * h, &stage(&k1, 0.5));
+    let k3 = slope(instance, time + 0.5 * h, &stage(&k2, 0.5));
+    let k4 = slope(instance, time + h, &stage(&k3, 1.0));
+    let x1: Vec<f64> = (0..CHASSIS_NX)
+        .map(|i| x0[i] + h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]))
+        .collect();
+    let status = instance.set_time(time + h);
+    ok(instance, status);
+    let status = instance.set_continuous_states(&x1);
+    ok(instance, status);
+}
+
+/// Event Mode at the present time: the event iteration, counted, then Continuous-Time Mode.
+fn chassis_event(instance: &mut Instance) -> u32 {
+    let status = instance.enter_event_mode();
+    ok(instance, status);
+    let mut rounds = 0;
+    loop {
+        rounds += 1;
+        let (status, info) = instance.new_discrete_states();
+        ok(instance, status);
+        assert_eq!(info.terminate_simulation, fmi2::FALSE);
+        if info.new_discrete_states_needed == fmi2::FALSE {
+            break;
+        }
+        assert!(rounds < 10, "the event iteration ends");
+    }
+    let status = instance.enter_continuous_time_mode();
+    ok(instance, status);
+    rounds
+}
+
+fn penetrating(z: &[f64]) -> usize {
+    z[..TYRE_SEGMENTS].iter().filter(|gap| **gap <= 0.0).count()
+}
+
+#[test]
+fn the_chassis_runs_as_model_exchange_through_a_touchdown() {
+    let fmu = Fmu::open("ForestryChassis");
+    let mut instance = fmu.instantiate_model_exchange("chassis me");
+    // P3 (the defaults) with the obstacle met at 0.5 s instead of 3.8 s.
+    let status = instance.set("obstacle.x", 0.42 * 0.5 + 0.0478);
+    ok(&instance, status);
+    let status = instance.setup_experiment(Some(1e-6), 0.0, None);
+    ok(&instance, status);
+    let status = instance.enter_initialization_mode();
+    ok(&instance, status);
+    let status = instance.exit_initialization_mode();
+    ok(&instance, status);
+    let (status, info) = instance.new_discrete_states();
+    ok(&instance, status);
+    assert_eq!(info.new_discrete_states_needed, fmi2::FALSE);
+    // The distance clock: schedule switches are state events, no time event.
+    assert_eq!(info.next_event_time_defined, fmi2::FALSE);
+    let status = instance.enter_continuous_time_mode();
+    ok(&instance, status);
+    let (status, nominals) = instance.get_nominals(CHASSIS_NX);
+    ok(&instance, status);
+    assert!(nominals.iter().all(|n| *n > 0.0), "{nominals:?}");
+    let (status, mut z) = instance.get_event_indicators(CHASSIS_NZ);
+    ok(&instance, status);
+    assert_eq!(penetrating(&z), 6, "six tyres on the ground: {z:?}");
+    // The importer's loop: RK4 steps, indicators after each, an event at every sign change.
+    let h = 1e-3;
+    let mut time = 0.0;
+    let mut saved = None;
+    let mut touchdown = None;
+    let mut events = 0;
+    while time < 1.5 {
+        chassis_rk4(&mut instance, time, h);
+        time += h;
+        let (status, enter, terminate) = instance.completed_integrator_step();
+        ok(&instance, status);
+        assert!(!enter && !terminate);
+        let (status, next) = instance.get_event_indicators(CHASSIS_NZ);
+        ok(&instance, status);
+        let crossed = z.iter().zip(&next).any(|(a, b)| (*a > 0.0) != (*b > 0.0));
+        if crossed {
+            events += 1;
+            assert_eq!(chassis_event(&mut instance), 1, "one round at t = {time}");
+            if penetrating(&next) > 6 && touchdown.is_none() {
+                touchdown = Some(time);
+            }
+            let (status, after) = instance.get_event_indicators(CHASSIS_NZ);
+            ok(&instance, status);
+            z = after;
+        } else {
+            z = next;
+        }
+        if saved.is_none() && (time - 0.25).abs() < 0.5 * h {
+            let (status, state) = instance.get_fmu_state();
+            ok(&instance, status);
+            saved = Some((state, time));
+        }
+    }
+    let touchdown = touchdown.unwrap_or_else(|| panic!("no touchdown; {events} events"));
+    assert!(
+        (0.3..1.0).contains(&touchdown),
+        "touchdown at {touchdown} s"
+    );
+    assert!(events < 50, "{events} events: contact does not chatter");
+    let pitch = instance.real("joint.pitch");
+    assert!(
+        pitch.abs() > 1e-4,
+        "the touchdown pitches the joint: {pitch}"
+    );
+    // FMU state round trip: back to 0.25 s, the same steps give the same states.
+    let (status, end) = instance.get_continuous_states(CHASSIS_NX);
+    ok(&instance, status);
+    let Some((state, saved_time)) = saved else {
+        panic!("no FMU state saved");
+    };
+    let status = instance.set_fmu_state(state);
+    ok(&instance, status);
+    let mut time = saved_time;
+    let (status, mut z) = instance.get_event_indicators(CHASSIS_NZ);
+    ok(&instance, status);
+    while time < 1.5 {
+        chassis_rk4(&mut instance, time, h);
+        time += h;
+        let (status, next) = instance.get_event_indicators(CHASSIS_NZ);
+        ok(&instance, status);
+        if z.iter().zip(&next).any(|(a, b)| (*a > 0.0) != (*b > 0.0)) {
+            chassis_event(&mut instance);
+            let (status, after) = instance.get_event_indicators(CHASSIS_NZ);
+            ok(&instance, status);
+            z = after;
+        } else {
+            z = next;
+        }
+    }
+    let (status, again) = instance.get_continuous_states(CHASSIS_NX);
+    ok(&instance, status);
+    assert_eq!(again, end);
+    let status = instance.terminate();
+    ok(&instance, status);
 }

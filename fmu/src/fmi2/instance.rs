@@ -273,6 +273,11 @@ impl<M: FmuModel> Instance<M> {
             self.simulation.model.update_outputs();
             self.simulation.outputs_stale = false;
         }
+        self.refresh_provisional();
+    }
+
+    /// In Initialization Mode: the provisional initialized model the getters read.
+    fn refresh_provisional(&mut self) {
         if self.simulation.state == State::InitializationMode
             && matches!(self.provisional, Provisional::Stale)
         {
@@ -1004,7 +1009,9 @@ impl<M: FmuModel> Instance<M> {
         if !self.check_length(call, what, out.len(), expected(&ode)) {
             return fmi2Status::Error;
         }
-        self.refresh_outputs();
+        // The model's ODE reads its states and inputs, not its outputs: a trial state of the
+        // importer's integrator costs no output evaluation.
+        self.refresh_provisional();
         let time = self.simulation.time;
         match read(&ode)(self.readable_model(), out) {
             Ok(()) => fmi2Status::OK,

@@ -1,5 +1,5 @@
 //! `ForestryChassis.fmu`: the FC-3DOF&LW chassis (MODEL.md §5–9, issue 3) as an FMI 2.0
-//! Co-Simulation FMU.
+//! Co-Simulation and Model Exchange FMU (the ODE form: `forestry_chassis_ode.rs`).
 //!
 //! The physics is [`crate::model::chassis`]; this file only declares the variables (one
 //! declaration each, with accessors) and maps the shell's calls onto the model:
@@ -65,6 +65,13 @@ pub struct ForestryChassis {
     /// `scanner.*` (issue 18) and the last scan, computed with the outputs.
     scanner: ScannerParameters,
     scan: Scan,
+    /// Model Exchange: the importer's quaternion (w, x, y, z) as set, when it is not the
+    /// normalized one the configuration holds; dropped at the next event (renormalization).
+    #[serde(default)]
+    raw_orientation: Option<[f64; 4]>,
+    /// Model Exchange: the vibration meter's absence was reported (once per run).
+    #[serde(default)]
+    comfort_unavailable_reported: bool,
 }
 
 /// `terrain.roughness.class`, `.seed`, `terrain.file` and its placement.
@@ -1036,6 +1043,8 @@ fn table() -> VariableTable<ForestryChassis> {
     declare_terrain(&mut table);
     declare_scanner(&mut table);
     declare_solver_mode(&mut table);
+    // Last, so that every earlier value reference keeps its number.
+    ode::declare_states(&mut table, &depends.equilibrium());
     table
 }
 
@@ -1279,6 +1288,8 @@ impl FmuModel for ForestryChassis {
             resources: None,
             scanner: ScannerParameters::default(),
             scan: Scan::default(),
+            raw_orientation: None,
+            comfort_unavailable_reported: false,
         }
     }
 
@@ -1450,6 +1461,10 @@ impl FmuModel for ForestryChassis {
         Ok(())
     }
 
+    fn model_exchange() -> Option<crate::fmi2::ode::ModelExchange<Self>> {
+        Some(crate::fmi2::ode::ModelExchange::of())
+    }
+
     fn update_outputs(&mut self) {
         if let (Some(chassis), Some(state)) = (&self.chassis, &self.state) {
             if let Ok(outputs) = chassis.outputs(state, &self.inputs) {
@@ -1459,6 +1474,9 @@ impl FmuModel for ForestryChassis {
         }
     }
 }
+
+#[path = "forestry_chassis_ode.rs"]
+mod ode;
 
 #[cfg(test)]
 #[path = "forestry_chassis_comfort_tests.rs"]

@@ -41,6 +41,15 @@ pub fn schedule_velocity(channel: Channel, tau: f64, speed: f64) -> f64 {
         .map_or(0.0, |(_, _, sign)| sign * speed)
 }
 
+/// Every schedule time at which a segment begins or ends (the commanded rates jump there), for
+/// the Model Exchange form's schedule events (`ode`).
+pub(crate) fn schedule_boundaries() -> impl Iterator<Item = f64> {
+    [Channel::Drop, Channel::FrontLift, Channel::RearLift]
+        .into_iter()
+        .flat_map(segments)
+        .flat_map(|(start, end, _)| [start, end])
+}
+
 /// The earliest fraction beyond `after` of the way from schedule time `from` to `to` at which a
 /// schedule segment begins or ends (the commanded rates jump there), if one lies in (`from`, `to`].
 pub(crate) fn first_schedule_boundary(from: f64, to: f64, after: f64) -> Option<f64> {

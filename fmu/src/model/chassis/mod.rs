@@ -23,6 +23,7 @@ mod kinematics;
 mod legs;
 mod mass;
 mod model;
+mod ode;
 mod outputs;
 mod parameters;
 mod ports;
@@ -35,6 +36,11 @@ mod tests;
 
 pub use legs::{schedule_velocity, Channel, FIRST_CONTACT_TIME};
 pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
+pub use ode::{
+    OdeStates, JOINT_INDICATORS, ODE_EVENT_INDICATORS, ODE_STATES, ORIENTATION_DRIFT,
+    ORIENTATION_STATE, SCHEDULE_INDICATORS, STEERING_TIME_CONSTANT, STROKE_INDICATORS,
+    TYRE_INDICATORS, YAW_STATE,
+};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
     ChassisParameters, CraneMount, CylinderStops, EndStop, FrameParameters, LegClock, LegMode,
