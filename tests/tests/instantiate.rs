@@ -68,14 +68,17 @@ fn a_null_guid_is_refused_with_a_message() {
 }
 
 #[test]
-fn model_exchange_is_accepted_by_the_leg_and_refused_by_the_co_simulation_only_fmus() {
-    // Issue 15: the leg offers both interfaces; the chassis and the controller say why not.
+fn model_exchange_is_accepted_by_the_leg_and_the_chassis_and_refused_by_the_controller() {
+    // Issue 15: the leg and the chassis offer both interfaces; the controller says why not.
+    for id in [LUFFING_WHEEL_LEG, "ForestryChassis"] {
+        let fmu = Fmu::open(id);
+        let mut args = fmu.default_args("model exchange");
+        args.fmu_type = fmi2::MODEL_EXCHANGE;
+        let attempt = fmu.try_instantiate(&args);
+        assert!(attempt.instance.is_some(), "{id}: {}", attempt.log.dump());
+    }
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);
-    let mut args = fmu.default_args("model exchange");
-    args.fmu_type = fmi2::MODEL_EXCHANGE;
-    let attempt = fmu.try_instantiate(&args);
-    assert!(attempt.instance.is_some(), "{}", attempt.log.dump());
-    for id in ["ForestryChassis", "LevelingController"] {
+    for id in ["LevelingController"] {
         let fmu = Fmu::open(id);
         let mut args = fmu.default_args("model exchange");
         args.fmu_type = fmi2::MODEL_EXCHANGE;

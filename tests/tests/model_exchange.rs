@@ -437,7 +437,7 @@ const TYRE_SEGMENTS: usize = 30;
 fn chassis_rk4(instance: &mut Instance, time: f64, h: f64) {
     let (status, x0) = instance.get_continuous_states(CHASSIS_NX);
     ok(instance, status);
-    let mut slope = |instance: &mut Instance, t: f64, x: &[f64]| {
+    let slope = |instance: &mut Instance, t: f64, x: &[f64]| {
         let status = instance.set_time(t);
         ok(instance, status);
         let status = instance.set_continuous_states(x);

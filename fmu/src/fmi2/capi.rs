@@ -964,10 +964,10 @@ pub unsafe fn completed_integrator_step<M: FmuModel>(
                 return null_argument(instance, call, "terminateSimulation");
             }
             // No step events: every switch of the models is a state event located by the
-            // importer (completedIntegratorStepNotNeeded = true).
+            // importer; a model may sample the accepted step (completed_integrator_step).
             *enter_event_mode = FMI2_FALSE;
             *terminate_simulation = FMI2_FALSE;
-            fmi2Status::OK
+            instance.completed_integrator_step()
         })
     }
 }

@@ -26,9 +26,9 @@ pub const CAPABILITIES: CoSimulationCapabilities = CoSimulationCapabilities {
     provides_directional_derivative: false,
 };
 
-/// The Model Exchange flags of this shell, for a model with an ODE form. The shell's
-/// fmi2CompletedIntegratorStep has nothing to do (no model projects its states between steps
-/// yet: stops are handled in Event Mode), so the importer need not call it.
+/// The Model Exchange flags of this shell, for a model with an ODE form. No model projects its
+/// states between steps (stops are handled in Event Mode), so fmi2CompletedIntegratorStep is
+/// not needed unless the model samples the accepted steps (`OdeModel::COMPLETED_STEP_NEEDED`).
 pub const MODEL_EXCHANGE_CAPABILITIES: ModelExchangeDecl = ModelExchangeDecl {
     needs_execution_tool: false,
     completed_integrator_step_not_needed: true,
@@ -47,6 +47,7 @@ pub fn model_info<M: FmuModel>() -> ModelInfo {
     info.capabilities = CAPABILITIES;
     info.model_exchange = M::model_exchange().map(|ode| ModelExchangeDecl {
         number_of_event_indicators: ode.event_indicators as u32,
+        completed_integrator_step_not_needed: !ode.completed_step_needed,
         ..MODEL_EXCHANGE_CAPABILITIES
     });
     info.log_categories = Category::declarations();

@@ -926,6 +926,19 @@ impl<M: FmuModel> Instance<M> {
         }
     }
 
+    /// fmi2CompletedIntegratorStep: the model samples the accepted step, if it wants to.
+    pub fn completed_integrator_step(&mut self) -> fmi2Status {
+        let ode = match self.ode(Call::CompletedIntegratorStep) {
+            Ok(ode) => ode,
+            Err(status) => return status,
+        };
+        if ode.completed_step_needed {
+            (ode.completed_step)(&mut self.simulation.model, self.simulation.time);
+            self.simulation.outputs_stale = true;
+        }
+        fmi2Status::OK
+    }
+
     pub fn set_time(&mut self, time: f64) -> fmi2Status {
         let call = Call::SetTime;
         let ode = match self.ode(call) {

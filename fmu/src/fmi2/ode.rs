@@ -85,6 +85,15 @@ pub trait OdeModel: FmuModel {
         time: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<EventUpdate, ModelError>;
+
+    /// Whether [`Self::completed_integrator_step`] does anything (the model description's
+    /// `completedIntegratorStepNotNeeded` is its negation).
+    const COMPLETED_STEP_NEEDED: bool = false;
+
+    /// fmi2CompletedIntegratorStep: the importer accepted an integrator step ending at the
+    /// present states and `time`. For what samples the solution without acting on it (a
+    /// measurement); never a switch of the dynamics (those are events).
+    fn completed_integrator_step(&mut self, _time: f64) {}
 }
 
 type ModelCheck<M> = fn(&M) -> Result<(), String>;
@@ -104,6 +113,8 @@ pub struct ModelExchange<M> {
     pub derivatives: ModelRead<M>,
     pub indicators: ModelRead<M>,
     pub event_update: ModelUpdate<M>,
+    pub completed_step_needed: bool,
+    pub completed_step: fn(&mut M, f64),
 }
 
 impl<M: OdeModel> ModelExchange<M> {
@@ -118,6 +129,8 @@ impl<M: OdeModel> ModelExchange<M> {
             derivatives: M::derivatives,
             indicators: M::event_indicators,
             event_update: M::event_update,
+            completed_step_needed: M::COMPLETED_STEP_NEEDED,
+            completed_step: M::completed_integrator_step,
         }
     }
 }

@@ -69,9 +69,6 @@ pub struct ForestryChassis {
     /// normalized one the configuration holds; dropped at the next event (renormalization).
     #[serde(default)]
     raw_orientation: Option<[f64; 4]>,
-    /// Model Exchange: the vibration meter's absence was reported (once per run).
-    #[serde(default)]
-    comfort_unavailable_reported: bool,
 }
 
 /// `terrain.roughness.class`, `.seed`, `terrain.file` and its placement.
@@ -1289,7 +1286,6 @@ impl FmuModel for ForestryChassis {
             scanner: ScannerParameters::default(),
             scan: Scan::default(),
             raw_orientation: None,
-            comfort_unavailable_reported: false,
         }
     }
 

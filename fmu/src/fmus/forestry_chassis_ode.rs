@@ -12,9 +12,10 @@
 //! (`valuesOfContinuousStatesChanged`), which the Co-Simulation integrator does after every
 //! sub-step.
 //!
-//! The vibration meter (ISO 2631-1, `comfort.*`) is fed by the Co-Simulation sub-steps only: in
-//! Model Exchange its outputs keep their initial values (0), which a notice says at the first
-//! event update (docs/chassis-model.md, "Model Exchange").
+//! The vibration meter (ISO 2631-1, `comfort.*`) reads every step the importer's integrator
+//! completes (fmi2CompletedIntegratorStep), linear in between, as it reads every accepted
+//! sub-step in Co-Simulation; it restarts its piece after each event (docs/chassis-model.md,
+//! "Model Exchange").
 
 use super::{report_stops, ForestryChassis};
 use crate::fmi2::ode::{ContinuousState, EventUpdate, OdeModel};
@@ -356,20 +357,28 @@ impl OdeModel for ForestryChassis {
         if new_stops.any() {
             report_stops(diagnostics, &new_stops, state, time);
         }
-        if !self.comfort_unavailable_reported {
-            self.comfort_unavailable_reported = true;
-            // A documented limit of this interface, handled as designed: a notice (fmi2OK).
-            diagnostics.notice(
-                "Model Exchange: the whole-body vibration meter (comfort.*) is fed by the \
-                 Co-Simulation sub-steps only; its outputs keep their initial values here \
-                 (docs/chassis-model.md, \"Model Exchange\")",
-            );
-        }
+        // The meter's next piece starts after the event (states or inputs may have jumped).
+        chassis
+            .restart_ode_meter(state, &self.inputs)
+            .map_err(discard)?;
         Ok(EventUpdate {
             values_of_continuous_states_changed: renormalized || clamped,
             new_discrete_states_needed: false,
             next_event_time: chassis.next_schedule_event(time),
         })
+    }
+
+    const COMPLETED_STEP_NEEDED: bool = true;
+
+    /// The vibration meter reads every accepted step of the importer's integrator, linear in
+    /// between (docs/chassis-model.md, "Model Exchange": its accuracy depends on the step).
+    fn completed_integrator_step(&mut self, time: f64) {
+        if let (Some(chassis), Some(state)) = (&self.chassis, &mut self.state) {
+            state.configuration.time = time;
+            // A state outside the model's validity was refused by fmi2GetDerivatives already;
+            // the meter then keeps its last sample.
+            let _ = chassis.sample_ode_meter(state, &self.inputs);
+        }
     }
 }
 
@@ -476,6 +485,8 @@ mod tests {
                 .state
                 .as_ref()
                 .map_or(f64::NAN, |s| s.configuration.time);
+            // An importer reports the accepted step, then handles the event.
+            exchanged.completed_integrator_step(time);
             let update = exchanged.event_update(time, &mut Notices::default());
             assert!(update.is_ok(), "{update:?}");
             assert_eq!(
@@ -490,6 +501,24 @@ mod tests {
                 > 6;
         }
         assert!(touched, "a tyre touched the obstacle on a second segment");
+        // The vibration meter read the same sub-steps: the same values, but for the step ends
+        // where a stroke clamp moved a cylinder by at most 1 nm (Model Exchange samples the
+        // accepted step before its event).
+        let meter = |m: &M| m.state.as_ref().map(|s| s.comfort.values());
+        let (a, b) = (meter(&stepped), meter(&exchanged));
+        let (Some(a), Some(b)) = (a, b) else {
+            panic!("no meters");
+        };
+        assert!(a.seat[2].rms > 0.01, "the meter measured the ride: {a:?}");
+        for (a, b) in a
+            .seat
+            .iter()
+            .chain(&a.vertical)
+            .zip(b.seat.iter().chain(&b.vertical))
+        {
+            assert!((a.rms - b.rms).abs() <= 1e-9 * a.rms, "{a:?} {b:?}");
+            assert!((a.vdv - b.vdv).abs() <= 1e-9 * a.vdv, "{a:?} {b:?}");
+        }
         let cylinders = exchanged.state.as_ref().map(|s| s.configuration.cylinders);
         let neutral = stepped.parameters.neutral_drop_length;
         assert!(

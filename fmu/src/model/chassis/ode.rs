@@ -34,6 +34,7 @@ use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{LegClock, LegMode};
 use super::state::{ChassisInputs, ChassisState, Configuration, StopFlags, PACKED};
 use super::ChassisError;
+use crate::model::comfort::MeterInput;
 use crate::model::terrain::SEGMENTS;
 
 /// Number of continuous states: the packed vector and the yaw joint angle.
@@ -228,6 +229,40 @@ impl Chassis {
         }
         state.stops = flags;
         Ok(new)
+    }
+
+    /// The vibration meter's input at `state` (the model evaluated as the ODE form does).
+    fn ode_meter_input(
+        &self,
+        state: &ChassisState,
+        inputs: &ChassisInputs,
+    ) -> Result<MeterInput, ChassisError> {
+        let (_, work) = self.ode_evaluation(&state.configuration, inputs)?;
+        Ok(self.comfort_input(&work))
+    }
+
+    /// An importer's integrator step ended at `state`: the vibration meter reads it, linear
+    /// from the last sample (what the Co-Simulation integrator does at every accepted sub-step).
+    pub fn sample_ode_meter(
+        &self,
+        state: &mut ChassisState,
+        inputs: &ChassisInputs,
+    ) -> Result<(), ChassisError> {
+        let input = self.ode_meter_input(state, inputs)?;
+        state.comfort.accept(state.configuration.time, &input);
+        Ok(())
+    }
+
+    /// After an event (the states or inputs may have jumped): the meter's next piece starts
+    /// at `state` (the Co-Simulation step's restart at its start).
+    pub fn restart_ode_meter(
+        &self,
+        state: &mut ChassisState,
+        inputs: &ChassisInputs,
+    ) -> Result<(), ChassisError> {
+        let input = self.ode_meter_input(state, inputs)?;
+        state.comfort.restart(state.configuration.time, &input);
+        Ok(())
     }
 
     /// The next schedule boundary after `time` on the time clock (a time event of the ODE
