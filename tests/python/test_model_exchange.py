@@ -133,6 +133,10 @@ def test_the_chassis_offers_both_interfaces():
     assert description.numberOfEventIndicators == 62
 
 
+COMFORT = ["comfort.seat.awz", "comfort.seat.vdvz", "comfort.seat.awx", "comfort.rearFrame.awz"]
+COMFORT_TOLERANCE = 0.01
+
+
 def peak_pitch_deg(result):
     """MODEL.md §11's peak joint pitch: max |psi - psi(0)|, psi = -joint.pitch (deg)."""
     psi = -np.degrees(result["joint.pitch"])
@@ -145,7 +149,7 @@ def test_p3_under_cvode_gives_the_co_simulation_peak():
     options = dict(
         stop_time=15.0,
         start_values=SCENARIOS["P3"],
-        output=["joint.pitch", "distance"],
+        output=["joint.pitch", "distance"] + COMFORT,
         output_interval=OUTPUT_INTERVAL,
     )
     started = time.perf_counter()
@@ -158,3 +162,9 @@ def test_p3_under_cvode_gives_the_co_simulation_peak():
     print(f"peak joint pitch: ME {peak_pitch_deg(exchanged):.4f} deg, CS {peak_pitch_deg(stepped):.4f} deg")
     assert difference <= 0.05
     assert exchanged["distance"][-1] == pytest.approx(stepped["distance"][-1], abs=1e-3)
+    # The vibration meter read fmpy's completed steps (one per 7.5 ms output point, the
+    # Co-Simulation sub-step length): the same measures within COMFORT_TOLERANCE.
+    for name in COMFORT:
+        me, cs = exchanged[name][-1], stepped[name][-1]
+        print(f"{name}: ME {me:.5f}, CS {cs:.5f}")
+        assert cs > 0.0 and abs(me - cs) <= COMFORT_TOLERANCE * cs, name

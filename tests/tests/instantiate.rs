@@ -78,7 +78,8 @@ fn model_exchange_is_accepted_by_the_leg_and_the_chassis_and_refused_by_the_cont
         assert!(attempt.instance.is_some(), "{id}: {}", attempt.log.dump());
     }
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);
-    for id in ["LevelingController"] {
+    {
+        let id = "LevelingController";
         let fmu = Fmu::open(id);
         let mut args = fmu.default_args("model exchange");
         args.fmu_type = fmi2::MODEL_EXCHANGE;

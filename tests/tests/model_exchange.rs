@@ -19,7 +19,12 @@ fn ok(instance: &Instance, status: Status) {
 /// Instantiate as Model Exchange, set the start values with `configure`, initialize and run the
 /// event iteration; the instance is then in Continuous-Time Mode.
 fn started(configure: impl FnOnce(&mut Instance)) -> Instance {
-    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    started_as(LUFFING_WHEEL_LEG, configure)
+}
+
+/// [`started`] for the FMU `id`.
+fn started_as(id: &str, configure: impl FnOnce(&mut Instance)) -> Instance {
+    let fmu = Fmu::open(id);
     let mut instance = fmu.instantiate_model_exchange("me sequence");
     configure(&mut instance);
     let status = instance.setup_experiment(Some(1e-6), 0.0, None);
@@ -28,7 +33,7 @@ fn started(configure: impl FnOnce(&mut Instance)) -> Instance {
     ok(&instance, status);
     let status = instance.exit_initialization_mode();
     ok(&instance, status);
-    // Event iteration: one round (the leg's update is idempotent).
+    // Event iteration: one round (the models' updates are idempotent); no time event.
     let (status, info) = instance.new_discrete_states();
     ok(&instance, status);
     assert_eq!(info.new_discrete_states_needed, fmi2::FALSE);
@@ -361,7 +366,8 @@ fn illegal_calls_of_the_sequence_are_refused() {
 
 #[test]
 fn co_simulation_only_fmus_refuse_model_exchange_instances() {
-    for id in ["LevelingController"] {
+    {
+        let id = "LevelingController";
         let fmu = Fmu::open(id);
         assert!(
             fmu.description.root.child("ModelExchange").is_none(),
@@ -488,24 +494,12 @@ fn penetrating(z: &[f64]) -> usize {
 
 #[test]
 fn the_chassis_runs_as_model_exchange_through_a_touchdown() {
-    let fmu = Fmu::open("ForestryChassis");
-    let mut instance = fmu.instantiate_model_exchange("chassis me");
-    // P3 (the defaults) with the obstacle met at 0.5 s instead of 3.8 s.
-    let status = instance.set("obstacle.x", 0.42 * 0.5 + 0.0478);
-    ok(&instance, status);
-    let status = instance.setup_experiment(Some(1e-6), 0.0, None);
-    ok(&instance, status);
-    let status = instance.enter_initialization_mode();
-    ok(&instance, status);
-    let status = instance.exit_initialization_mode();
-    ok(&instance, status);
-    let (status, info) = instance.new_discrete_states();
-    ok(&instance, status);
-    assert_eq!(info.new_discrete_states_needed, fmi2::FALSE);
-    // The distance clock: schedule switches are state events, no time event.
-    assert_eq!(info.next_event_time_defined, fmi2::FALSE);
-    let status = instance.enter_continuous_time_mode();
-    ok(&instance, status);
+    // P3 (the defaults) with the obstacle met at 0.5 s instead of 3.8 s. On the distance clock
+    // the schedule switches are state events: no time event (checked by `started_as`).
+    let mut instance = started_as("ForestryChassis", |instance| {
+        let status = instance.set("obstacle.x", 0.42 * 0.5 + 0.0478);
+        ok(instance, status);
+    });
     let (status, nominals) = instance.get_nominals(CHASSIS_NX);
     ok(&instance, status);
     assert!(nominals.iter().all(|n| *n > 0.0), "{nominals:?}");

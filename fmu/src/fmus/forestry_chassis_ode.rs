@@ -21,7 +21,9 @@ use super::{report_stops, ForestryChassis};
 use crate::fmi2::ode::{ContinuousState, EventUpdate, OdeModel};
 use crate::fmi2::variables::{depends_on, real_unset, RealAttributesExt, VariableTable};
 use crate::fmi2::{Diagnostics, ModelError};
-use crate::model::chassis::{ChassisError, Configuration, ODE_EVENT_INDICATORS, ODE_STATES};
+use crate::model::chassis::{
+    ChassisError, Configuration, MeterFeed, ODE_EVENT_INDICATORS, ODE_STATES,
+};
 use modeldescription::Dependencies;
 
 /// The quaternion's components in the state vector (w, x, y, z).
@@ -359,7 +361,7 @@ impl OdeModel for ForestryChassis {
         }
         // The meter's next piece starts after the event (states or inputs may have jumped).
         chassis
-            .restart_ode_meter(state, &self.inputs)
+            .feed_ode_meter(state, &self.inputs, MeterFeed::AfterEvent)
             .map_err(discard)?;
         Ok(EventUpdate {
             values_of_continuous_states_changed: renormalized || clamped,
@@ -377,7 +379,7 @@ impl OdeModel for ForestryChassis {
             state.configuration.time = time;
             // A state outside the model's validity was refused by fmi2GetDerivatives already;
             // the meter then keeps its last sample.
-            let _ = chassis.sample_ode_meter(state, &self.inputs);
+            let _ = chassis.feed_ode_meter(state, &self.inputs, MeterFeed::CompletedStep);
         }
     }
 }
@@ -588,6 +590,31 @@ mod tests {
         assert_eq!(dx[YAW_STATE], model.parameters.steering_max_rate);
         let z = indicators(&model);
         assert!(z[ODE_EVENT_INDICATORS - 1] < 0.0, "saturated");
+    }
+
+    #[test]
+    fn the_force_legs_and_the_torque_drive_move_their_own_blocks() {
+        // legs.mode = 5 with no applied forces: the legs start moving (θ̈1, φ̈ ≠ 0); the torque
+        // drive without torques: rolling resistance slows the wheels (ω̇ ≠ 0). In P3 both
+        // blocks rest (zero derivative).
+        let block_moves = |model: &mut M, block: std::ops::Range<usize>| {
+            let x = states(model);
+            let dx = derivatives(model, 0.0, &x);
+            assert!(dx.iter().all(|d| d.is_finite()), "{dx:?}");
+            dx[block].iter().any(|d| *d != 0.0)
+        };
+        let spins = 26..32;
+        let legs = 32..48;
+        let mut p3 = initialized(0.0075, |_| {});
+        assert!(!block_moves(&mut p3, spins.clone()) && !block_moves(&mut p3, legs.clone()));
+        let mut force = initialized(0.0003, |m| {
+            m.parameters.leg_mode = crate::model::chassis::LegMode::Force;
+        });
+        assert!(block_moves(&mut force, legs));
+        let mut torque = initialized(0.0075, |m| {
+            m.parameters.drive = crate::model::tyre::Drive::Torque
+        });
+        assert!(block_moves(&mut torque, spins));
     }
 
     #[test]

@@ -34,7 +34,6 @@ use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{LegClock, LegMode};
 use super::state::{ChassisInputs, ChassisState, Configuration, StopFlags, PACKED};
 use super::ChassisError;
-use crate::model::comfort::MeterInput;
 use crate::model::terrain::SEGMENTS;
 
 /// Number of continuous states: the packed vector and the yaw joint angle.
@@ -65,6 +64,13 @@ pub const JOINT_INDICATORS: usize = 2;
 pub const SCHEDULE_INDICATORS: usize = 12;
 pub const ODE_EVENT_INDICATORS: usize =
     TYRE_INDICATORS + STROKE_INDICATORS + JOINT_INDICATORS + SCHEDULE_INDICATORS + 2;
+
+/// When the vibration meter reads the ODE form's state ([`Chassis::feed_ode_meter`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeterFeed {
+    CompletedStep,
+    AfterEvent,
+}
 
 /// The state vector of the ODE form.
 pub type OdeStates = [f64; ODE_STATES];
@@ -231,37 +237,24 @@ impl Chassis {
         Ok(new)
     }
 
-    /// The vibration meter's input at `state` (the model evaluated as the ODE form does).
-    fn ode_meter_input(
+    /// The vibration meter reads `state` (the model evaluated as the ODE form does): after an
+    /// importer's completed step it samples the piece from its last input, linear in between
+    /// (what the Co-Simulation integrator does at every accepted sub-step); after an event,
+    /// where states or inputs may have jumped, its next piece starts here (the Co-Simulation
+    /// step's restart at its start).
+    pub fn feed_ode_meter(
         &self,
-        state: &ChassisState,
+        state: &mut ChassisState,
         inputs: &ChassisInputs,
-    ) -> Result<MeterInput, ChassisError> {
+        feed: MeterFeed,
+    ) -> Result<(), ChassisError> {
         let (_, work) = self.ode_evaluation(&state.configuration, inputs)?;
-        Ok(self.comfort_input(&work))
-    }
-
-    /// An importer's integrator step ended at `state`: the vibration meter reads it, linear
-    /// from the last sample (what the Co-Simulation integrator does at every accepted sub-step).
-    pub fn sample_ode_meter(
-        &self,
-        state: &mut ChassisState,
-        inputs: &ChassisInputs,
-    ) -> Result<(), ChassisError> {
-        let input = self.ode_meter_input(state, inputs)?;
-        state.comfort.accept(state.configuration.time, &input);
-        Ok(())
-    }
-
-    /// After an event (the states or inputs may have jumped): the meter's next piece starts
-    /// at `state` (the Co-Simulation step's restart at its start).
-    pub fn restart_ode_meter(
-        &self,
-        state: &mut ChassisState,
-        inputs: &ChassisInputs,
-    ) -> Result<(), ChassisError> {
-        let input = self.ode_meter_input(state, inputs)?;
-        state.comfort.restart(state.configuration.time, &input);
+        let input = self.comfort_input(&work);
+        let time = state.configuration.time;
+        match feed {
+            MeterFeed::CompletedStep => state.comfort.accept(time, &input),
+            MeterFeed::AfterEvent => state.comfort.restart(time, &input),
+        }
         Ok(())
     }
 
