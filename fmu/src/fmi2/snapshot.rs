@@ -20,7 +20,8 @@ const MAGIC: [u8; 8] = *b"FCLWFMU\0";
 /// release, after main 686dd19 wrote 4): every state records the interface its instance was made
 /// for (Model Exchange or Co-Simulation), the chassis state the force-driven legs' coordinates
 /// (`leg_coordinates`) and its parameters `solver.mode`, the leg inertias and end stops, the
-/// scanner settings and the controller its preview scan map; the chassis' and the controller's GUIDs did not
+/// scanner settings and the controller its preview scan map (the chassis also the Model Exchange
+/// quaternion as the importer set it, with a new GUID); the chassis' and the controller's GUIDs did not
 /// change with it, so only this number refuses their version-4 states. postcard is positional: the `serde(default)` of new fields does not make older
 /// payloads decode, this version number refuses them.
 const FORMAT_VERSION: u32 = 5;
