@@ -869,7 +869,14 @@ fn every_model_exchange_call_in_every_state_answers_as_both_tables_say() {
                     "{what}: refused: {:?}",
                     refusal.map(|m| m.text)
                 );
-                if *call == Call::GetDirectionalDerivative {
+                // An FMU without exact partials refuses it as not provided (issue 15).
+                let provides = fmu
+                    .description
+                    .root
+                    .child("ModelExchange")
+                    .and_then(|e| e.attribute("providesDirectionalDerivative"))
+                    == Some("true");
+                if *call == Call::GetDirectionalDerivative && !provides {
                     instance
                         .assert_error(status, &["not provided", "providesDirectionalDerivative"]);
                 } else {

@@ -1080,5 +1080,41 @@ pub unsafe fn get_nominals_of_continuous_states<M: FmuModel>(
     }
 }
 
+// ----- partial derivatives ------------------------------------------------------------------
+
+/// `fmi2GetDirectionalDerivative` (FMI 2.0.4 section 2.1.9): the arrays, then the checks of
+/// `fmi2::partials`.
+pub unsafe fn get_directional_derivative<M: FmuModel>(
+    component: fmi2Component,
+    unknown: *const fmi2ValueReference,
+    n_unknown: usize,
+    known: *const fmi2ValueReference,
+    n_known: usize,
+    dv_known: *const fmi2Real,
+    dv_unknown: *mut fmi2Real,
+) -> fmi2Status {
+    let call = Call::GetDirectionalDerivative;
+    // SAFETY: this function's contract, forwarded: `component` is NULL or an instance made by
+    // `instantiate`, and every array is NULL or holds the count of elements passed with it.
+    unsafe {
+        with_instance::<M>(component, call, |instance| {
+            match (
+                slice(unknown, n_unknown),
+                slice(known, n_known),
+                slice(dv_known, n_known),
+                slice_mut(dv_unknown, n_unknown),
+            ) {
+                (Some(unknowns), Some(knowns), Some(seed), Some(out)) => {
+                    instance.get_directional_derivative(unknowns, knowns, seed, out)
+                }
+                (None, ..) => null_argument(instance, call, "vUnknown_ref"),
+                (_, None, ..) => null_argument(instance, call, "vKnown_ref"),
+                (_, _, None, _) => null_argument(instance, call, "dvKnown"),
+                (.., None) => null_argument(instance, call, "dvUnknown"),
+            }
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests;

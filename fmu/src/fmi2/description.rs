@@ -12,7 +12,8 @@ use modeldescription::{
 use super::logging::Category;
 use super::model::FmuModel;
 
-/// What this shell really provides (see `capi`): each flag is backed by a tested function.
+/// What this shell really provides (see `capi`): each flag is backed by a tested function
+/// (`providesDirectionalDerivative` is set per model, by [`model_info`]).
 pub const CAPABILITIES: CoSimulationCapabilities = CoSimulationCapabilities {
     needs_execution_tool: false,
     can_handle_variable_communication_step_size: true,
@@ -44,9 +45,18 @@ pub const MODEL_EXCHANGE_CAPABILITIES: ModelExchangeDecl = ModelExchangeDecl {
 /// `<ModelExchange>` element for a model with an ODE form.
 pub fn model_info<M: FmuModel>() -> ModelInfo {
     let mut info = M::info();
-    info.capabilities = CAPABILITIES;
-    info.model_exchange = M::model_exchange().map(|ode| ModelExchangeDecl {
+    let ode = M::model_exchange();
+    // fmi2GetDirectionalDerivative serves both interfaces from the same exact partials.
+    let partials = ode
+        .as_ref()
+        .is_some_and(|ode| ode.directional_derivative.is_some());
+    info.capabilities = CoSimulationCapabilities {
+        provides_directional_derivative: partials,
+        ..CAPABILITIES
+    };
+    info.model_exchange = ode.map(|ode| ModelExchangeDecl {
         number_of_event_indicators: ode.event_indicators as u32,
+        provides_directional_derivative: partials,
         ..MODEL_EXCHANGE_CAPABILITIES
     });
     info.log_categories = Category::declarations();

@@ -268,7 +268,7 @@ impl<M: FmuModel> Instance<M> {
         }
     }
 
-    fn refresh_outputs(&mut self) {
+    pub(super) fn refresh_outputs(&mut self) {
         if self.simulation.outputs_stale {
             self.simulation.model.update_outputs();
             self.simulation.outputs_stale = false;
@@ -296,7 +296,7 @@ impl<M: FmuModel> Instance<M> {
     }
 
     /// The model getters read: in Initialization Mode the provisionally initialized copy.
-    fn readable_model(&self) -> &M {
+    pub(super) fn readable_model(&self) -> &M {
         match (&self.provisional, self.simulation.state) {
             (Provisional::Computed(model), State::InitializationMode) => model,
             _ => &self.simulation.model,
@@ -1005,8 +1005,19 @@ impl<M: FmuModel> Instance<M> {
             return fmi2Status::Error;
         }
         self.refresh_outputs();
+        let answer = read(&ode)(self.readable_model(), out);
+        self.model_answer(call, answer)
+    }
+
+    /// The status of a model function evaluated for the importer (derivatives, indicators,
+    /// partial derivatives): `Invalid` is fmi2Error, `Discard` fmi2Discard.
+    pub(super) fn model_answer(
+        &mut self,
+        call: Call,
+        answer: Result<(), ModelError>,
+    ) -> fmi2Status {
         let time = self.simulation.time;
-        match read(&ode)(self.readable_model(), out) {
+        match answer {
             Ok(()) => fmi2Status::OK,
             Err(ModelError::Invalid(reason)) => {
                 self.fail(call, &format!("at t = {time} s: {reason}"))

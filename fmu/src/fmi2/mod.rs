@@ -3,6 +3,7 @@
 //!
 //! * [`state`]: the standard's calling-sequence tables, as data;
 //! * [`ode`]: the optional ODE form of a model (Model Exchange);
+//! * [`partials`]: fmi2GetDirectionalDerivative's checks, for a model with exact partials;
 //! * [`instance`]: one instance's behaviour in safe Rust;
 //! * [`capi`]: C arguments to Rust values, `catch_unwind` at the boundary;
 //! * [`export`](crate::export_fmu): the macro that emits the `fmi2*` symbols for one model;
@@ -15,6 +16,7 @@ pub mod instance;
 pub mod logging;
 pub mod model;
 pub mod ode;
+pub mod partials;
 pub mod simulation;
 pub mod snapshot;
 pub mod state;

@@ -12,12 +12,18 @@
 //!   event update, where every switch of the model happens: a stop engaging or releasing, a state
 //!   put back onto its constraint (`valuesOfContinuousStatesChanged`), the next time event.
 //!
+//! A model that also knows its exact partial derivatives says so with
+//! [`OdeModel::PROVIDES_DIRECTIONAL_DERIVATIVE`] and answers [`OdeModel::directional_derivative`]
+//! (fmi2GetDirectionalDerivative in both interfaces, `providesDirectionalDerivative="true"`;
+//! see `partials` and docs/fmi-shell.md "Partial derivatives").
+//!
 //! The shell owns the state machine, the argument checks and the calling sequence. Adding a
 //! degree of freedom is a local change: one more [`ContinuousState`] entry and the model's own
 //! state and derivative code. The states are in the order of [`OdeModel::STATES`], which is
 //! also the order of the `der(…)` variables and so of the state vector (FMI 2.0 section 2.2.8).
 
 use super::model::{Diagnostics, FmuModel, ModelError};
+use super::partials::{Seed, Unknown};
 use super::variables::{depends_on, real_unset, RealAttributesExt, VariableTable};
 
 /// One continuous state, declared once.
@@ -85,11 +91,34 @@ pub trait OdeModel: FmuModel {
         time: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<EventUpdate, ModelError>;
+
+    /// Whether [`Self::directional_derivative`] is implemented, exactly (never by finite
+    /// differences): `providesDirectionalDerivative` in `<ModelExchange>` and `<CoSimulation>`.
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = false;
+
+    /// fmi2GetDirectionalDerivative (FMI 2.0 section 2.1.9): for the direction `seed` in the
+    /// knowns (continuous states and inputs), write into `out[i]` the directional derivative
+    /// of `unknowns[i]` (a state derivative or an output) at the present states, inputs and
+    /// discrete state. The shell has checked every argument (which variables are unknowns and
+    /// knowns in the instance's interface and state, lengths, finite seeds). Like
+    /// [`Self::derivatives`], pure. The default (for a model with
+    /// `PROVIDES_DIRECTIONAL_DERIVATIVE = false`) is never called.
+    fn directional_derivative(
+        &self,
+        _seed: &Seed,
+        _unknowns: &[Unknown],
+        _out: &mut [f64],
+    ) -> Result<(), ModelError> {
+        Err(ModelError::Invalid(
+            "this model provides no directional derivatives".to_owned(),
+        ))
+    }
 }
 
 type ModelCheck<M> = fn(&M) -> Result<(), String>;
 type ModelRead<M> = fn(&M, &mut [f64]) -> Result<(), ModelError>;
 type ModelUpdate<M> = fn(&mut M, f64, &mut dyn Diagnostics) -> Result<EventUpdate, ModelError>;
+pub type ModelPartials<M> = fn(&M, &Seed, &[Unknown], &mut [f64]) -> Result<(), ModelError>;
 
 /// How the shell reaches a model's ODE form: the [`OdeModel`] functions of `M`, gathered by
 /// [`ModelExchange::of`] (the shell is generic over [`FmuModel`] only, and Rust has no
@@ -104,6 +133,8 @@ pub struct ModelExchange<M> {
     pub derivatives: ModelRead<M>,
     pub indicators: ModelRead<M>,
     pub event_update: ModelUpdate<M>,
+    /// [`OdeModel::directional_derivative`], `None` where the model does not provide it.
+    pub directional_derivative: Option<ModelPartials<M>>,
 }
 
 impl<M: OdeModel> ModelExchange<M> {
@@ -118,6 +149,8 @@ impl<M: OdeModel> ModelExchange<M> {
             derivatives: M::derivatives,
             indicators: M::event_indicators,
             event_update: M::event_update,
+            directional_derivative: M::PROVIDES_DIRECTIONAL_DERIVATIVE
+                .then_some(M::directional_derivative as ModelPartials<M>),
         }
     }
 }

@@ -31,6 +31,7 @@ use crate::model::leg::{
     advance_force_driven, cylinder_forces, stop_response, LegGeometry, LegInertia, LegJacobian,
     LegLoads, LegMotion, LegPose, Stops, Stroke, StrokeEnd,
 };
+use crate::model::scalar::Real;
 
 /// Values of the `actuation` enumeration.
 const VELOCITY: i32 = 0;
@@ -102,10 +103,11 @@ fn with_fmi_names(message: &str) -> String {
         })
 }
 
-/// The rate a cylinder moves at under a velocity command: 0 while a stop blocks it.
-fn effective_rate(stroke: &Stroke, length: f64, velocity: f64) -> f64 {
+/// The rate a cylinder moves at under a velocity command: 0 while a stop blocks it (generic
+/// over the scalar for the partial derivatives).
+fn effective_rate<T: Real>(stroke: &Stroke, length: T, velocity: T) -> T {
     if (length >= stroke.max && velocity > 0.0) || (length <= stroke.min && velocity < 0.0) {
-        0.0
+        T::from(0.0)
     } else {
         velocity
     }
@@ -617,6 +619,8 @@ impl FmuModel for LuffingWheelLeg {
 
 #[path = "luffing_wheel_leg_ode.rs"]
 mod ode;
+#[path = "luffing_wheel_leg_partials.rs"]
+mod partials;
 
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>One luffing wheel-leg of the FC-3DOF&amp;LW forestry chassis: a fixed triangle O–D–C, a rotary
@@ -644,6 +648,12 @@ commanded rates, the rate states stay 0), and four event indicators (each cylind
 lower stroke end). A cylinder reaching a stop is a state event: in Event Mode it is put on the
 stop (force mode: with the plastic impact), and it is released when it leaves (velocity mode) or
 when the stop would have to pull (force mode).</p>
+<h3>Partial derivatives</h3>
+<p><code>fmi2GetDirectionalDerivative</code> is exact in both interfaces
+(<code>providesDirectionalDerivative="true"</code>): the derivatives of the state derivatives and
+of every output with respect to the states and the inputs, from one evaluation of the same
+equations in forward-mode dual numbers (no finite differences). In Co-Simulation the knowns are
+the inputs; derivatives with respect to parameters are not provided.</p>
 <h3>References</h3>
 <p>Y. Zhu, J. Kan, W. Li, F. Kang: A novel forestry chassis with an articulated body with 3 degrees
 of freedom and installed luffing wheel-legs. Advances in Mechanical Engineering 10(1), 2018,

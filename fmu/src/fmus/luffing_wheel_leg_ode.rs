@@ -28,10 +28,12 @@ use nalgebra::Vector2;
 
 use super::{report_arrival, LuffingWheelLeg, DROP, FORCE, LIFT};
 use crate::fmi2::ode::{ContinuousState, EventUpdate, OdeModel};
+use crate::fmi2::partials::{Seed, Unknown};
 use crate::fmi2::{Diagnostics, ModelError};
 use crate::model::leg::{
-    force_driven_derivative, settle_on_stops, stop_pushes, LegMotion, StrokeEnd,
+    force_driven_derivative, settle_on_stops, stop_pushes, LegLoads, LegMotion, StrokeEnd,
 };
+use crate::model::scalar::Real;
 
 /// The free stop indicators' offset (m): an arrival is seen 1 nm past the stop, and the event
 /// update puts the cylinder back on it (`valuesOfContinuousStatesChanged`).
@@ -53,11 +55,12 @@ const DYNAMICS: [&str; 8] = [
     "dropCylinder.appliedForce",
 ];
 
-/// The rate of a velocity-driven cylinder held on `stop`: 0 while the command pushes into it.
-pub(super) fn held_rate(stop: Option<StrokeEnd>, velocity: f64) -> f64 {
+/// The rate of a velocity-driven cylinder held on `stop`: 0 while the command pushes into it
+/// (generic over the scalar for the partial derivatives).
+pub(super) fn held_rate<T: Real>(stop: Option<StrokeEnd>, velocity: T) -> T {
     match stop {
-        Some(StrokeEnd::Max) if velocity > 0.0 => 0.0,
-        Some(StrokeEnd::Min) if velocity < 0.0 => 0.0,
+        Some(StrokeEnd::Max) if velocity > 0.0 => T::from(0.0),
+        Some(StrokeEnd::Min) if velocity < 0.0 => T::from(0.0),
         _ => velocity,
     }
 }
@@ -70,7 +73,48 @@ fn component(pair: &Vector2<f64>, index: usize) -> f64 {
     }
 }
 
+/// A force-mode state at which the §4.4 dynamics is not finite: fmi2Discard (the importer's
+/// integrator tries a shorter step).
+pub(super) fn not_finite(motion: &LegMotion) -> ModelError {
+    ModelError::Discard(format!(
+        "the leg dynamics is not finite at lengths ({}, {}) m, rates ({}, {}) m/s",
+        motion.lengths.x, motion.lengths.y, motion.rates.x, motion.rates.y
+    ))
+}
+
 impl LuffingWheelLeg {
+    /// The state derivatives (L̇1, L̇2, L̈1, L̈2) at `motion` under `loads` and the velocity
+    /// commands `velocities`, in any scalar: `f64` for fmi2GetDerivatives, dual numbers for the
+    /// partial derivatives. Force mode: `force_driven_derivative` with the last event's blocked
+    /// set (`None` where it is not finite); velocity mode: the commanded rates, 0 while a held
+    /// stop would be pushed further.
+    pub(super) fn state_derivatives<T: Real>(
+        &self,
+        motion: &LegMotion<T>,
+        loads: &LegLoads<T>,
+        velocities: Vector2<T>,
+    ) -> Option<[T; 4]> {
+        if self.actuation == FORCE {
+            let slope =
+                force_driven_derivative(&self.geometry, &self.inertia, motion, loads, &self.stops)?;
+            Some([
+                slope.lengths.x,
+                slope.lengths.y,
+                slope.rates.x,
+                slope.rates.y,
+            ])
+        } else {
+            let [lift_stop, drop_stop] = self.stops;
+            let zero = T::from(0.0);
+            Some([
+                held_rate(lift_stop, velocities.x),
+                held_rate(drop_stop, velocities.y),
+                zero,
+                zero,
+            ])
+        }
+    }
+
     fn velocity_command(&self, index: usize) -> f64 {
         if index == 0 {
             self.lift_velocity
@@ -202,38 +246,10 @@ impl OdeModel for LuffingWheelLeg {
     }
 
     fn derivatives(&self, dx: &mut [f64]) -> Result<(), ModelError> {
-        let values = if self.actuation == FORCE {
-            let slope = force_driven_derivative(
-                &self.geometry,
-                &self.inertia,
-                &self.motion,
-                &self.loads(),
-                &self.stops,
-            )
-            .ok_or_else(|| {
-                ModelError::Discard(format!(
-                    "the leg dynamics is not finite at lengths ({}, {}) m, rates ({}, {}) m/s",
-                    self.motion.lengths.x,
-                    self.motion.lengths.y,
-                    self.motion.rates.x,
-                    self.motion.rates.y
-                ))
-            })?;
-            [
-                slope.lengths.x,
-                slope.lengths.y,
-                slope.rates.x,
-                slope.rates.y,
-            ]
-        } else {
-            let [lift_stop, drop_stop] = self.stops;
-            [
-                held_rate(lift_stop, self.lift_velocity),
-                held_rate(drop_stop, self.drop_velocity),
-                0.0,
-                0.0,
-            ]
-        };
+        let velocities = Vector2::new(self.lift_velocity, self.drop_velocity);
+        let values = self
+            .state_derivatives(&self.motion, &self.loads(), velocities)
+            .ok_or_else(|| not_finite(&self.motion))?;
         for (slot, value) in dx.iter_mut().zip(values) {
             *slot = value;
         }
@@ -279,6 +295,17 @@ impl OdeModel for LuffingWheelLeg {
             *slot = value;
         }
         Ok(())
+    }
+
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = true;
+
+    fn directional_derivative(
+        &self,
+        seed: &Seed,
+        unknowns: &[Unknown],
+        out: &mut [f64],
+    ) -> Result<(), ModelError> {
+        self.exact_directional_derivative(seed, unknowns, out)
     }
 
     fn event_update(

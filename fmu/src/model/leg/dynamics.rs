@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::geometry::{unit, LegGeometry};
 use super::kinematics::{LegPoints, LegPose};
+use crate::model::scalar::{constant_vector, Real};
 
 /// Inertial data of the moving bodies (MODEL.md §4.4, assumption A3), SI.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -120,27 +121,33 @@ impl LegInertia {
 }
 
 /// The cylinder lengths as functions of q = (θ1, φ), with first and second derivatives.
+///
+/// Everything from here to [`LengthSpaceDynamics::respond`] is generic over the scalar (`f64`,
+/// or a dual number for exact partial derivatives, [`crate::model::scalar`]); with `f64` every
+/// operation is that of the plain `f64` code (a constant moved to the right of a commutative
+/// operation is the same IEEE operation).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LengthMap {
+pub struct LengthMap<T: Real = f64> {
     /// ∂L/∂q = [[dL1/dθ1, 0], [∂L2/∂θ1, ∂L2/∂φ]] (m/rad), lower triangular.
-    pub jacobian: Matrix2<f64>,
+    pub jacobian: Matrix2<T>,
     /// d²L1/dθ1² (m/rad²).
-    pub lift_hessian: f64,
+    pub lift_hessian: T,
     /// ∂²L2/∂q² (m/rad²), symmetric.
-    pub drop_hessian: Matrix2<f64>,
+    pub drop_hessian: Matrix2<T>,
 }
 
-impl LengthMap {
+impl<T: Real> LengthMap<T> {
     /// At `pose`, with `lengths` = (L1, L2) of that pose.
-    pub fn new(geometry: &LegGeometry, pose: &LegPose, lengths: Vector2<f64>) -> Self {
+    pub fn new(geometry: &LegGeometry, pose: &LegPose<T>, lengths: Vector2<T>) -> Self {
         Self::at_points(geometry, &pose.points(), lengths)
     }
 
     /// At the pose with the points `pose`, with `lengths` = (L1, L2) of that pose.
-    pub fn at_points(geometry: &LegGeometry, pose: &LegPoints, lengths: Vector2<f64>) -> Self {
+    pub fn at_points(geometry: &LegGeometry, pose: &LegPoints<T>, lengths: Vector2<T>) -> Self {
         // The directions come from the pose's points, not from its angles (no trigonometry).
         // L1 = |E|, E = D − L_DE·(cos θ1, sin θ1): E′ = L_DE·(sin θ1, −cos θ1), E″ = D − E.
-        let d_minus_e = geometry.point_d() - pose.e;
+        let point_d = constant_vector::<T>(geometry.point_d());
+        let d_minus_e = point_d - pose.e;
         let e1 = turned_clockwise(&d_minus_e);
         let e2 = d_minus_e;
         let lift = lengths.x;
@@ -148,11 +155,11 @@ impl LengthMap {
         let lift_hessian = (e1.dot(&e1) + pose.e.dot(&e2) - dlift * dlift) / lift;
         // L2 = |d|, d = A(φ) − B(θ1), B = D − L_DB·(cos ψ, sin ψ), ψ = θ1 + ∠BDE:
         // ∂d/∂θ1 = −B′, ∂d/∂φ = A′, ∂²d/∂θ1² = −B″ = B − D, ∂²d/∂φ² = −(A − C).
-        let d_minus_b = geometry.point_d() - pose.b;
+        let d_minus_b = point_d - pose.b;
         let d_theta = -turned_clockwise(&d_minus_b);
         let d_theta_theta = -d_minus_b;
-        let d_phi = geometry.leg_ca * pose.leg_normal();
-        let d_phi_phi = -geometry.leg_ca * pose.along_leg;
+        let d_phi = pose.leg_normal() * T::from(geometry.leg_ca);
+        let d_phi_phi = pose.along_leg * T::from(-geometry.leg_ca);
         let drop = lengths.y;
         let d = pose.a - pose.b;
         let g_theta = d.dot(&d_theta) / drop;
@@ -161,27 +168,28 @@ impl LengthMap {
         let h_tp = (d_theta.dot(&d_phi) - g_theta * g_phi) / drop;
         let h_pp = (d_phi.dot(&d_phi) + d.dot(&d_phi_phi) - g_phi * g_phi) / drop;
         Self {
-            jacobian: Matrix2::new(dlift, 0.0, g_theta, g_phi),
+            jacobian: Matrix2::new(dlift, T::from(0.0), g_theta, g_phi),
             lift_hessian,
             drop_hessian: Matrix2::new(h_tt, h_tp, h_tp, h_pp),
         }
     }
 
     /// (∂L/∂q)⁻¹, by the triangular structure.
-    pub fn inverse_jacobian(&self) -> Matrix2<f64> {
+    pub fn inverse_jacobian(&self) -> Matrix2<T> {
         let a = self.jacobian.m11;
         let c = self.jacobian.m21;
         let d = self.jacobian.m22;
-        Matrix2::new(1.0 / a, 0.0, -c / (a * d), 1.0 / d)
+        let one = T::from(1.0);
+        Matrix2::new(one / a, T::from(0.0), -c / (a * d), one / d)
     }
 
     /// q̇ = (∂L/∂q)⁻¹·L̇ = (θ̇1, φ̇).
-    pub fn angle_rates(&self, length_rates: Vector2<f64>) -> Vector2<f64> {
+    pub fn angle_rates(&self, length_rates: Vector2<T>) -> Vector2<T> {
         self.inverse_jacobian() * length_rates
     }
 
     /// κ = (q̇ᵀ·∂²L1/∂q²·q̇, q̇ᵀ·∂²L2/∂q²·q̇): L̈ = (∂L/∂q)·q̈ + κ.
-    pub fn second_order_terms(&self, angle_rates: Vector2<f64>) -> Vector2<f64> {
+    pub fn second_order_terms(&self, angle_rates: Vector2<T>) -> Vector2<T> {
         let theta_rate = angle_rates.x;
         Vector2::new(
             self.lift_hessian * theta_rate * theta_rate,
@@ -192,16 +200,16 @@ impl LengthMap {
     /// q̈ for length accelerations L̈ at angle rates q̇: (∂L/∂q)⁻¹·(L̈ − κ).
     pub fn angle_accelerations(
         &self,
-        angle_rates: Vector2<f64>,
-        length_accelerations: Vector2<f64>,
-    ) -> Vector2<f64> {
+        angle_rates: Vector2<T>,
+        length_accelerations: Vector2<T>,
+    ) -> Vector2<T> {
         self.inverse_jacobian() * (length_accelerations - self.second_order_terms(angle_rates))
     }
 }
 
 /// (v.y, −v.x): `v` turned clockwise by 90°. For a point D − L·(cos t, sin t) on a circle about
 /// D, d/dt = L·(sin t, −cos t) = `turned_clockwise`(L·(cos t, sin t)).
-fn turned_clockwise(v: &Vector2<f64>) -> Vector2<f64> {
+fn turned_clockwise<T: Real>(v: &Vector2<T>) -> Vector2<T> {
     Vector2::new(v.y, -v.x)
 }
 
@@ -217,62 +225,78 @@ pub fn generalized_forces(
 }
 
 /// [`generalized_forces`] at the pose with the points `pose`.
-pub fn generalized_forces_at(
+pub fn generalized_forces_at<T: Real>(
     geometry: &LegGeometry,
     inertia: &LegInertia,
-    pose: &LegPoints,
-    wheel_force: Vector2<f64>,
-    gravity: Vector2<f64>,
-) -> Vector2<f64> {
+    pose: &LegPoints<T>,
+    wheel_force: Vector2<T>,
+    gravity: Vector2<T>,
+) -> Vector2<T> {
     // G_r = D − R_r·(cos θ1, sin θ1), G_l = C + R_l·(cos φ, sin φ); the directions from the
     // pose's points: (cos θ1, sin θ1) = (D − E)/L_DE.
-    let from_e_toward_d = (geometry.point_d() - pose.e) / geometry.rotary_arm_de;
-    let rotary_cg_rate = inertia.rotary_cg_from_d * turned_clockwise(&from_e_toward_d);
+    let from_e_toward_d =
+        (constant_vector::<T>(geometry.point_d()) - pose.e) / T::from(geometry.rotary_arm_de);
+    let rotary_cg_rate = turned_clockwise(&from_e_toward_d) * T::from(inertia.rotary_cg_from_d);
     let normal = pose.leg_normal();
     Vector2::new(
-        inertia.rotary_mass * gravity.dot(&rotary_cg_rate),
-        inertia.leg_mass * inertia.leg_cg_from_c * gravity.dot(&normal)
-            + geometry.leg_cf * wheel_force.dot(&normal),
+        gravity.dot(&rotary_cg_rate) * inertia.rotary_mass,
+        gravity.dot(&normal) * (inertia.leg_mass * inertia.leg_cg_from_c)
+            + wheel_force.dot(&normal) * geometry.leg_cf,
     )
 }
 
 /// The dynamics in cylinder-length coordinates at one state: M_L·L̈ = F + b.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LengthSpaceDynamics {
+pub struct LengthSpaceDynamics<T: Real = f64> {
     /// M_L (kg), symmetric, positive semi-definite.
-    pub mass_matrix: Matrix2<f64>,
+    pub mass_matrix: Matrix2<T>,
     /// b (N): gravity, wheel force and velocity terms mapped onto the cylinders.
-    pub bias: Vector2<f64>,
+    pub bias: Vector2<T>,
 }
 
 /// What drives one cylinder in [`LengthSpaceDynamics::respond`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CylinderDrive {
+pub enum CylinderDrive<T: Real = f64> {
     /// The cylinder applies this force (N, push > 0); its acceleration follows.
-    Force(f64),
+    Force(T),
     /// The cylinder's length has this acceleration (m/s²; 0 for a blocked cylinder); its force follows.
-    Acceleration(f64),
+    Acceleration(T),
 }
 
 /// Accelerations and forces of both cylinders that satisfy the dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CylinderResponse {
+pub struct CylinderResponse<T: Real = f64> {
     /// L̈ (m/s²).
-    pub accelerations: Vector2<f64>,
+    pub accelerations: Vector2<T>,
     /// Total force each cylinder exerts (N, push > 0).
-    pub forces: Vector2<f64>,
+    pub forces: Vector2<T>,
 }
 
-impl LengthSpaceDynamics {
+/// The inverse of a 2×2 matrix, `None` when its determinant is 0: nalgebra's `try_inverse`
+/// for 2×2 (the same operations in the same order, so the same `f64` results), for any scalar.
+fn inverse_2x2<T: Real>(m: &Matrix2<T>) -> Option<Matrix2<T>> {
+    let determinant = m.m11 * m.m22 - m.m21 * m.m12;
+    if determinant == 0.0 {
+        return None;
+    }
+    Some(Matrix2::new(
+        m.m22 / determinant,
+        -m.m12 / determinant,
+        -m.m21 / determinant,
+        m.m11 / determinant,
+    ))
+}
+
+impl<T: Real> LengthSpaceDynamics<T> {
     /// At `pose` (= pose(lengths)) with cylinder rates `rates`.
     pub fn new(
         geometry: &LegGeometry,
         inertia: &LegInertia,
-        pose: &LegPose,
-        lengths: Vector2<f64>,
-        rates: Vector2<f64>,
-        wheel_force: Vector2<f64>,
-        gravity: Vector2<f64>,
+        pose: &LegPose<T>,
+        lengths: Vector2<T>,
+        rates: Vector2<T>,
+        wheel_force: Vector2<T>,
+        gravity: Vector2<T>,
     ) -> Self {
         Self::at_points(
             geometry,
@@ -289,15 +313,15 @@ impl LengthSpaceDynamics {
     pub fn at_points(
         geometry: &LegGeometry,
         inertia: &LegInertia,
-        pose: &LegPoints,
-        lengths: Vector2<f64>,
-        rates: Vector2<f64>,
-        wheel_force: Vector2<f64>,
-        gravity: Vector2<f64>,
+        pose: &LegPoints<T>,
+        lengths: Vector2<T>,
+        rates: Vector2<T>,
+        wheel_force: Vector2<T>,
+        gravity: Vector2<T>,
     ) -> Self {
         let map = LengthMap::at_points(geometry, pose, lengths);
         let inverse = map.inverse_jacobian();
-        let mass = inertia.mass_matrix();
+        let mass = inertia.mass_matrix().map(T::from);
         let angle_rates = inverse * rates;
         let kappa = map.second_order_terms(angle_rates);
         let q_forces = generalized_forces_at(geometry, inertia, pose, wheel_force, gravity);
@@ -308,13 +332,13 @@ impl LengthSpaceDynamics {
     }
 
     /// Inverse dynamics: F = M_L·L̈ − b.
-    pub fn forces_for(&self, accelerations: Vector2<f64>) -> Vector2<f64> {
+    pub fn forces_for(&self, accelerations: Vector2<T>) -> Vector2<T> {
         self.mass_matrix * accelerations - self.bias
     }
 
     /// Forward dynamics with both cylinders as force elements: L̈ = M_L⁻¹·(F + b).
     /// `None` when M_L is singular (a massless leg).
-    pub fn accelerations_for(&self, forces: Vector2<f64>) -> Option<Vector2<f64>> {
+    pub fn accelerations_for(&self, forces: Vector2<T>) -> Option<Vector2<T>> {
         self.respond([
             CylinderDrive::Force(forces.x),
             CylinderDrive::Force(forces.y),
@@ -324,7 +348,7 @@ impl LengthSpaceDynamics {
 
     /// Mixed problem: for each cylinder either its force or its acceleration is given.
     /// `None` when the system for the unknown accelerations is singular.
-    pub fn respond(&self, drives: [CylinderDrive; 2]) -> Option<CylinderResponse> {
+    pub fn respond(&self, drives: [CylinderDrive<T>; 2]) -> Option<CylinderResponse<T>> {
         let m = &self.mass_matrix;
         let b = &self.bias;
         let accelerations = match drives {
@@ -332,7 +356,7 @@ impl LengthSpaceDynamics {
                 Vector2::new(a1, a2)
             }
             [CylinderDrive::Force(f1), CylinderDrive::Force(f2)] => {
-                let inverse = m.try_inverse()?;
+                let inverse = inverse_2x2(m)?;
                 inverse * (Vector2::new(f1, f2) + b)
             }
             [CylinderDrive::Acceleration(a1), CylinderDrive::Force(f2)] => {
@@ -358,7 +382,7 @@ impl LengthSpaceDynamics {
     }
 }
 
-fn solve_scalar(coefficient: f64, right: f64) -> Option<f64> {
+fn solve_scalar<T: Real>(coefficient: T, right: T) -> Option<T> {
     if coefficient > 0.0 {
         Some(right / coefficient)
     } else {

@@ -21,23 +21,27 @@ use serde::{Deserialize, Serialize};
 use super::dynamics::{CylinderDrive, CylinderResponse, LegInertia, LengthSpaceDynamics};
 use super::geometry::{LegGeometry, Stroke};
 use super::precomputed::LegKinematics;
+use crate::model::scalar::Real;
 
 /// Cylinder lengths and their rates (lift, drop), in m and m/s.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct LegMotion {
-    pub lengths: Vector2<f64>,
-    pub rates: Vector2<f64>,
+///
+/// `T` is `f64`, or a dual number for exact partial derivatives ([`crate::model::scalar`]):
+/// the ODE of force mode ([`force_driven_derivative`]) and the stop response are generic.
+pub struct LegMotion<T: Real = f64> {
+    pub lengths: Vector2<T>,
+    pub rates: Vector2<T>,
 }
 
 /// Everything that pushes the leg, held constant over a sub-step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct LegLoads {
+pub struct LegLoads<T: Real = f64> {
     /// Forces the cylinders apply (lift, drop), N, push > 0.
-    pub cylinder_forces: Vector2<f64>,
+    pub cylinder_forces: Vector2<T>,
     /// Ground force on the wheel at F, leg frame (N).
-    pub wheel_force: Vector2<f64>,
+    pub wheel_force: Vector2<T>,
     /// Gravity in the leg frame (m/s²); (0, +g) for an upright leg (+Y down).
-    pub gravity: Vector2<f64>,
+    pub gravity: Vector2<T>,
 }
 
 /// Which end of its stroke a cylinder sits on.
@@ -84,7 +88,7 @@ const STOP_TOLERANCE: f64 = 1e-12;
 const MAX_SEGMENTS: usize = 4;
 
 /// Component `index` (0 = lift, 1 = drop) of a pair.
-fn part(pair: &Vector2<f64>, index: usize) -> f64 {
+fn part<T: Real>(pair: &Vector2<T>, index: usize) -> T {
     if index == 0 {
         pair.x
     } else {
@@ -92,7 +96,7 @@ fn part(pair: &Vector2<f64>, index: usize) -> f64 {
     }
 }
 
-fn part_mut(pair: &mut Vector2<f64>, index: usize) -> &mut f64 {
+fn part_mut<T: Real>(pair: &mut Vector2<T>, index: usize) -> &mut T {
     if index == 0 {
         &mut pair.x
     } else {
@@ -109,7 +113,7 @@ fn stroke_of(geometry: &LegGeometry, index: usize) -> Stroke {
 }
 
 /// The stop a cylinder is on and not moving away from, if any.
-fn touching(stroke: &Stroke, length: f64, rate: f64) -> Option<StrokeEnd> {
+fn touching<T: Real>(stroke: &Stroke, length: T, rate: T) -> Option<StrokeEnd> {
     if length <= stroke.min + STOP_TOLERANCE && rate <= 0.0 {
         Some(StrokeEnd::Min)
     } else if length >= stroke.max - STOP_TOLERANCE && rate >= 0.0 {
@@ -121,12 +125,12 @@ fn touching(stroke: &Stroke, length: f64, rate: f64) -> Option<StrokeEnd> {
 
 /// The dynamics at `motion`, the pose's points from the mechanism's precomputed constants (no
 /// transcendental call, against the 10 of `LegGeometry::pose`; equal up to rounding).
-fn dynamics_at(
+fn dynamics_at<T: Real>(
     kinematics: &LegKinematics,
     inertia: &LegInertia,
-    motion: &LegMotion,
-    loads: &LegLoads,
-) -> LengthSpaceDynamics {
+    motion: &LegMotion<T>,
+    loads: &LegLoads<T>,
+) -> LengthSpaceDynamics<T> {
     let pose = kinematics.points(motion.lengths.x, motion.lengths.y);
     LengthSpaceDynamics::at_points(
         kinematics.geometry(),
@@ -139,14 +143,14 @@ fn dynamics_at(
     )
 }
 
-fn drive(stop: Option<StrokeEnd>, force: f64) -> CylinderDrive {
+fn drive<T: Real>(stop: Option<StrokeEnd>, force: T) -> CylinderDrive<T> {
     match stop {
-        Some(_) => CylinderDrive::Acceleration(0.0),
+        Some(_) => CylinderDrive::Acceleration(T::from(0.0)),
         None => CylinderDrive::Force(force),
     }
 }
 
-fn drives_for(loads: &LegLoads, blocked: &Stops) -> [CylinderDrive; 2] {
+fn drives_for<T: Real>(loads: &LegLoads<T>, blocked: &Stops) -> [CylinderDrive<T>; 2] {
     let [lift, drop] = *blocked;
     [
         drive(lift, loads.cylinder_forces.x),
@@ -157,9 +161,9 @@ fn drives_for(loads: &LegLoads, blocked: &Stops) -> [CylinderDrive; 2] {
 /// Whether the response to blocking `blocked` is consistent for cylinder `index` on `candidate`:
 /// a stop can only push its cylinder back into the stroke, and a free cylinder on its stop must
 /// not accelerate out of the stroke.
-fn consistent(
-    response: &CylinderResponse,
-    loads: &LegLoads,
+fn consistent<T: Real>(
+    response: &CylinderResponse<T>,
+    loads: &LegLoads<T>,
     index: usize,
     candidate: Option<StrokeEnd>,
     blocked: Option<StrokeEnd>,
@@ -176,22 +180,25 @@ fn consistent(
 
 /// The consistent blocked set at `motion` and the resulting accelerations and total cylinder
 /// forces (applied force + stop reaction). `None` if the dynamics is singular or not finite.
-pub fn stop_response(
+/// Generic over the scalar: with a dual number, the derivative of the response for the blocked
+/// set chosen at the value (a set that is the same on both sides of the state away from the
+/// switching surfaces).
+pub fn stop_response<T: Real>(
     geometry: &LegGeometry,
     inertia: &LegInertia,
-    motion: &LegMotion,
-    loads: &LegLoads,
-) -> Option<(CylinderResponse, Stops)> {
+    motion: &LegMotion<T>,
+    loads: &LegLoads<T>,
+) -> Option<(CylinderResponse<T>, Stops)> {
     stop_response_with(&LegKinematics::new(geometry), inertia, motion, loads)
 }
 
 /// [`stop_response`] with the mechanism's constants at hand.
-fn stop_response_with(
+fn stop_response_with<T: Real>(
     kinematics: &LegKinematics,
     inertia: &LegInertia,
-    motion: &LegMotion,
-    loads: &LegLoads,
-) -> Option<(CylinderResponse, Stops)> {
+    motion: &LegMotion<T>,
+    loads: &LegLoads<T>,
+) -> Option<(CylinderResponse<T>, Stops)> {
     let geometry = kinematics.geometry();
     let dynamics = dynamics_at(kinematics, inertia, motion, loads);
     let candidates: Stops = [
@@ -212,7 +219,7 @@ fn stop_response_with(
             .accelerations
             .iter()
             .chain(response.forces.iter())
-            .all(|v| v.is_finite());
+            .all(|v| v.is_all_finite());
         if !finite {
             return None;
         }
@@ -229,39 +236,39 @@ fn stop_response_with(
 }
 
 /// Derivative of (L, L̇) with the blocked cylinders frozen.
-fn derivative(
+fn derivative<T: Real>(
     kinematics: &LegKinematics,
     inertia: &LegInertia,
-    motion: &LegMotion,
-    loads: &LegLoads,
+    motion: &LegMotion<T>,
+    loads: &LegLoads<T>,
     blocked: &Stops,
-) -> Option<LegMotion> {
+) -> Option<LegMotion<T>> {
     let dynamics = dynamics_at(kinematics, inertia, motion, loads);
     let response = dynamics.respond(drives_for(loads, blocked))?;
     slope_from(motion, &response, blocked)
 }
 
 /// (L̇, L̈) from the response to the drives of `blocked`, the blocked cylinders frozen.
-fn slope_from(
-    motion: &LegMotion,
-    response: &CylinderResponse,
+fn slope_from<T: Real>(
+    motion: &LegMotion<T>,
+    response: &CylinderResponse<T>,
     blocked: &Stops,
-) -> Option<LegMotion> {
+) -> Option<LegMotion<T>> {
     let mut slope = LegMotion {
         lengths: motion.rates,
         rates: response.accelerations,
     };
     for (index, stop) in blocked.iter().enumerate() {
         if stop.is_some() {
-            *part_mut(&mut slope.lengths, index) = 0.0;
-            *part_mut(&mut slope.rates, index) = 0.0;
+            *part_mut(&mut slope.lengths, index) = T::from(0.0);
+            *part_mut(&mut slope.rates, index) = T::from(0.0);
         }
     }
     let finite = slope
         .lengths
         .iter()
         .chain(slope.rates.iter())
-        .all(|v| v.is_finite());
+        .all(|v| v.is_all_finite());
     finite.then_some(slope)
 }
 
@@ -484,13 +491,14 @@ pub fn advance_force_driven(
 /// The ODE of force mode, for an importer's integrator (FMI Model Exchange): the derivative of
 /// (L, L̇) with the cylinders of `blocked` held, the same function the sub-steps above
 /// integrate (one ODE, two interfaces). `None` when the dynamics is singular or not finite.
-pub fn force_driven_derivative(
+/// Generic over the scalar: with a dual number, its exact directional derivative.
+pub fn force_driven_derivative<T: Real>(
     geometry: &LegGeometry,
     inertia: &LegInertia,
-    motion: &LegMotion,
-    loads: &LegLoads,
+    motion: &LegMotion<T>,
+    loads: &LegLoads<T>,
     blocked: &Stops,
-) -> Option<LegMotion> {
+) -> Option<LegMotion<T>> {
     derivative(
         &LegKinematics::new(geometry),
         inertia,

@@ -6,6 +6,8 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
+use crate::model::scalar::Real;
+
 /// The admissible length range of one hydraulic cylinder (m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Stroke {
@@ -259,12 +261,13 @@ impl LegGeometry {
 pub const ACOS_CLAMP: f64 = 1e-12;
 
 /// arccos of a cosine clamped to [−1 + [`ACOS_CLAMP`], 1 − [`ACOS_CLAMP`]] (NaN stays NaN).
-pub(crate) fn clamped_acos(cosine: f64) -> f64 {
+/// Generic over the scalar (a clamped cosine is a constant: its derivative is 0).
+pub(crate) fn clamped_acos<T: Real>(cosine: T) -> T {
     let limit = 1.0 - ACOS_CLAMP;
     let clamped = if cosine > limit {
-        limit
+        T::from(limit)
     } else if cosine < -limit {
-        -limit
+        T::from(-limit)
     } else {
         cosine
     };
@@ -272,7 +275,7 @@ pub(crate) fn clamped_acos(cosine: f64) -> f64 {
 }
 
 /// cross(a, b) = a.x·b.y − a.y·b.x.
-pub(crate) fn cross(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+pub(crate) fn cross<T: Real>(a: &Vector2<T>, b: &Vector2<T>) -> T {
     a.x * b.y - a.y * b.x
 }
 

@@ -5,34 +5,35 @@ use serde::{Deserialize, Serialize};
 
 use super::geometry::{cross, LegGeometry};
 use super::kinematics::LegPose;
+use crate::model::scalar::Real;
 
 /// First derivatives of the pose with respect to the cylinder lengths (SI: rad/m, m/m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LegJacobian {
+pub struct LegJacobian<T: Real = f64> {
     /// dθ1/dL1, first entry of J(L) (eq 18–19).
-    pub dtheta1_dlift: f64,
+    pub dtheta1_dlift: T,
     /// ∂θ2/∂L2 at fixed L_BC, second entry of J(L) (eq 18–19).
-    pub dtheta2_ddrop: f64,
+    pub dtheta2_ddrop: T,
     /// γ′ = dγ/dθ1 at fixed L2, the non-singular form of §3.2.
-    pub dgamma_dtheta1: f64,
+    pub dgamma_dtheta1: T,
     /// ∂φ/∂L1 = γ′·dθ1/dL1.
-    pub dphi_dlift: f64,
+    pub dphi_dlift: T,
     /// ∂φ/∂L2 = ∂θ2/∂L2 (L2 does not move B).
-    pub dphi_ddrop: f64,
+    pub dphi_ddrop: T,
     /// ∂F/∂L1, first column of the exact coupled Jacobian J_W (§3.4).
-    pub wheel_per_lift: Vector2<f64>,
+    pub wheel_per_lift: Vector2<T>,
     /// ∂F/∂L2, second column of J_W (§3.4, the corrected eq 17′).
-    pub wheel_per_drop: Vector2<f64>,
+    pub wheel_per_drop: Vector2<T>,
 }
 
-impl LegJacobian {
+impl<T: Real> LegJacobian<T> {
     /// Wheel-centre velocity Ḟ = J_W·L̇ for cylinder rates (L̇1, L̇2).
-    pub fn wheel_velocity(&self, rates: Vector2<f64>) -> Vector2<f64> {
+    pub fn wheel_velocity(&self, rates: Vector2<T>) -> Vector2<T> {
         self.wheel_per_lift * rates.x + self.wheel_per_drop * rates.y
     }
 
     /// Leg angular rate φ̇ for cylinder rates (L̇1, L̇2).
-    pub fn phi_rate(&self, rates: Vector2<f64>) -> f64 {
+    pub fn phi_rate(&self, rates: Vector2<T>) -> T {
         self.dphi_dlift * rates.x + self.dphi_ddrop * rates.y
     }
 }

@@ -4,61 +4,63 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use super::geometry::{clamped_acos, cross, unit, LegGeometry};
+use crate::model::scalar::Real;
 
 /// The pose of the mechanism for one pair of cylinder lengths (angles in rad, points in m, leg frame).
+/// `T` is `f64`, or a dual number for the pose's derivatives ([`crate::model::scalar`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct LegPose {
+pub struct LegPose<T: Real = f64> {
     /// θ1 = ∠ODE, rotation of the rotary structure about D (eq 1).
-    pub theta1: f64,
+    pub theta1: T,
     /// L_BC = |B − C| (eq 2).
-    pub lbc: f64,
+    pub lbc: T,
     /// α = ∠BCD, signed, by atan2 (eq 3, robust form of §2.2).
-    pub alpha: f64,
+    pub alpha: T,
     /// β = θ2 = ∠BCA (eqs 4, 9).
-    pub beta: f64,
+    pub beta: T,
     /// γ = β − α = ∠DCA (eq 5).
-    pub gamma: f64,
+    pub gamma: T,
     /// φ: polar angle of C→F, γ + polar angle of C→D (= γ − π/6 for Table 1).
-    pub phi: f64,
+    pub phi: T,
     /// Lifting-cylinder eye E on the rotary structure.
-    pub e: Vector2<f64>,
+    pub e: Vector2<T>,
     /// Dropping-cylinder eye B on the rotary structure.
-    pub b: Vector2<f64>,
+    pub b: Vector2<T>,
     /// Dropping-cylinder eye A on the leg.
-    pub a: Vector2<f64>,
+    pub a: Vector2<T>,
     /// Wheel centre F.
-    pub wheel: Vector2<f64>,
+    pub wheel: Vector2<T>,
     /// (cos φ, sin φ): the unit vector from C along the leg, through A to F.
-    pub along_leg: Vector2<f64>,
+    pub along_leg: Vector2<T>,
 }
 
 /// The points of a pose that the dynamics (§4.4) needs, without its angles: what
 /// [`LegKinematics::points`](super::LegKinematics::points) computes with no transcendental call.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LegPoints {
-    pub e: Vector2<f64>,
-    pub b: Vector2<f64>,
-    pub a: Vector2<f64>,
+pub struct LegPoints<T: Real = f64> {
+    pub e: Vector2<T>,
+    pub b: Vector2<T>,
+    pub a: Vector2<T>,
     /// (cos φ, sin φ).
-    pub along_leg: Vector2<f64>,
+    pub along_leg: Vector2<T>,
 }
 
-impl LegPoints {
+impl<T: Real> LegPoints<T> {
     /// (−sin φ, cos φ), as [`LegPose::leg_normal`].
-    pub fn leg_normal(&self) -> Vector2<f64> {
+    pub fn leg_normal(&self) -> Vector2<T> {
         Vector2::new(-self.along_leg.y, self.along_leg.x)
     }
 }
 
-impl LegPose {
+impl<T: Real> LegPose<T> {
     /// (−sin φ, cos φ): the leg's direction turned counter-clockwise, d/dφ of `along_leg` (the
     /// direction in which F and A move when φ grows).
-    pub fn leg_normal(&self) -> Vector2<f64> {
+    pub fn leg_normal(&self) -> Vector2<T> {
         Vector2::new(-self.along_leg.y, self.along_leg.x)
     }
 
     /// The points the dynamics needs.
-    pub fn points(&self) -> LegPoints {
+    pub fn points(&self) -> LegPoints<T> {
         LegPoints {
             e: self.e,
             b: self.b,

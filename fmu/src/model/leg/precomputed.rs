@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::geometry::{clamped_acos, cross, LegGeometry, ACOS_CLAMP};
 use super::jacobian::LegJacobian;
 use super::kinematics::{LegPoints, LegPose};
+use crate::model::scalar::{constant_vector, Real};
 
 /// One mechanism's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -29,30 +30,31 @@ pub struct LegKinematics {
 }
 
 /// sin of an angle in [0, π] from its cosine, clamped like [`clamped_acos`].
-fn sine_from_cosine(cosine: f64) -> (f64, f64) {
+fn sine_from_cosine<T: Real>(cosine: T) -> (T, T) {
     let limit = 1.0 - ACOS_CLAMP;
     let clamped = if cosine > limit {
-        limit
+        T::from(limit)
     } else if cosine < -limit {
-        -limit
+        T::from(-limit)
     } else {
         cosine
     };
-    (clamped, (1.0 - clamped * clamped).sqrt())
+    // 1 − c² written as −(c·c) + 1: the same IEEE operation, with the scalar on the right.
+    (clamped, (-(clamped * clamped) + 1.0).sqrt())
 }
 
 /// The intermediate results of the leg's construction shared by its points and its Jacobians.
-struct Construction {
-    cos_theta1: f64,
-    sin_theta1: f64,
-    cos_psi: f64,
-    sin_psi: f64,
-    c_to_b: Vector2<f64>,
-    lbc_squared: f64,
-    lbc: f64,
-    cos_beta: f64,
-    sin_beta: f64,
-    points: LegPoints,
+struct Construction<T: Real> {
+    cos_theta1: T,
+    sin_theta1: T,
+    cos_psi: T,
+    sin_psi: T,
+    c_to_b: Vector2<T>,
+    lbc_squared: T,
+    lbc: T,
+    cos_beta: T,
+    sin_beta: T,
+    points: LegPoints<T>,
 }
 
 impl LegKinematics {
@@ -84,33 +86,41 @@ impl LegKinematics {
     /// The pose's points alone, with no transcendental call (the construction that
     /// [`pose_and_jacobian`](Self::pose_and_jacobian) starts from, so the same values): what the
     /// dynamics of §4.4 needs at every Runge–Kutta stage of the force-driven leg.
-    pub fn points(&self, lift_length: f64, drop_length: f64) -> LegPoints {
+    ///
+    /// Generic over the scalar (`f64`, or a dual number for exact derivatives).
+    pub fn points<T: Real>(&self, lift_length: T, drop_length: T) -> LegPoints<T> {
         self.construct(lift_length, drop_length).points
     }
 
     /// Eqs 1–5 without the angles: the points and the sines and cosines both the points and the
     /// Jacobians are made of.
     #[inline]
-    fn construct(&self, lift_length: f64, drop_length: f64) -> Construction {
+    ///
+    /// Generic over the scalar; every `f64` operation is the one of the plain `f64` code (a
+    /// scalar moved to the right of a commutative operation, `c − x` as `−x + c`, |v|² as v·v:
+    /// the same IEEE results).
+    fn construct<T: Real>(&self, lift_length: T, drop_length: T) -> Construction<T> {
         let g = &self.geometry;
         let od = g.fixed_side_od;
         let de = g.rotary_arm_de;
         let db = g.rotary_arm_db;
         let ca = g.leg_ca;
+        let d = constant_vector::<T>(self.d);
         // Eq 1: θ1 = ∠ODE.
-        let (cos_theta1, sin_theta1) =
-            sine_from_cosine((od * od + de * de - lift_length * lift_length) / (2.0 * od * de));
-        let e = self.d - de * Vector2::new(cos_theta1, sin_theta1);
+        let (cos_theta1, sin_theta1) = sine_from_cosine(
+            (-(lift_length * lift_length) + (od * od + de * de)) / (2.0 * od * de),
+        );
+        let e = d - Vector2::new(cos_theta1, sin_theta1) * T::from(de);
         // ψ = θ1 + ∠BDE.
         let cos_psi = cos_theta1 * self.cos_bde - sin_theta1 * self.sin_bde;
         let sin_psi = sin_theta1 * self.cos_bde + cos_theta1 * self.sin_bde;
-        let b = self.d - db * Vector2::new(cos_psi, sin_psi);
+        let b = d - Vector2::new(cos_psi, sin_psi) * T::from(db);
         // Eqs 2–5.
-        let c_to_b = b - self.c;
-        let lbc_squared = c_to_b.norm_squared();
+        let c_to_b = b - constant_vector::<T>(self.c);
+        let lbc_squared = c_to_b.dot(&c_to_b);
         let lbc = lbc_squared.sqrt();
         let (cos_beta, sin_beta) = sine_from_cosine(
-            (lbc_squared + ca * ca - drop_length * drop_length) / (2.0 * lbc * ca),
+            (lbc_squared + ca * ca - drop_length * drop_length) / (lbc * 2.0 * ca),
         );
         let toward_b = c_to_b / lbc;
         let along_leg = Vector2::new(
@@ -130,7 +140,7 @@ impl LegKinematics {
             points: LegPoints {
                 e,
                 b,
-                a: self.c + ca * along_leg,
+                a: constant_vector::<T>(self.c) + along_leg * T::from(ca),
                 along_leg,
             },
         }
@@ -171,9 +181,14 @@ impl LegKinematics {
     }
 
     /// The pose and its Jacobians for cylinder lengths `lift_length` (L1) and `drop_length`
-    /// (L2), equal to `geometry.pose(..)` and `geometry.jacobian(..)` up to rounding.
+    /// (L2), equal to `geometry.pose(..)` and `geometry.jacobian(..)` up to rounding. Generic
+    /// over the scalar, as [`points`](Self::points).
     #[inline]
-    pub fn pose_and_jacobian(&self, lift_length: f64, drop_length: f64) -> (LegPose, LegJacobian) {
+    pub fn pose_and_jacobian<T: Real>(
+        &self,
+        lift_length: T,
+        drop_length: T,
+    ) -> (LegPose<T>, LegJacobian<T>) {
         let g = &self.geometry;
         let od = g.fixed_side_od;
         let de = g.rotary_arm_de;
@@ -192,7 +207,8 @@ impl LegKinematics {
             points: LegPoints { e, b, a, along_leg },
         } = self.construct(lift_length, drop_length);
         let theta1 = clamped_acos(cos_theta1);
-        let alpha = -cross(&self.c_to_d, &c_to_b).atan2(self.c_to_d.dot(&c_to_b));
+        let c_to_d = constant_vector::<T>(self.c_to_d);
+        let alpha = -cross(&c_to_d, &c_to_b).atan2(c_to_d.dot(&c_to_b));
         let beta = clamped_acos(cos_beta);
         let gamma = beta - alpha;
         let pose = LegPose {
@@ -205,20 +221,20 @@ impl LegKinematics {
             e,
             b,
             a,
-            wheel: self.c + g.leg_cf * along_leg,
+            wheel: constant_vector::<T>(self.c) + along_leg * T::from(g.leg_cf),
             along_leg,
         };
         // §3: the same expressions as `LegGeometry::jacobian`.
-        let dtheta1_dlift = lift_length / (od * de * sin_theta1);
-        let dtheta2_ddrop = drop_length / (ca * lbc * sin_beta);
-        let db_dtheta1 = db * Vector2::new(sin_psi, -cos_psi);
+        let dtheta1_dlift = lift_length / (sin_theta1 * (od * de));
+        let dtheta2_ddrop = drop_length / (lbc * ca * sin_beta);
+        let db_dtheta1 = Vector2::new(sin_psi, -cos_psi) * T::from(db);
         let dphi_cb_dtheta1 = cross(&c_to_b, &db_dtheta1) / lbc_squared;
         let dlbc_dtheta1 = c_to_b.dot(&db_dtheta1) / lbc;
         let dbeta_dlbc = -(lbc_squared - ca * ca + drop_length * drop_length)
-            / (2.0 * ca * lbc_squared * sin_beta);
+            / (lbc_squared * (2.0 * ca) * sin_beta);
         let dgamma_dtheta1 = dbeta_dlbc * dlbc_dtheta1 + dphi_cb_dtheta1;
         let dphi_dlift = dgamma_dtheta1 * dtheta1_dlift;
-        let tangent = g.leg_cf * pose.leg_normal();
+        let tangent = pose.leg_normal() * T::from(g.leg_cf);
         let jacobian = LegJacobian {
             dtheta1_dlift,
             dtheta2_ddrop,

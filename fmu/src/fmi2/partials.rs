@@ -1,0 +1,185 @@
+//! fmi2GetDirectionalDerivative (FMI 2.0.4 section 2.1.9): the checks of the shell, and what
+//! it hands a model that provides exact partial derivatives ([`OdeModel::directional_derivative`]).
+//!
+//! The function computes `dv_unknown = (∂unknown/∂known)·dv_known` for the listed unknowns and
+//! knowns. Which variables are unknowns and knowns depends on the interface and the state
+//! (section 2.2.8, `<ModelStructure>`):
+//! * **Model Exchange** (section 3.2.2): the unknowns are the state derivatives (`<Derivatives>`)
+//!   and the outputs (`<Outputs>`); the knowns are the continuous states and the inputs.
+//! * **Co-Simulation** (section 4.2.1): the unknowns are the outputs, the knowns the inputs (the
+//!   derivative at the communication point, with the state held).
+//! * **Initialization Mode** (either interface): the unknowns are the outputs and (Model
+//!   Exchange) the state derivatives among the `<InitialUnknowns>`, at the provisionally
+//!   initialized model; the knowns are the inputs. Derivatives with respect to parameters and
+//!   start values (also initial knowns) are not provided: such a known is refused with a
+//!   message that says so.
+//!
+//! Any other variable, a non-Real one, an unknown value reference, a NULL array or a seed that is
+//! not finite is refused with fmi2Error and a message naming it. The model then answers for the
+//! checked lists ([`Seed`], [`Unknown`]); its answer is exact (dual numbers or hand-derived
+//! Jacobians), never a finite difference.
+//!
+//! [`OdeModel::directional_derivative`]: super::ode::OdeModel::directional_derivative
+
+use modeldescription::{Causality, ScalarType, Variability};
+
+use super::ffi::fmi2Status;
+use super::instance::Instance;
+use super::model::FmuModel;
+use super::ode::derivative_name;
+use super::state::{Call, Interface, State};
+use super::variables::Variable;
+
+/// The direction in the knowns: the seed value of each known, by its declared name.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Seed {
+    entries: Vec<(&'static str, f64)>,
+}
+
+impl Seed {
+    /// A seed from `(known name, seed value)` pairs (a name given twice counts twice: the
+    /// directional derivative is linear in the seed).
+    pub fn new(entries: Vec<(&'static str, f64)>) -> Self {
+        Self { entries }
+    }
+
+    /// The seed of the known `name` (0 where it is not listed).
+    pub fn of(&self, name: &str) -> f64 {
+        self.entries
+            .iter()
+            .filter(|(known, _)| *known == name)
+            .map(|(_, value)| value)
+            .sum()
+    }
+}
+
+/// One unknown whose directional derivative is asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unknown {
+    /// The derivative of the continuous state of this index (in `OdeModel::STATES`).
+    Derivative(usize),
+    /// The output of this name.
+    Output(&'static str),
+}
+
+/// Why a variable is not an unknown or a known here: the rule of the standard, for messages.
+fn rule(interface: Interface, state: State) -> &'static str {
+    match (interface, state) {
+        (_, State::InitializationMode) => {
+            "in Initialization Mode the unknowns are the outputs and state derivatives among the \
+             InitialUnknowns and the knowns are the inputs (derivatives with respect to \
+             parameters are not provided) (FMI 2.0 sections 2.1.9, 2.2.8)"
+        }
+        (Interface::ModelExchange, _) => {
+            "in Model Exchange the unknowns are the state derivatives and the outputs and the \
+             knowns are the continuous states and the inputs (FMI 2.0 sections 2.1.9, 3.2.2)"
+        }
+        (Interface::CoSimulation, _) => {
+            "in Co-Simulation the unknowns are the outputs and the knowns are the inputs (FMI \
+             2.0 sections 2.1.9, 4.2.1)"
+        }
+    }
+}
+
+/// `variable` is the table's (which lives as long as the library), so its name is `'static`.
+fn describe<M>(variable: &Variable<M>) -> String {
+    format!(
+        "`{}` (value reference {})",
+        variable.decl.name, variable.decl.value_reference
+    )
+}
+
+impl<M: FmuModel> Instance<M> {
+    /// fmi2GetDirectionalDerivative, its arrays read (equal lengths by construction: the C
+    /// counts); see the module documentation for what is checked.
+    pub fn get_directional_derivative(
+        &mut self,
+        unknown_refs: &[u32],
+        known_refs: &[u32],
+        dv_known: &[f64],
+        dv_unknown: &mut [f64],
+    ) -> fmi2Status {
+        let call = Call::GetDirectionalDerivative;
+        let ode = M::model_exchange();
+        let states = ode.as_ref().map(|ode| ode.states).unwrap_or(&[]);
+        let Some(partials) = ode.as_ref().and_then(|ode| ode.directional_derivative) else {
+            let message = format!(
+                "not provided by this FMU (providesDirectionalDerivative=\"false\"): {} has no \
+                 exact partial derivatives",
+                M::info().model_identifier
+            );
+            return self.fail(call, &message);
+        };
+        let interface = self.simulation.interface;
+        let state = self.simulation.state;
+        let initializing = state == State::InitializationMode;
+        let mut unknowns = Vec::with_capacity(unknown_refs.len());
+        for vr in unknown_refs {
+            let Some(variable) = M::variables().get(*vr) else {
+                return self.fail(
+                    call,
+                    &format!("unknown value reference {vr} in vUnknown_ref"),
+                );
+            };
+            let name = variable.decl.name.as_str();
+            let derivative = states
+                .iter()
+                .position(|s| derivative_name(s.name) == name)
+                .filter(|_| interface == Interface::ModelExchange);
+            let unknown = match (derivative, variable.decl.causality) {
+                (Some(index), _) => Unknown::Derivative(index),
+                (None, Causality::Output) => Unknown::Output(name),
+                _ => {
+                    let message = format!(
+                        "{} is not an unknown: {}",
+                        describe(variable),
+                        rule(interface, state)
+                    );
+                    return self.fail(call, &message);
+                }
+            };
+            if !matches!(variable.decl.ty, ScalarType::Real(_)) {
+                let message = format!("{} is not a Real variable", describe(variable));
+                return self.fail(call, &message);
+            }
+            unknowns.push(unknown);
+        }
+        let mut seeds = Vec::with_capacity(known_refs.len());
+        for (vr, value) in known_refs.iter().zip(dv_known) {
+            let Some(variable) = M::variables().get(*vr) else {
+                return self.fail(call, &format!("unknown value reference {vr} in vKnown_ref"));
+            };
+            let decl = &variable.decl;
+            let is_state = interface == Interface::ModelExchange
+                && !initializing
+                && states.iter().any(|s| s.name == decl.name);
+            let is_input = decl.causality == Causality::Input
+                && decl.variability == Variability::Continuous
+                && matches!(decl.ty, ScalarType::Real(_));
+            if !(is_state || is_input) {
+                let message = format!(
+                    "{} is not a known: {}",
+                    describe(variable),
+                    rule(interface, state)
+                );
+                return self.fail(call, &message);
+            }
+            if !value.is_finite() {
+                let message = format!(
+                    "dvKnown for {} is {value}: the seed must be finite",
+                    describe(variable)
+                );
+                return self.fail(call, &message);
+            }
+            seeds.push((decl.name.as_str(), *value));
+        }
+        self.refresh_outputs();
+        let answer = partials(
+            self.readable_model(),
+            &Seed::new(seeds),
+            &unknowns,
+            dv_unknown,
+        );
+        self.model_answer(call, answer)
+    }
+}

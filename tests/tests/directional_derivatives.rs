@@ -1,0 +1,473 @@
+//! Exact directional derivatives through the C ABI (issue 15, FMI 2.0.4 section 2.1.9):
+//! fmi2GetDirectionalDerivative of LuffingWheelLeg against central differences of the same
+//! FMU's fmi2GetDerivatives / fmi2GetReal, at 20 random states per actuation mode and interface
+//! chosen away from the switching surfaces (every cylinder at least 2 mm inside its stroke, so
+//! no stop engages or releases within the difference step); the argument checks; the states in
+//! which the call is legal; and the `providesDirectionalDerivative` flags.
+
+use fmu_tests::description::VariableType;
+use fmu_tests::robust::outputs_of_type;
+use fmu_tests::{Fmu, Instance, Status, LUFFING_WHEEL_LEG};
+
+const STATES: [&str; 4] = [
+    "liftCylinder.length",
+    "dropCylinder.length",
+    "liftCylinder.rate",
+    "dropCylinder.rate",
+];
+const INPUTS: [&str; 6] = [
+    "liftCylinder.velocity",
+    "dropCylinder.velocity",
+    "wheel.force.x",
+    "wheel.force.y",
+    "liftCylinder.appliedForce",
+    "dropCylinder.appliedForce",
+];
+const VELOCITY: i32 = 0;
+const FORCE: i32 = 1;
+/// Random states per mode and interface.
+const SAMPLES: usize = 20;
+
+/// Assert that `call` on `instance` answered fmi2OK, showing the log if not.
+macro_rules! ok {
+    ($instance:expr, $call:expr) => {{
+        let status = $call;
+        assert_eq!(status, Status::Ok, "{}", $instance.log().dump());
+    }};
+}
+
+/// A small deterministic generator (xorshift64*), so that a failure is reproducible.
+struct Random(u64);
+
+impl Random {
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let bits = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11;
+        bits as f64 / (1u64 << 53) as f64
+    }
+
+    fn between(&mut self, low: f64, high: f64) -> f64 {
+        low + (high - low) * self.unit()
+    }
+}
+
+/// Lengths at least 2 mm inside the strokes [0.15, 0.25] and [0.32, 0.48] m, rates and inputs
+/// of the magnitudes of a working leg (the applied forces near those that hold the leg).
+fn random_state(random: &mut Random) -> ([f64; 4], [f64; 6]) {
+    let states = [
+        random.between(0.152, 0.248),
+        random.between(0.322, 0.478),
+        random.between(-0.2, 0.2),
+        random.between(-0.2, 0.2),
+    ];
+    let inputs = [
+        random.between(-0.1, 0.1),
+        random.between(-0.1, 0.1),
+        random.between(-500.0, 500.0),
+        random.between(-2500.0, -500.0),
+        random.between(-3000.0, 6000.0),
+        random.between(-3000.0, 6000.0),
+    ];
+    (states, inputs)
+}
+
+fn vrs(instance: &Instance, names: &[&str]) -> Vec<u32> {
+    names.iter().map(|name| instance.vr(name)).collect()
+}
+
+/// The unknowns of an interface: (value references, names) of the state derivatives (Model
+/// Exchange only) and of every Real output.
+fn unknowns(fmu: &Fmu, instance: &Instance, with_derivatives: bool) -> (Vec<u32>, Vec<String>) {
+    let mut names: Vec<String> = Vec::new();
+    if with_derivatives {
+        names.extend(STATES.iter().map(|s| format!("der({s})")));
+    }
+    let outputs = outputs_of_type(fmu, VariableType::Real);
+    let by_vr = |vr: u32| {
+        fmu.description
+            .variables
+            .iter()
+            .find(|v| v.value_reference == vr)
+            .map(|v| v.name.clone())
+            .unwrap_or_default()
+    };
+    names.extend(outputs.iter().map(|vr| by_vr(*vr)));
+    let refs = names.iter().map(|name| instance.vr(name)).collect();
+    (refs, names)
+}
+
+/// A Model Exchange instance in Continuous-Time Mode, free of the stops, in `actuation`.
+fn model_exchange(fmu: &std::sync::Arc<Fmu>, actuation: i32) -> Instance {
+    let mut instance = fmu.instantiate_model_exchange("directional derivatives");
+    let mode = instance.vr("actuation");
+    ok!(instance, instance.set_integer(&[mode], &[actuation]));
+    ok!(instance, instance.set("liftCylinder.length0", 0.2));
+    ok!(instance, instance.set("dropCylinder.length0", 0.4));
+    instance.initialize(None);
+    let (status, _) = instance.new_discrete_states();
+    ok!(instance, status);
+    ok!(instance, instance.enter_continuous_time_mode());
+    instance
+}
+
+/// The unknowns' values at the instance's present states and inputs.
+fn values(instance: &mut Instance, unknown_refs: &[u32], with_derivatives: bool) -> Vec<f64> {
+    let mut values = Vec::new();
+    let skip = if with_derivatives {
+        let (status, dx) = instance.get_derivatives(STATES.len());
+        ok!(instance, status);
+        values.extend(dx);
+        STATES.len()
+    } else {
+        0
+    };
+    let (status, outputs) = instance.get_real(&unknown_refs[skip..]);
+    ok!(instance, status);
+    values.extend(outputs);
+    values
+}
+
+/// How a known is moved for the central difference: a state (Model Exchange) or an input.
+enum Known {
+    State(usize),
+    Input(&'static str),
+}
+
+fn set_known(instance: &mut Instance, known: &Known, states: &[f64; 4], value: f64) {
+    match known {
+        Known::State(index) => {
+            let mut x = *states;
+            x[*index] = value;
+            ok!(instance, instance.set_continuous_states(&x));
+        }
+        Known::Input(name) => ok!(instance, instance.set(name, value)),
+    }
+}
+
+/// Compare every column ∂unknowns/∂known of fmi2GetDirectionalDerivative with a central
+/// difference; returns the worst |exact − FD| / max(1, ‖FD column‖∞).
+#[allow(clippy::too_many_arguments)]
+fn compare_columns(
+    instance: &mut Instance,
+    unknown_refs: &[u32],
+    unknown_names: &[String],
+    knowns: &[(Known, u32, f64)],
+    states: &[f64; 4],
+    with_derivatives: bool,
+    context: &str,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (known, vr, value) in knowns {
+        let (status, exact) = instance.get_directional_derivative(unknown_refs, &[*vr], &[1.0]);
+        ok!(instance, status);
+        // 1 µm, 1 µm/s, 1 mN per kN: rounding and truncation both far below the bound.
+        let h = 1e-6 * value.abs().max(1.0);
+        set_known(instance, known, states, value + h);
+        let plus = values(instance, unknown_refs, with_derivatives);
+        set_known(instance, known, states, value - h);
+        let minus = values(instance, unknown_refs, with_derivatives);
+        set_known(instance, known, states, *value);
+        let difference: Vec<f64> = plus
+            .iter()
+            .zip(&minus)
+            .map(|(p, m)| (p - m) / (2.0 * h))
+            .collect();
+        let scale = difference.iter().fold(1.0_f64, |a, d| a.max(d.abs()));
+        for ((e, d), name) in exact.iter().zip(&difference).zip(unknown_names) {
+            let error = (e - d).abs() / scale;
+            assert!(
+                error <= 1e-6,
+                "{context}: ∂{name}/∂(vr {vr}) exact {e:e}, central difference {d:e} (scale {scale:e})"
+            );
+            worst = worst.max(error);
+        }
+    }
+    worst
+}
+
+#[test]
+fn model_exchange_derivatives_match_central_differences() {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let mut random = Random(0x9E37_79B9_7F4A_7C15);
+    for actuation in [FORCE, VELOCITY] {
+        let mut instance = model_exchange(&fmu, actuation);
+        let (unknown_refs, unknown_names) = unknowns(&fmu, &instance, true);
+        assert_eq!(unknown_refs.len(), 4 + 16);
+        let mut worst: f64 = 0.0;
+        for sample in 0..SAMPLES {
+            let (states, inputs) = random_state(&mut random);
+            ok!(instance, instance.set_continuous_states(&states));
+            ok!(
+                instance,
+                instance.set_real(&vrs(&instance, &INPUTS), &inputs)
+            );
+            let mut knowns: Vec<(Known, u32, f64)> = Vec::new();
+            for (index, name) in STATES.iter().enumerate() {
+                knowns.push((Known::State(index), instance.vr(name), states[index]));
+            }
+            for (name, value) in INPUTS.iter().zip(inputs) {
+                knowns.push((Known::Input(name), instance.vr(name), value));
+            }
+            let context = format!("ME, actuation {actuation}, sample {sample}, x = {states:?}");
+            worst = worst.max(compare_columns(
+                &mut instance,
+                &unknown_refs,
+                &unknown_names,
+                &knowns,
+                &states,
+                true,
+                &context,
+            ));
+            // Linearity: a combined seed is the sum of the columns.
+            let known_refs: Vec<u32> = knowns.iter().map(|(_, vr, _)| *vr).collect();
+            let seed: Vec<f64> = (0..known_refs.len())
+                .map(|_| random.between(-1.0, 1.0))
+                .collect();
+            let (status, combined) =
+                instance.get_directional_derivative(&unknown_refs, &known_refs, &seed);
+            ok!(instance, status);
+            let mut sum = vec![0.0; unknown_refs.len()];
+            for (vr, s) in known_refs.iter().zip(&seed) {
+                let (status, column) =
+                    instance.get_directional_derivative(&unknown_refs, &[*vr], &[1.0]);
+                ok!(instance, status);
+                for (total, c) in sum.iter_mut().zip(column) {
+                    *total += s * c;
+                }
+            }
+            for (c, s) in combined.iter().zip(&sum) {
+                assert!((c - s).abs() <= 1e-9 * s.abs().max(1.0), "{c} vs {s}");
+            }
+        }
+        println!("Model Exchange, actuation {actuation}: worst relative error {worst:e}");
+    }
+}
+
+#[test]
+fn co_simulation_outputs_match_central_differences_in_the_inputs() {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let mut random = Random(0xD1B5_4A32_D192_ED03);
+    for actuation in [FORCE, VELOCITY] {
+        let mut worst: f64 = 0.0;
+        for sample in 0..SAMPLES {
+            let (states, inputs) = random_state(&mut random);
+            let mut instance = fmu.instantiate("directional derivatives");
+            let mode = instance.vr("actuation");
+            ok!(instance, instance.set_integer(&[mode], &[actuation]));
+            ok!(instance, instance.set("liftCylinder.length0", states[0]));
+            ok!(instance, instance.set("dropCylinder.length0", states[1]));
+            instance.initialize(None);
+            let input_refs = vrs(&instance, &INPUTS);
+            ok!(instance, instance.set_real(&input_refs, &inputs));
+            // One short step: the force-mode leg moves off rest (rates ≠ 0), still far from
+            // its stops (≤ 0.2 m/s² · … over 1 ms is well under the 2 mm margin).
+            ok!(instance, instance.do_step(0.0, 1e-3));
+            let (unknown_refs, unknown_names) = unknowns(&fmu, &instance, false);
+            let knowns: Vec<(Known, u32, f64)> = INPUTS
+                .iter()
+                .zip(inputs)
+                .map(|(name, value)| (Known::Input(name), instance.vr(name), value))
+                .collect();
+            let context = format!("CS, actuation {actuation}, sample {sample}");
+            worst = worst.max(compare_columns(
+                &mut instance,
+                &unknown_refs,
+                &unknown_names,
+                &knowns,
+                &states,
+                false,
+                &context,
+            ));
+        }
+        println!("Co-Simulation, actuation {actuation}: worst relative error {worst:e}");
+    }
+}
+
+#[test]
+fn the_initial_unknowns_have_derivatives_in_the_inputs_in_initialization_mode() {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let mut instance = fmu.instantiate("initialization");
+    ok!(instance, instance.set("liftCylinder.length0", 0.2));
+    ok!(instance, instance.setup_experiment(None, 0.0, None));
+    ok!(instance, instance.enter_initialization_mode());
+    ok!(instance, instance.set("wheel.force.y", -1800.0));
+    let force = instance.vr("dropCylinder.force");
+    let load = instance.vr("wheel.force.y");
+    let (status, exact) = instance.get_directional_derivative(&[force], &[load], &[1.0]);
+    ok!(instance, status);
+    let h = 1e-3;
+    ok!(instance, instance.set("wheel.force.y", -1800.0 + h));
+    let plus = instance.real("dropCylinder.force");
+    ok!(instance, instance.set("wheel.force.y", -1800.0 - h));
+    let minus = instance.real("dropCylinder.force");
+    let difference = (plus - minus) / (2.0 * h);
+    assert!(
+        difference.abs() > 0.1,
+        "the load moves the force: {difference}"
+    );
+    assert!((exact[0] - difference).abs() <= 1e-6 * difference.abs().max(1.0));
+    // A start value is an initial known, but derivatives with respect to parameters are not
+    // provided: refused, with the reason.
+    let start = instance.vr("liftCylinder.length0");
+    let (status, _) = instance.get_directional_derivative(&[force], &[start], &[1.0]);
+    instance.assert_error(
+        status,
+        &["fmi2GetDirectionalDerivative", "not a known", "parameters"],
+    );
+}
+
+#[test]
+fn arguments_are_checked() {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let output = "liftCylinder.force";
+    // Each case on a fresh Model Exchange instance: (unknowns, knowns, seed, message parts).
+    type Case = (&'static str, &'static str, f64, &'static [&'static str]);
+    let cases: [Case; 5] = [
+        (
+            "wheel.force.x",
+            "wheel.force.y",
+            1.0,
+            &["`wheel.force.x`", "not an unknown"],
+        ),
+        (
+            "gravity",
+            "wheel.force.y",
+            1.0,
+            &["`gravity`", "not an unknown"],
+        ),
+        (output, "gravity", 1.0, &["`gravity`", "not a known"]),
+        (output, "phi", 1.0, &["`phi`", "not a known"]),
+        (output, "wheel.force.y", f64::NAN, &["dvKnown", "finite"]),
+    ];
+    for (unknown, known, seed, needles) in cases {
+        let mut instance = model_exchange(&fmu, FORCE);
+        let (u, k) = (instance.vr(unknown), instance.vr(known));
+        let (status, _) = instance.get_directional_derivative(&[u], &[k], &[seed]);
+        instance.assert_error(status, needles);
+    }
+    // Unknown value references.
+    let mut instance = model_exchange(&fmu, FORCE);
+    let (status, _) = instance.get_directional_derivative(&[99_999], &[], &[]);
+    instance.assert_error(status, &["99999", "vUnknown_ref"]);
+    let mut instance = model_exchange(&fmu, FORCE);
+    let u = instance.vr(output);
+    let (status, _) = instance.get_directional_derivative(&[u], &[99_999], &[1.0]);
+    instance.assert_error(status, &["99999", "vKnown_ref"]);
+    // NULL arrays with non-zero counts.
+    for which in 0..4 {
+        let instance = model_exchange(&fmu, FORCE);
+        let (u, k) = (instance.vr(output), instance.vr("wheel.force.y"));
+        let seed = [1.0];
+        let mut out = [f64::NAN];
+        let null_u: *const u32 = std::ptr::null();
+        let null_s: *const f64 = std::ptr::null();
+        let null_o: *mut f64 = std::ptr::null_mut();
+        // SAFETY: every non-NULL array holds the one element its count says.
+        let status = fmu_tests::instance::checked(unsafe {
+            (fmu.library.get_directional_derivative)(
+                instance.component(),
+                if which == 0 { null_u } else { &u },
+                1,
+                if which == 1 { null_u } else { &k },
+                1,
+                if which == 2 { null_s } else { seed.as_ptr() },
+                if which == 3 { null_o } else { out.as_mut_ptr() },
+            )
+        });
+        let name = ["vUnknown_ref", "vKnown_ref", "dvKnown", "dvUnknown"][which];
+        instance.assert_error(status, &[name, "NULL"]);
+    }
+    // Co-Simulation: the state derivatives are no unknowns and the states no knowns.
+    let mut instance = fmu.instantiate("co-simulation");
+    instance.initialize(None);
+    let (d, x) = (
+        instance.vr("der(liftCylinder.length)"),
+        instance.vr("wheel.force.y"),
+    );
+    let (status, _) = instance.get_directional_derivative(&[d], &[x], &[1.0]);
+    instance.assert_error(status, &["der(liftCylinder.length)", "Co-Simulation"]);
+    let mut instance = fmu.instantiate("co-simulation");
+    instance.initialize(None);
+    let (u, x) = (instance.vr(output), instance.vr("liftCylinder.length"));
+    let (status, _) = instance.get_directional_derivative(&[u], &[x], &[1.0]);
+    instance.assert_error(status, &["liftCylinder.length", "not a known"]);
+    // Empty lists are a valid call.
+    let mut instance = model_exchange(&fmu, FORCE);
+    let (status, _) = instance.get_directional_derivative(&[], &[], &[]);
+    ok!(instance, status);
+}
+
+#[test]
+fn the_call_is_legal_in_the_states_of_the_tables() {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let call = |instance: &mut Instance| {
+        let (u, k) = (
+            instance.vr("liftCylinder.force"),
+            instance.vr("wheel.force.y"),
+        );
+        instance.get_directional_derivative(&[u], &[k], &[1.0]).0
+    };
+    // Model Exchange: not in Instantiated; in Initialization, Event, Continuous-Time Mode and
+    // Terminated; not in Error.
+    let mut instance = fmu.instantiate_model_exchange("legality");
+    let status = call(&mut instance);
+    instance.assert_error(status, &["illegal call"]);
+    let mut instance = fmu.instantiate_model_exchange("legality");
+    ok!(instance, instance.setup_experiment(None, 0.0, None));
+    ok!(instance, instance.enter_initialization_mode());
+    ok!(instance, call(&mut instance));
+    ok!(instance, instance.exit_initialization_mode());
+    ok!(instance, call(&mut instance)); // Event Mode
+    ok!(instance, instance.enter_continuous_time_mode());
+    ok!(instance, call(&mut instance));
+    ok!(instance, instance.terminate());
+    ok!(instance, call(&mut instance));
+    let status = instance.do_step(0.0, 1e-3); // a CS function: Error
+    assert_eq!(status, Status::Error);
+    let status = call(&mut instance);
+    instance.assert_error(status, &["illegal call"]);
+    // Co-Simulation: in Step Complete; not in Instantiated.
+    let mut instance = fmu.instantiate("legality");
+    let status = call(&mut instance);
+    instance.assert_error(status, &["illegal call"]);
+    let mut instance = fmu.instantiate("legality");
+    instance.initialize(None);
+    ok!(instance, call(&mut instance));
+    ok!(instance, instance.do_step(0.0, 1e-3));
+    ok!(instance, call(&mut instance));
+}
+
+#[test]
+fn the_flag_says_which_fmus_provide_it() {
+    for (model, provides) in [
+        (LUFFING_WHEEL_LEG, true),
+        ("ForestryChassis", false),
+        ("LevelingController", false),
+    ] {
+        let fmu = Fmu::open(model);
+        for element in ["CoSimulation", "ModelExchange"] {
+            let flag = fmu
+                .description
+                .root
+                .child(element)
+                .and_then(|e| e.attribute("providesDirectionalDerivative"));
+            if let Some(flag) = flag.or(provides.then_some("missing")) {
+                assert_eq!(flag == "true", provides, "{model} <{element}>: {flag}");
+            }
+        }
+        if !provides {
+            let mut instance = fmu.instantiate("flag");
+            instance.initialize(None);
+            let status = instance.get_directional_derivative(&[], &[], &[]).0;
+            instance.assert_error(
+                status,
+                &[
+                    "fmi2GetDirectionalDerivative",
+                    "providesDirectionalDerivative=\"false\"",
+                ],
+            );
+        }
+    }
+}
