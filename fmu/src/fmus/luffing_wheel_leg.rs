@@ -28,8 +28,8 @@ use crate::fmi2::variables::{
 };
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, ModelExchange, VariableTable};
 use crate::model::leg::{
-    advance_force_driven, cylinder_forces, stop_response, LegGeometry, LegInertia, LegJacobian,
-    LegLoads, LegMotion, LegPose, Stops, Stroke, StrokeEnd,
+    advance_force_driven_with, cylinder_forces, stop_response, LegGeometry, LegInertia,
+    LegJacobian, LegKinematics, LegLoads, LegMotion, LegPose, Stops, Stroke, StrokeEnd,
 };
 use crate::model::scalar::Real;
 
@@ -69,6 +69,10 @@ pub struct LuffingWheelLeg {
     motion: LegMotion,
     /// The stop each cylinder sits on, so that each arrival is reported once.
     stops: Stops,
+    /// The mechanism's derived constants (sines, C, C→D), for force mode's sub-steps: made once
+    /// per geometry instead of once per sub-step (issue 16: their transcendental calls were
+    /// ≈ 500 of the ≈ 2900 instructions of a 0.1 ms force-mode step).
+    kinematics: LegKinematics,
     initialized: bool,
     /// Derived from the fields above, so not part of the serialized state.
     #[serde(skip)]
@@ -334,8 +338,11 @@ impl LuffingWheelLeg {
         dt: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<(), ModelError> {
-        let step = advance_force_driven(
-            &self.geometry,
+        if self.kinematics.geometry() != &self.geometry {
+            self.kinematics = LegKinematics::new(&self.geometry);
+        }
+        let step = advance_force_driven_with(
+            &self.kinematics,
             &self.inertia,
             &self.motion,
             &self.loads(),
@@ -556,6 +563,7 @@ impl FmuModel for LuffingWheelLeg {
                 rates: Vector2::zeros(),
             },
             stops: [None, None],
+            kinematics: LegKinematics::new(&geometry),
             initialized: false,
             outputs: OnceCell::new(),
         }
@@ -568,6 +576,7 @@ impl FmuModel for LuffingWheelLeg {
             rates: Vector2::zeros(),
         };
         self.stops = [None, None];
+        self.kinematics = LegKinematics::new(&self.geometry);
         self.initialized = true;
         self.outputs = OnceCell::new();
         Ok(())

@@ -394,24 +394,36 @@ pub fn advance_force_driven(
     loads: &LegLoads,
     dt: f64,
 ) -> Result<ForceStep, String> {
+    advance_force_driven_with(&LegKinematics::new(geometry), inertia, motion, loads, dt)
+}
+
+/// [`advance_force_driven`] with the mechanism's constants at hand (a caller that steps one
+/// mechanism many times makes them once).
+pub fn advance_force_driven_with(
+    kinematics: &LegKinematics,
+    inertia: &LegInertia,
+    motion: &LegMotion,
+    loads: &LegLoads,
+    dt: f64,
+) -> Result<ForceStep, String> {
     if !inertia.has_inertia() {
         return Err(
             "force mode needs both inertias > 0 (leg about C, rotary structure about D)".to_owned(),
         );
     }
-    let kinematics = LegKinematics::new(geometry);
+    let geometry = kinematics.geometry();
     let mut state = *motion;
     let mut remaining = dt;
     let mut stops: Stops = [None, None];
     for segment in 0..MAX_SEGMENTS {
-        let (response, blocked) = stop_response_with(&kinematics, inertia, &state, loads)
+        let (response, blocked) = stop_response_with(kinematics, inertia, &state, loads)
             .ok_or_else(|| not_finite(&state))?;
         for (stop, block) in stops.iter_mut().zip(blocked) {
             *stop = stop.or(block);
         }
         // The blocked set's response at the start is the first stage (the same evaluation).
         let k1 = slope_from(&state, &response, &blocked).ok_or_else(|| not_finite(&state))?;
-        let end = runge_kutta_4(&kinematics, inertia, &state, k1, loads, &blocked, remaining)
+        let end = runge_kutta_4(kinematics, inertia, &state, k1, loads, &blocked, remaining)
             .ok_or_else(|| not_finite(&state))?;
         let Some((index, side, fraction)) = first_crossing(geometry, &state, &end) else {
             state = end;
@@ -426,13 +438,13 @@ pub fn advance_force_driven(
         state = if h == remaining {
             end
         } else {
-            runge_kutta_4(&kinematics, inertia, &state, k1, loads, &blocked, h)
+            runge_kutta_4(kinematics, inertia, &state, k1, loads, &blocked, h)
                 .ok_or_else(|| not_finite(&state))?
         };
         remaining -= h;
         let other_blocked = blocked.get(1 - index).copied().flatten().is_some();
         impact(
-            &kinematics,
+            kinematics,
             inertia,
             &mut state,
             loads,
@@ -449,13 +461,7 @@ pub fn advance_force_driven(
             let stroke = stroke_of(geometry, other);
             if let Some(other_side) = overshoot(&stroke, part(&state.lengths, other)) {
                 impact(
-                    &kinematics,
-                    inertia,
-                    &mut state,
-                    loads,
-                    true,
-                    other,
-                    other_side,
+                    kinematics, inertia, &mut state, loads, true, other, other_side,
                 );
                 if let Some(stop) = stops.get_mut(other) {
                     *stop = Some(other_side);

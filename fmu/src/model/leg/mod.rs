@@ -20,8 +20,8 @@ pub use dynamics::{
     CylinderResponse, LegInertia, LengthMap, LengthSpaceDynamics,
 };
 pub use force_driven::{
-    advance_force_driven, force_driven_derivative, settle_on_stops, stop_pushes, stop_response,
-    ForceStep, LegLoads, LegMotion, Stops, StrokeEnd,
+    advance_force_driven, advance_force_driven_with, force_driven_derivative, settle_on_stops,
+    stop_pushes, stop_response, ForceStep, LegLoads, LegMotion, Stops, StrokeEnd,
 };
 pub use geometry::{LegGeometry, Stroke};
 pub use jacobian::LegJacobian;
