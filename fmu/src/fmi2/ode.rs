@@ -12,12 +12,18 @@
 //!   event update, where every switch of the model happens: a stop engaging or releasing, a state
 //!   put back onto its constraint (`valuesOfContinuousStatesChanged`), the next time event.
 //!
+//! A model that also knows its exact partial derivatives says so with
+//! [`OdeModel::PROVIDES_DIRECTIONAL_DERIVATIVE`] and answers [`OdeModel::directional_derivative`]
+//! (fmi2GetDirectionalDerivative in both interfaces, `providesDirectionalDerivative="true"`;
+//! see `partials` and docs/fmi-shell.md "Partial derivatives").
+//!
 //! The shell owns the state machine, the argument checks and the calling sequence. Adding a
 //! degree of freedom is a local change: one more [`ContinuousState`] entry and the model's own
 //! state and derivative code. The states are in the order of [`OdeModel::STATES`], which is
 //! also the order of the `der(…)` variables and so of the state vector (FMI 2.0 section 2.2.8).
 
 use super::model::{Diagnostics, FmuModel, ModelError};
+use super::partials::{Seed, Unknown};
 use super::variables::{depends_on, real_unset, RealAttributesExt, VariableTable};
 
 /// One continuous state, declared once.
@@ -94,11 +100,34 @@ pub trait OdeModel: FmuModel {
     /// present states and `time`. For what samples the solution without acting on it (a
     /// measurement); never a switch of the dynamics (those are events).
     fn completed_integrator_step(&mut self, _time: f64) {}
+
+    /// Whether [`Self::directional_derivative`] is implemented, exactly (never by finite
+    /// differences): `providesDirectionalDerivative` in `<ModelExchange>` and `<CoSimulation>`.
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = false;
+
+    /// fmi2GetDirectionalDerivative (FMI 2.0 section 2.1.9): for the direction `seed` in the
+    /// knowns (continuous states and inputs), write into `out[i]` the directional derivative
+    /// of `unknowns[i]` (a state derivative or an output) at the present states, inputs and
+    /// discrete state. The shell has checked every argument (which variables are unknowns and
+    /// knowns in the instance's interface and state, lengths, finite seeds). Like
+    /// [`Self::derivatives`], pure. The default (for a model with
+    /// `PROVIDES_DIRECTIONAL_DERIVATIVE = false`) is never called.
+    fn directional_derivative(
+        &self,
+        _seed: &Seed,
+        _unknowns: &[Unknown],
+        _out: &mut [f64],
+    ) -> Result<(), ModelError> {
+        Err(ModelError::Invalid(
+            "this model provides no directional derivatives".to_owned(),
+        ))
+    }
 }
 
 type ModelCheck<M> = fn(&M) -> Result<(), String>;
 type ModelRead<M> = fn(&M, &mut [f64]) -> Result<(), ModelError>;
 type ModelUpdate<M> = fn(&mut M, f64, &mut dyn Diagnostics) -> Result<EventUpdate, ModelError>;
+pub type ModelPartials<M> = fn(&M, &Seed, &[Unknown], &mut [f64]) -> Result<(), ModelError>;
 
 /// How the shell reaches a model's ODE form: the [`OdeModel`] functions of `M`, gathered by
 /// [`ModelExchange::of`] (the shell is generic over [`FmuModel`] only, and Rust has no
@@ -115,6 +144,8 @@ pub struct ModelExchange<M> {
     pub event_update: ModelUpdate<M>,
     pub completed_step_needed: bool,
     pub completed_step: fn(&mut M, f64),
+    /// [`OdeModel::directional_derivative`], `None` where the model does not provide it.
+    pub directional_derivative: Option<ModelPartials<M>>,
 }
 
 impl<M: OdeModel> ModelExchange<M> {
@@ -131,6 +162,8 @@ impl<M: OdeModel> ModelExchange<M> {
             event_update: M::event_update,
             completed_step_needed: M::COMPLETED_STEP_NEEDED,
             completed_step: M::completed_integrator_step,
+            directional_derivative: M::PROVIDES_DIRECTIONAL_DERIVATIVE
+                .then_some(M::directional_derivative as ModelPartials<M>),
         }
     }
 }

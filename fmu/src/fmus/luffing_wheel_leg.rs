@@ -28,9 +28,10 @@ use crate::fmi2::variables::{
 };
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, ModelExchange, VariableTable};
 use crate::model::leg::{
-    advance_force_driven, cylinder_forces, stop_response, LegGeometry, LegInertia, LegJacobian,
-    LegLoads, LegMotion, LegPose, Stops, Stroke, StrokeEnd,
+    advance_force_driven_with, cylinder_forces, stop_response, LegGeometry, LegInertia,
+    LegJacobian, LegKinematics, LegLoads, LegMotion, LegPose, Stops, Stroke, StrokeEnd,
 };
+use crate::model::scalar::Real;
 
 /// Values of the `actuation` enumeration.
 const VELOCITY: i32 = 0;
@@ -68,6 +69,10 @@ pub struct LuffingWheelLeg {
     motion: LegMotion,
     /// The stop each cylinder sits on, so that each arrival is reported once.
     stops: Stops,
+    /// The mechanism's derived constants (sines, C, C→D), for force mode's sub-steps: made once
+    /// per geometry instead of once per sub-step (issue 16: their transcendental calls were
+    /// ≈ 500 of the ≈ 2900 instructions of a 0.1 ms force-mode step).
+    kinematics: LegKinematics,
     initialized: bool,
     /// Derived from the fields above, so not part of the serialized state.
     #[serde(skip)]
@@ -102,10 +107,11 @@ fn with_fmi_names(message: &str) -> String {
         })
 }
 
-/// The rate a cylinder moves at under a velocity command: 0 while a stop blocks it.
-fn effective_rate(stroke: &Stroke, length: f64, velocity: f64) -> f64 {
+/// The rate a cylinder moves at under a velocity command: 0 while a stop blocks it (generic
+/// over the scalar for the partial derivatives).
+fn effective_rate<T: Real>(stroke: &Stroke, length: T, velocity: T) -> T {
     if (length >= stroke.max && velocity > 0.0) || (length <= stroke.min && velocity < 0.0) {
-        0.0
+        T::from(0.0)
     } else {
         velocity
     }
@@ -332,8 +338,11 @@ impl LuffingWheelLeg {
         dt: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<(), ModelError> {
-        let step = advance_force_driven(
-            &self.geometry,
+        if self.kinematics.geometry() != &self.geometry {
+            self.kinematics = LegKinematics::new(&self.geometry);
+        }
+        let step = advance_force_driven_with(
+            &self.kinematics,
             &self.inertia,
             &self.motion,
             &self.loads(),
@@ -554,6 +563,7 @@ impl FmuModel for LuffingWheelLeg {
                 rates: Vector2::zeros(),
             },
             stops: [None, None],
+            kinematics: LegKinematics::new(&geometry),
             initialized: false,
             outputs: OnceCell::new(),
         }
@@ -566,6 +576,7 @@ impl FmuModel for LuffingWheelLeg {
             rates: Vector2::zeros(),
         };
         self.stops = [None, None];
+        self.kinematics = LegKinematics::new(&self.geometry);
         self.initialized = true;
         self.outputs = OnceCell::new();
         Ok(())
@@ -617,6 +628,8 @@ impl FmuModel for LuffingWheelLeg {
 
 #[path = "luffing_wheel_leg_ode.rs"]
 mod ode;
+#[path = "luffing_wheel_leg_partials.rs"]
+mod partials;
 
 const DOCUMENTATION: &str = r#"<h2>Model</h2>
 <p>One luffing wheel-leg of the FC-3DOF&amp;LW forestry chassis: a fixed triangle O–D–C, a rotary
@@ -644,6 +657,12 @@ commanded rates, the rate states stay 0), and four event indicators (each cylind
 lower stroke end). A cylinder reaching a stop is a state event: in Event Mode it is put on the
 stop (force mode: with the plastic impact), and it is released when it leaves (velocity mode) or
 when the stop would have to pull (force mode).</p>
+<h3>Partial derivatives</h3>
+<p><code>fmi2GetDirectionalDerivative</code> is exact in both interfaces
+(<code>providesDirectionalDerivative="true"</code>): the derivatives of the state derivatives and
+of every output with respect to the states and the inputs, from one evaluation of the same
+equations in forward-mode dual numbers (no finite differences). In Co-Simulation the knowns are
+the inputs; derivatives with respect to parameters are not provided.</p>
 <h3>References</h3>
 <p>Y. Zhu, J. Kan, W. Li, F. Kang: A novel forestry chassis with an articulated body with 3 degrees
 of freedom and installed luffing wheel-legs. Advances in Mechanical Engineering 10(1), 2018,
