@@ -17,7 +17,9 @@
 //! **Event indicators** (two per cylinder, its upper then its lower stroke end): while free,
 //! the distance to the stop plus [`HYSTERESIS`] (so a cylinder that rests free exactly on its
 //! stop, as after a release, still sees an arrival); while held, in velocity mode the distance
-//! itself (0 while held, > 0 once the cylinder leaves), in force mode the push of the stop (≥ 0
+//! minus [`HYSTERESIS`] (−1 nm while held, > 0 once the cylinder has left by 1 nm: never
+//! identically 0, which CVODE's root finding reports as a warning and then ignores), in force
+//! mode the push of the stop (≥ 0
 //! while the stop must push back, MODEL.md §7.2). The event update puts every cylinder at or
 //! beyond a stroke end on it (force mode: with the plastic impact of the Co-Simulation step),
 //! then chooses the blocked set as the Co-Simulation sub-step does. It is idempotent, so the
@@ -266,8 +268,8 @@ impl OdeModel for LuffingWheelLeg {
             let (upper, lower) = match (stop, push) {
                 (Some(StrokeEnd::Max), Some(push)) => (push, to_min),
                 (Some(StrokeEnd::Min), Some(push)) => (to_max, push),
-                (Some(StrokeEnd::Max), None) => (to_max, to_min),
-                (Some(StrokeEnd::Min), None) => (to_max, to_min),
+                (Some(StrokeEnd::Max), None) => (to_max - HYSTERESIS, to_min),
+                (Some(StrokeEnd::Min), None) => (to_max, to_min - HYSTERESIS),
                 (None, _) => (to_max + HYSTERESIS, to_min + HYSTERESIS),
             };
             if let [first, second] = pair {
@@ -498,7 +500,7 @@ mod tests {
         );
         assert_eq!(derivatives(&model), [0.0, 0.2, 0.0, 0.0]);
         let z = indicators(&model);
-        assert_eq!(z[0], 0.0, "held: on the stop");
+        assert_eq!(z[0], -HYSTERESIS, "held: on the stop, never identically 0");
         assert!(z[2] > 0.0);
         // 0.5 s to the drop stop (0.38 → 0.48 m at 0.2 m/s); Euler is exact here.
         let mut x = states(&model);
