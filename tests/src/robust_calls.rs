@@ -1,5 +1,5 @@
 //! Random sequences of FMI calls against the shell, checked against a model of what the answers
-//! must be (issue 5). The bytes of the input choose each call and its arguments; the same driver
+//! must be (issue 5), on Co-Simulation and Model Exchange instances (issue 15). The bytes of the input choose each call and its arguments; the same driver
 //! serves the coverage-guided fuzzer (`fuzz/`) and the bounded property test
 //! (`tests/tests/robust_proptest.rs`).
 //!
@@ -7,13 +7,17 @@
 //! or NULL — never dangling, which the standard forbids the importer. After every call:
 //! * no panic escaped (a panic here fails the run);
 //! * the status is one that function may answer (never fmi2Pending or fmi2Fatal);
-//! * a call the shell's legality table forbids in the tracked state answers fmi2Error;
+//! * a call the shell's legality table forbids in the tracked state answers fmi2Error (the
+//!   Co-Simulation table or the Model Exchange one, by the instance's `fmuType`);
 //! * arguments known to be invalid (non-finite values, times that do not match, stop time before
 //!   start time, unknown value references, NULL arrays, too small buffers, corrupted bytes,
 //!   functions not provided) answer fmi2Error; valid reads and state operations succeed;
 //! * every fmi2Error of an instance with a logger comes with an error message that names the
 //!   function, and every message was sent with the format "%s";
-//! * every value read with fmi2GetReal is finite.
+//! * every value read with fmi2GetReal is finite, and so are the states, derivatives, event
+//!   indicators and nominals (positive) read by the Model Exchange getters;
+//! * the event iteration ends: fmi2NewDiscreteStates says `newDiscreteStatesNeeded = false` within
+//!   [`EVENT_ROUNDS`] calls at one instant, and a next event time is not in the past.
 //!
 //! At the end every FMU state and instance is freed, so a leak checker sees only the shell's leaks.
 
@@ -24,15 +28,21 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use fmu::fmi2::capi;
 use fmu::fmi2::ffi::*;
-use fmu::fmi2::state::{is_legal, Call, State};
+use fmu::fmi2::state::{is_legal_for, Call, Interface, State};
 use fmu::fmi2::FmuModel;
 use fmu::modeldescription::ScalarType;
 
 use crate::logger::{self, LogBuffer};
 
+mod model_exchange;
+use model_exchange::{after_initialization, Vector};
+
 /// Relative time tolerance of the shell (docs/fmi-shell.md), doubled so that the oracle only
 /// asserts refusals that are clearly outside it.
 const TIME_MARGIN: f64 = 2e-9;
+
+/// The most fmi2NewDiscreteStates calls one event iteration may need.
+const EVENT_ROUNDS: usize = 16;
 
 /// Interesting Real values; the last selector reads eight raw bytes instead.
 const REALS: [f64; 30] = [
@@ -197,6 +207,8 @@ impl Bytes<'_> {
 /// What the oracle knows of an instance (or of a saved FMU state).
 #[derive(Debug, Clone, Copy)]
 struct Shadow {
+    /// The `fmuType` it was instantiated with: which legality table applies.
+    interface: Interface,
     state: State,
     time: f64,
     stop: Option<f64>,
@@ -206,8 +218,9 @@ struct Shadow {
 }
 
 impl Shadow {
-    fn new() -> Self {
+    fn new(interface: Interface) -> Self {
         Self {
+            interface,
             state: State::Instantiated,
             time: 0.0,
             stop: None,
@@ -278,10 +291,16 @@ fn may_answer(call: Call, status: fmi2Status) -> bool {
         // from the two calls that run the model; everything handled as designed (an unused
         // tolerance, an unknown log category, stroke stops) is a notice answered fmi2OK
         // (docs/fmi-shell.md, "Statuses"), which strict masters require.
-        Warning => matches!(call, Call::ExitInitializationMode | Call::DoStep),
+        Warning => matches!(
+            call,
+            Call::ExitInitializationMode | Call::DoStep | Call::NewDiscreteStates
+        ),
+        // Model Exchange: a trial state outside the model's domain (FMI 2.0.4 section 3.2.2).
         Discard => matches!(
             call,
             Call::DoStep
+                | Call::GetDerivatives
+                | Call::GetEventIndicators
                 | Call::GetStatus
                 | Call::GetRealStatus
                 | Call::GetIntegerStatus
@@ -372,7 +391,7 @@ impl<M: FmuModel> Driver<M> {
             shadow: before,
             logged: logged_before,
         } = noted;
-        let legal = is_legal(call, before.state);
+        let legal = is_legal_for(before.interface, call, before.state);
         let what = format!("{} in {:?} answered {status:?}", call.name(), before.state);
         if trace() {
             eprintln!("[{index}] {what} (must fail {must_fail}, must succeed {must_succeed})");
@@ -443,7 +462,7 @@ impl<M: FmuModel> Driver<M> {
     fn shadow(&self, index: usize) -> Shadow {
         self.slots[index]
             .as_ref()
-            .map_or(Shadow::new(), |s| s.shadow)
+            .map_or(Shadow::new(Interface::CoSimulation), |s| s.shadow)
     }
 
     /// After a call that succeeded (so the instance was not Fatal).
@@ -487,7 +506,7 @@ impl<M: FmuModel> Driver<M> {
         let op = if byte >= 170 {
             21
         } else {
-            usize::from(byte) % 26
+            usize::from(byte) % 36
         };
         if op == 0 {
             return self.instantiate(bytes);
@@ -565,7 +584,7 @@ impl<M: FmuModel> Driver<M> {
                     false,
                     |c| unsafe { capi::exit_initialization_mode::<M>(c) },
                     |before| Shadow {
-                        state: State::StepComplete,
+                        state: after_initialization(before.interface),
                         ..before
                     },
                 );
@@ -588,7 +607,7 @@ impl<M: FmuModel> Driver<M> {
                     Call::Reset,
                     true,
                     |c| unsafe { capi::reset::<M>(c) },
-                    |_| Shadow::new(),
+                    |before| Shadow::new(before.interface),
                 );
             }
             7 | 8 => self.do_step(index, bytes),
@@ -603,6 +622,53 @@ impl<M: FmuModel> Driver<M> {
             18 => self.status_getter(index, bytes),
             19 => self.not_provided(index, bytes),
             20 => self.do_step(index, bytes),
+            26 => self.transition(
+                index,
+                Call::EnterEventMode,
+                true,
+                |c| unsafe { capi::enter_event_mode::<M>(c) },
+                |before| Shadow {
+                    state: State::EventMode,
+                    ..before
+                },
+            ),
+            27 => {
+                let null_info = bytes.u8() == 9;
+                self.new_discrete_states(index, null_info);
+            }
+            28 => self.transition(
+                index,
+                Call::EnterContinuousTimeMode,
+                true,
+                |c| unsafe { capi::enter_continuous_time_mode::<M>(c) },
+                |before| Shadow {
+                    state: State::ContinuousTimeMode,
+                    ..before
+                },
+            ),
+            29 => {
+                let null_pointer = bytes.below(8);
+                self.completed_integrator_step(index, null_pointer);
+            }
+            30 => {
+                let time = match bytes.below(4) {
+                    0 => bytes.real(),
+                    k => before.time + [1e-3, 0.01, 0.1][k - 1],
+                };
+                self.set_time(index, time);
+            }
+            31 => self.set_continuous_states(index, bytes),
+            32..=35 => {
+                let vector = [
+                    Vector::Derivatives,
+                    Vector::EventIndicators,
+                    Vector::States,
+                    Vector::Nominals,
+                ][op - 32];
+                let length = self.length_choice(vector, bytes);
+                let null_values = bytes.u8() == 11;
+                self.read_vector(index, vector, length, null_values);
+            }
             _ => self.progress(index, bytes),
         }
     }
@@ -634,10 +700,15 @@ impl<M: FmuModel> Driver<M> {
                     false,
                     |c| unsafe { capi::exit_initialization_mode::<M>(c) },
                     |before| Shadow {
-                        state: State::StepComplete,
+                        state: after_initialization(before.interface),
                         ..before
                     },
                 );
+            }
+            State::EventMode => self.event_iteration(index),
+            State::ContinuousTimeMode => {
+                let step = [1e-3_f64, 0.01, 0.1][bytes.below(3)].min(self.limits.longest_step);
+                self.integrator_step(index, step);
             }
             State::StepComplete => {
                 let step =
@@ -670,7 +741,7 @@ impl<M: FmuModel> Driver<M> {
                     Call::Reset,
                     true,
                     |c| unsafe { capi::reset::<M>(c) },
-                    |_| Shadow::new(),
+                    |before| Shadow::new(before.interface),
                 );
             }
         }
@@ -697,6 +768,13 @@ impl<M: FmuModel> Driver<M> {
         let type_choice = choose(4);
         let callback_choice = choose(4);
         let resource_choice = choose(4);
+        // An ordinary instance is a Model Exchange one half of the time where the model has
+        // that interface (types 0 and 1 are Co-Simulation, 2 Model Exchange, 3 invalid).
+        let type_choice = if ordinary && M::model_exchange().is_some() && bytes.flag() {
+            2
+        } else {
+            type_choice
+        };
         let logging_on = bytes.flag();
         let name = names
             .get(name_choice)
@@ -753,19 +831,18 @@ impl<M: FmuModel> Driver<M> {
         } else {
             assert_eq!(!component.is_null(), valid, "{what}");
         }
-        if !component.is_null() && type_choice == 2 {
-            // The random sequences model the Co-Simulation state machine only (the Model
-            // Exchange one is checked cell by cell in robust_states.rs): free it at once.
-            // SAFETY: an instance just made by fmi2Instantiate, freed once.
-            unsafe { capi::free_instance::<M>(component) };
-            self.calls += 1;
-        } else if !component.is_null() {
+        if !component.is_null() {
             let has_logger = callback_choice != 3;
+            let interface = if type_choice == 2 {
+                Interface::ModelExchange
+            } else {
+                Interface::CoSimulation
+            };
             self.slots[index] = Some(Slot {
                 component,
                 log,
                 _callbacks: callbacks,
-                shadow: Shadow::new(),
+                shadow: Shadow::new(interface),
                 has_logger,
             });
         } else if callback_choice < 2 {
@@ -784,11 +861,14 @@ impl<M: FmuModel> Driver<M> {
         let vr = 0u32;
         // SAFETY: a NULL instance with valid other arguments.
         let status = unsafe {
-            match bytes.below(5) {
+            match bytes.below(8) {
                 0 => capi::do_step::<M>(null_mut(), 0.0, 0.01, 0),
                 1 => capi::get_real::<M>(null_mut(), &vr, 1, &mut real),
                 2 => capi::reset::<M>(null_mut()),
                 3 => capi::get_real_status::<M>(null_mut(), FMI2_LAST_SUCCESSFUL_TIME, &mut real),
+                4 => capi::set_time::<M>(null_mut(), 0.0),
+                5 => capi::get_derivatives::<M>(null_mut(), &mut real, 1),
+                6 => capi::enter_continuous_time_mode::<M>(null_mut()),
                 _ => {
                     capi::free_instance::<M>(null_mut());
                     fmi2Status::Error
@@ -988,7 +1068,12 @@ impl<M: FmuModel> Driver<M> {
         let noted = self.note(index);
         let choice =
             (!self.states.is_empty() && !bytes.flag()).then(|| bytes.below(self.states.len()));
-        let (state, saved) = choice.map_or((null_mut(), Shadow::new()), |i| self.states[i]);
+        let (state, saved) = choice
+            .map_or((null_mut(), Shadow::new(noted.shadow.interface)), |i| {
+                self.states[i]
+            });
+        // A state of the other interface is refused (its state belongs to the other table).
+        let foreign = saved.interface != noted.shadow.interface;
         // SAFETY: NULL or one of this driver's live states.
         let status = unsafe { capi::set_fmu_state::<M>(self.component(index), state) };
         if self.check(
@@ -996,7 +1081,7 @@ impl<M: FmuModel> Driver<M> {
             Call::SetFmuState,
             noted,
             status,
-            choice.is_none(),
+            choice.is_none() || foreign,
             true,
         ) {
             self.set_shadow(index, saved);
@@ -1077,7 +1162,7 @@ impl<M: FmuModel> Driver<M> {
         let (mut data, saved) = if self.serialized.is_empty() || bytes.u8() == 0 {
             (
                 (0..bytes.below(64)).map(|_| bytes.u8()).collect(),
-                Shadow::new(),
+                Shadow::new(noted.shadow.interface),
             )
         } else {
             self.serialized[bytes.below(self.serialized.len())].clone()
