@@ -5,6 +5,10 @@
 //! (chassis with `legs.mode = 1` and `LevelingController.fmu`, Gauss–Seidel as
 //! `tools/src/leveling.rs`), and prints how often each call answered which status (the table of
 //! the issue's note: `cargo test --release -p fmu-tests --test strict_master -- --nocapture`).
+//! In Model Exchange (issue 15) it runs the DefaultExperiment of every FMU with a
+//! `<ModelExchange>` element with its own fixed-step integrator (explicit Euler, state events
+//! located to the step by the indicators' signs, the event iteration after each), under the same
+//! rule: every ME call must answer fmi2OK, every message must be logged with fmi2OK.
 //!
 //! Handled-as-designed conditions (stroke stops, the unused or bounded tolerance) are notices
 //! answered fmi2OK (docs/fmi-shell.md, "Statuses"); the probe's real warning still answers
@@ -15,6 +19,7 @@ use std::sync::Arc;
 
 use fmu_tests::dependencies::{check_no_algebraic_loop, Component};
 use fmu_tests::description::{Element, ModelVariable, VariableType};
+use fmu_tests::fmi2;
 use fmu_tests::robust::open_probe;
 use fmu_tests::{Fmu, Instance, Status};
 
@@ -62,8 +67,15 @@ impl<'t> Strict<'t> {
     /// fmi2Instantiate with `loggingOn = false` (the default logging a user gets); NULL or a
     /// message with a status other than fmi2OK fails.
     fn instantiate(fmu: &Arc<Fmu>, table: &'t mut StatusTable) -> Self {
+        Self::instantiate_as(fmu, fmi2::CO_SIMULATION, table)
+    }
+
+    /// fmi2Instantiate with `fmuType` (fmi2CoSimulation or fmi2ModelExchange), as above.
+    fn instantiate_as(fmu: &Arc<Fmu>, fmu_type: fmi2::FmuType, table: &'t mut StatusTable) -> Self {
         let name = fmu.description.model_identifier.clone();
-        let attempt = fmu.try_instantiate(&fmu.default_args(&name));
+        let mut args = fmu.default_args(&name);
+        args.fmu_type = fmu_type;
+        let attempt = fmu.try_instantiate(&args);
         let ok = attempt.instance.is_some()
             && attempt
                 .log
@@ -488,4 +500,222 @@ fn a_real_warning_still_answers_fmi2_warning() {
         .expect("a warning message");
     assert_eq!(warning.category, "logStatusWarning");
     assert!(warning.text.contains("gain"), "{}", warning.text);
+}
+
+/// The sizes a Model Exchange master reads from the model description: the number of continuous
+/// states (`<ModelStructure><Derivatives>`) and `numberOfEventIndicators`.
+fn model_exchange_sizes(fmu: &Fmu) -> (usize, usize) {
+    let states = fmu
+        .description
+        .root
+        .child("ModelStructure")
+        .and_then(|s| s.child("Derivatives"))
+        .map_or(0, |d| d.children_named("Unknown").count());
+    let indicators = fmu
+        .description
+        .root
+        .attribute("numberOfEventIndicators")
+        .map_or(0, |n| {
+            n.parse()
+                .unwrap_or_else(|_| panic!("numberOfEventIndicators {n:?}"))
+        });
+    (states, indicators)
+}
+
+/// The strict master's Model Exchange calls: every one must answer fmi2OK.
+impl Strict<'_> {
+    fn vector(&mut self, call: &'static str, count: usize) -> Vec<f64> {
+        let (status, values) = match call {
+            "fmi2GetContinuousStates" => self.instance.get_continuous_states(count),
+            "fmi2GetDerivatives" => self.instance.get_derivatives(count),
+            "fmi2GetEventIndicators" => self.instance.get_event_indicators(count),
+            _ => self.instance.get_nominals(count),
+        };
+        self.ok(call, status);
+        assert!(
+            values.iter().all(|v| v.is_finite()),
+            "{}: {call} {values:?}",
+            self.name
+        );
+        values
+    }
+
+    /// The event iteration (FMI 2.0.4 section 3.2.3): fmi2NewDiscreteStates until no new
+    /// discrete states are needed; whether the states changed, and the next time event.
+    fn event_iteration(&mut self) -> (bool, Option<f64>) {
+        let mut changed = false;
+        for _ in 0..16 {
+            let (status, info) = self.instance.new_discrete_states();
+            self.ok("fmi2NewDiscreteStates", status);
+            assert_eq!(info.terminate_simulation, fmi2::FALSE, "{}", self.name);
+            changed |= info.values_of_continuous_states_changed != fmi2::FALSE;
+            if info.new_discrete_states_needed == fmi2::FALSE {
+                let next =
+                    (info.next_event_time_defined != fmi2::FALSE).then_some(info.next_event_time);
+                return (changed, next);
+            }
+        }
+        panic!(
+            "{}: the event iteration did not end in 16 rounds",
+            self.name
+        );
+    }
+
+    fn enter_continuous_time_mode(&mut self) {
+        let status = self.instance.enter_continuous_time_mode();
+        self.ok("fmi2EnterContinuousTimeMode", status);
+    }
+}
+
+/// What one Model Exchange run saw.
+struct ModelExchangeRun {
+    steps: usize,
+    state_events: usize,
+    time_events: usize,
+    notices: Vec<String>,
+}
+
+/// `fmu`'s DefaultExperiment in Model Exchange under the strict rule, with the start values
+/// `set` sets in Instantiated: explicit Euler of `substeps` steps per communication interval,
+/// the outputs read at every communication point, a state event where an event indicator
+/// changes between > 0 and ≤ 0 (handled at the end of the step that crossed), a time event at
+/// `nextEventTime` (the step shortened to it).
+fn run_model_exchange(
+    fmu: &Arc<Fmu>,
+    table: &mut StatusTable,
+    substeps: usize,
+    set: impl FnOnce(&mut Strict),
+) -> ModelExchangeRun {
+    check_declared_dependencies(fmu);
+    let (start, stop, interval) = default_experiment(fmu);
+    let (nx, nz) = model_exchange_sizes(fmu);
+    assert!(
+        nx > 0,
+        "{}: no continuous states",
+        fmu.description.model_identifier
+    );
+    let outputs: Vec<ModelVariable> = fmu.description.of_causality("output").cloned().collect();
+    let mut strict = Strict::instantiate_as(fmu, fmi2::MODEL_EXCHANGE, table);
+    strict.setup(start);
+    set(&mut strict);
+    strict.initialize();
+    let nominals = strict.vector("fmi2GetNominalsOfContinuousStates", nx);
+    assert!(nominals.iter().all(|n| *n > 0.0), "{nominals:?}");
+    let (_, mut next_event) = strict.event_iteration();
+    strict.enter_continuous_time_mode();
+    strict.read_outputs(&outputs);
+    let h = interval / substeps as f64;
+    let points = ((stop - start) / interval).round() as usize;
+    let mut time = start;
+    let mut run = ModelExchangeRun {
+        steps: 0,
+        state_events: 0,
+        time_events: 0,
+        notices: Vec::new(),
+    };
+    let mut z = strict.vector("fmi2GetEventIndicators", nz);
+    for point in 1..=points {
+        let target = start + point as f64 * interval;
+        while time < target - 1e-9 * interval {
+            let mut step = h.min(target - time);
+            let timed = next_event.is_some_and(|t| t <= time + step);
+            if let Some(t) = next_event.filter(|_| timed) {
+                step = t - time;
+            }
+            let x = strict.vector("fmi2GetContinuousStates", nx);
+            let dx = strict.vector("fmi2GetDerivatives", nx);
+            time += step;
+            let status = strict.instance.set_time(time);
+            strict.ok("fmi2SetTime", status);
+            let x: Vec<f64> = x.iter().zip(&dx).map(|(x, d)| x + step * d).collect();
+            let status = strict.instance.set_continuous_states(&x);
+            strict.ok("fmi2SetContinuousStates", status);
+            let (status, enter, terminate) = strict.instance.completed_integrator_step();
+            strict.ok("fmi2CompletedIntegratorStep", status);
+            assert!(!terminate, "{}: terminateSimulation", strict.name);
+            run.steps += 1;
+            let next_z = strict.vector("fmi2GetEventIndicators", nz);
+            let crossed = z.iter().zip(&next_z).any(|(a, b)| (*a > 0.0) != (*b > 0.0));
+            z = next_z;
+            if crossed || timed || enter {
+                let status = strict.instance.enter_event_mode();
+                strict.ok("fmi2EnterEventMode", status);
+                let (_, next) = strict.event_iteration();
+                next_event = next;
+                strict.enter_continuous_time_mode();
+                z = strict.vector("fmi2GetEventIndicators", nz);
+                run.state_events += usize::from(crossed);
+                run.time_events += usize::from(timed);
+            }
+        }
+        strict.read_outputs(&outputs);
+    }
+    run.notices = strict
+        .instance
+        .messages()
+        .into_iter()
+        .filter(|m| m.category == "logNotices")
+        .map(|m| m.text)
+        .collect();
+    strict.finish();
+    run
+}
+
+/// Every FMU that offers Model Exchange.
+fn model_exchange_fmus() -> Vec<Arc<Fmu>> {
+    [fmu_tests::LUFFING_WHEEL_LEG, CHASSIS, CONTROLLER]
+        .into_iter()
+        .map(Fmu::open)
+        .filter(|fmu| fmu.description.root.child("ModelExchange").is_some())
+        .collect()
+}
+
+#[test]
+fn every_default_experiment_runs_in_model_exchange_under_a_strict_master() {
+    let mut table = StatusTable::default();
+    let fmus = model_exchange_fmus();
+    assert!(!fmus.is_empty(), "no FMU offers Model Exchange");
+    for fmu in &fmus {
+        let name = &fmu.description.model_identifier;
+        let run = run_model_exchange(fmu, &mut table, 10, |_| {});
+        assert!(run.steps > 0, "{name}: an empty DefaultExperiment");
+        // The importer's tolerance is the importer's: said once, fmi2OK.
+        assert!(
+            run.notices.iter().any(|n| n.contains("tolerance = 1e-4")),
+            "{name}: {:?}",
+            run.notices
+        );
+        println!(
+            "{name}: {} Euler steps, {} state events, {} time events",
+            run.steps, run.state_events, run.time_events
+        );
+    }
+    table.print(
+        "Strict master, Model Exchange, DefaultExperiment (explicit Euler, tolerance 1e-4):",
+    );
+}
+
+/// The leg's cylinders driven onto their stroke stops under the importer's integration: each
+/// arrival is a state event handled in Event Mode (the length put back onto the stop,
+/// valuesOfContinuousStatesChanged), noted, and every call still answers fmi2OK.
+#[test]
+fn stroke_stops_in_model_exchange_do_not_stop_a_strict_master() {
+    let mut table = StatusTable::default();
+    let fmu = Fmu::open(fmu_tests::LUFFING_WHEEL_LEG);
+    // Velocity mode: the drop cylinder reaches its maximum after 0.5 s, the lift cylinder
+    // (resting on its maximum) leaves it and reaches its minimum.
+    let run = run_model_exchange(&fmu, &mut table, 10, |leg| {
+        leg.set_real(
+            &["dropCylinder.velocity", "liftCylinder.velocity"],
+            &[0.2, -0.2],
+        );
+    });
+    let stops = run
+        .notices
+        .iter()
+        .filter(|n| n.contains("reached its"))
+        .count();
+    assert!(run.state_events >= 2, "{} state events", run.state_events);
+    assert_eq!(stops, 2, "{:?}", run.notices);
+    table.print("Strict master, Model Exchange, the leg onto its stroke stops:");
 }
