@@ -94,6 +94,8 @@ pub fn runner_arguments(
 pub struct RunnerReport {
     pub version: String,
     pub outputs: Vec<f64>,
+    /// The serialized FMU state right after initialization (the runner's `initial_state`).
+    pub initial_state: Vec<u8>,
     pub checks: Vec<(String, String)>,
 }
 
@@ -119,6 +121,7 @@ pub fn run_runner(id: &str, mut command: Command, timeout: Duration) -> RunnerRe
     let mut report = RunnerReport {
         version: String::new(),
         outputs: Vec::new(),
+        initial_state: Vec::new(),
         checks: Vec::new(),
     };
     for line in stdout.lines().map(str::trim_end) {
@@ -131,6 +134,14 @@ pub fn run_runner(id: &str, mut command: Command, timeout: Duration) -> RunnerRe
                     u64::from_str_radix(hex, 16)
                         .map(f64::from_bits)
                         .unwrap_or_else(|e| panic!("{id}: bad output bits {hex:?}: {e}"))
+                })
+                .collect();
+        } else if let Some(hex) = line.strip_prefix("initial_state ") {
+            report.initial_state = (0..hex.len() / 2)
+                .map(|i| {
+                    hex.get(2 * i..2 * i + 2)
+                        .and_then(|byte| u8::from_str_radix(byte, 16).ok())
+                        .unwrap_or_else(|| panic!("{id}: bad state byte at {i}"))
                 })
                 .collect();
         } else if let Some(check) = line.strip_prefix("check ") {

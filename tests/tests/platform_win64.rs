@@ -7,6 +7,14 @@
 //! Needs mingw-w64 and Wine (scripts/toolchains.sh installs them) and FMUs built with win64
 //! (`cargo run --release -p tools -- build`, whose default includes it).
 //!
+//! Rough ground (issue 13): the chassis on a class-D ISO 8608 layer under Wine against linux64.
+//! The layer itself is bit-identical (the serialized state the DLL made right after
+//! initialization, which carries the layer's fingerprint, deserializes into the linux64 binary,
+//! and the outputs read from it are the linux64 ones bit for bit where they do not go through
+//! libm); the outputs after the run agree within the cross-platform tolerance, and the test
+//! prints how many are bit-identical: the dynamics call `sin`, `cos`, `atan2`, `exp`, whose last
+//! bits differ between msvcrt and glibc (see fmu_tests::cross_platform).
+//!
 //! Wine 8.0 lacks bcryptprimitives.dll, which Rust's std imports (ProcessPrng; Windows 10 and
 //! later ship it): a test-only stand-in forwarding to BCryptGenRandom
 //! (tests/wine/bcryptprimitives.c) is built next to the runner. It is never put into an FMU.
@@ -17,9 +25,11 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use fmu_tests::cross_platform::{
-    check_runner_agrees_with_linux64, run_runner, runner_arguments, Experiment, RunnerReport,
+    check_runner_agrees_with_linux64, default_experiment, run_runner, runner_arguments, step_count,
+    Experiment, RunnerReport,
 };
-use fmu_tests::{locate, Fmu};
+use fmu_tests::description::VariableType;
+use fmu_tests::{locate, Fmu, Instance, Status};
 
 const FMUS: [&str; 3] = ["LuffingWheelLeg", "ForestryChassis", "LevelingController"];
 
@@ -137,6 +147,16 @@ fn windows_path(path: &Path) -> String {
 }
 
 fn run_under_wine(fmu: &Fmu, experiment: &Experiment, vrs: &[u32]) -> RunnerReport {
+    run_under_wine_with(fmu, experiment, vrs, &[])
+}
+
+/// The runner under Wine with Integer start values `settings` (value reference, value).
+fn run_under_wine_with(
+    fmu: &Fmu,
+    experiment: &Experiment,
+    vrs: &[u32],
+    settings: &[(u32, i32)],
+) -> RunnerReport {
     let id = &fmu.description.model_identifier;
     let dll = fmu
         .tree
@@ -156,6 +176,10 @@ fn run_under_wine(fmu: &Fmu, experiment: &Experiment, vrs: &[u32]) -> RunnerRepo
     command
         .arg(windows_path(&dll))
         .args(runner_arguments(fmu, experiment, vrs, resources));
+    if !settings.is_empty() {
+        let list: Vec<String> = settings.iter().map(|(vr, v)| format!("{vr}={v}")).collect();
+        command.arg(list.join(","));
+    }
     run_runner(id, command, RUNNER_TIMEOUT)
 }
 
@@ -236,5 +260,141 @@ fn the_dlls_import_only_system_dlls_carry_the_guid_and_no_test_shim_is_packaged(
             );
         }
         println!("{id}.dll imports {}", imports.join(", "));
+    }
+}
+
+/// The rough-ground run: class D (`terrain.roughness.class` = 4), the default seed, over the
+/// first `ROUGH_SECONDS` of the default experiment (the chassis drives 0.42 m of rough ground,
+/// in about 20 s of Wine).
+const ROUGH_CLASS_D: i32 = 4;
+const ROUGH_SECONDS: f64 = 1.0;
+
+/// A linux64 instance of `fmu` with `settings` set in Instantiated, initialized for `experiment`.
+fn linux64_initialized(
+    fmu: &std::sync::Arc<Fmu>,
+    experiment: &Experiment,
+    settings: &[(u32, i32)],
+) -> Instance {
+    let mut instance = fmu.instantiate("linux64 rough ground");
+    for (vr, value) in settings {
+        assert_eq!(instance.set_integer(&[*vr], &[*value]), Status::Ok);
+    }
+    assert_eq!(
+        instance.setup_experiment(None, experiment.start, Some(experiment.stop)),
+        Status::Ok
+    );
+    assert_eq!(instance.enter_initialization_mode(), Status::Ok);
+    assert_eq!(
+        instance.exit_initialization_mode(),
+        Status::Ok,
+        "{}",
+        instance.log().dump()
+    );
+    instance
+}
+
+/// Names of the outputs whose bits differ, with both values.
+fn differing(names: &[String], linux: &[f64], windows: &[f64]) -> Vec<String> {
+    names
+        .iter()
+        .zip(linux.iter().zip(windows))
+        .filter(|(_, (l, w))| l.to_bits() != w.to_bits())
+        .map(|(name, (l, w))| format!("{name}: linux64 {l:e}, win64 {w:e}"))
+        .collect()
+}
+
+#[test]
+fn rough_ground_class_d_chassis_win64_against_linux64() {
+    let fmu = Fmu::open(FMUS[1]);
+    let default = default_experiment(&fmu);
+    let experiment = Experiment {
+        start: default.start,
+        stop: default.start + ROUGH_SECONDS,
+        step: default.step,
+    };
+    let class = fmu
+        .description
+        .variable("terrain.roughness.class")
+        .expect("terrain.roughness.class");
+    let settings = [(class.value_reference, ROUGH_CLASS_D)];
+    let (names, vrs): (Vec<String>, Vec<u32>) = fmu
+        .description
+        .of_causality("output")
+        .filter(|v| v.ty == VariableType::Real)
+        .map(|v| (v.name.clone(), v.value_reference))
+        .unzip();
+
+    let report = run_under_wine_with(&fmu, &experiment, &vrs, &settings);
+    for (name, result) in &report.checks {
+        assert_eq!(result, "ok", "rough ground under Wine: check {name}");
+    }
+    assert!(
+        !report.initial_state.is_empty(),
+        "the runner printed no initial state"
+    );
+
+    // The layer: the DLL's state after initialization is accepted by the linux64 binary, which
+    // rebuilds the layer from the parameters in the state and refuses a state whose layer
+    // fingerprint differs (tests/tests/terrain_state.rs); read from it, the outputs are those
+    // of linux64's own initialization.
+    let mut native = linux64_initialized(&fmu, &experiment, &settings);
+    let (status, initial_native) = native.get_real(&vrs);
+    assert_eq!(status, Status::Ok);
+    let mut restored = linux64_initialized(&fmu, &experiment, &settings);
+    let (status, state) = restored.deserialize(&report.initial_state);
+    assert_eq!(
+        status,
+        Status::Ok,
+        "the win64 state (class-D layer) is refused by linux64: {}",
+        restored.log().dump()
+    );
+    assert_eq!(restored.set_fmu_state(state), Status::Ok);
+    let (status, initial_windows) = restored.get_real(&vrs);
+    assert_eq!(status, Status::Ok);
+    let initial_differences = differing(&names, &initial_native, &initial_windows);
+    println!(
+        "rough ground class D: win64 initial state accepted by linux64 (layer fingerprint equal); \
+         {} of {} Real outputs after initialization bit-identical",
+        names.len() - initial_differences.len(),
+        names.len()
+    );
+    for line in &initial_differences {
+        println!("  after initialization: {line}");
+    }
+
+    // The run: the same steps natively.
+    for i in 0..step_count(&experiment) {
+        let time = experiment.start + f64::from(i) * experiment.step;
+        assert_eq!(
+            native.do_step(time, experiment.step),
+            Status::Ok,
+            "{}",
+            native.log().dump()
+        );
+    }
+    let (status, final_native) = native.get_real(&vrs);
+    assert_eq!(status, Status::Ok);
+    let final_differences = differing(&names, &final_native, &report.outputs);
+    println!(
+        "rough ground class D after {ROUGH_SECONDS} s: {} of {} Real outputs bit-identical",
+        names.len() - final_differences.len(),
+        names.len()
+    );
+    let mut worst = (0.0_f64, String::new());
+    for ((name, l), w) in names.iter().zip(&final_native).zip(&report.outputs) {
+        let relative = (l - w).abs() / l.abs().max(w.abs()).max(1e-300);
+        if l.abs().max(w.abs()) >= 1e-6 && relative > worst.0 {
+            worst = (relative, name.clone());
+        }
+    }
+    println!(
+        "  worst relative difference (outputs >= 1e-6): {:.3e} ({})",
+        worst.0, worst.1
+    );
+    for (name, (l, w)) in names.iter().zip(final_native.iter().zip(&report.outputs)) {
+        assert!(
+            (l - w).abs() <= 1e-9 * l.abs().max(w.abs()) + 1e-12,
+            "rough ground class D: {name} differs beyond 1e-9 relative: linux64 {l:e}, win64 {w:e}"
+        );
     }
 }

@@ -1,7 +1,10 @@
 /* The win64 binary of an FMU as a Windows master sees it (issue 21): cross-compiled with
  * mingw-w64 and run under Wine by tests/tests/platform_win64.rs.
  *
- *     fmu_runner.exe DLL GUID RESOURCE_URI START STOP STEP VR,VR,...
+ *     fmu_runner.exe DLL GUID RESOURCE_URI START STOP STEP VR,VR,... [VR=INT,VR=INT,...]
+ *
+ * The optional last argument sets Integer (or enumeration) start values on every instance
+ * right after fmi2Instantiate (and again after fmi2Reset), e.g. the chassis' rough-ground class.
  *
  * loads DLL with LoadLibraryW (dlopen where built for Linux, for binaries of other
  * architectures run under qemu-user), finds the FMI 2.0 Co-Simulation functions and
@@ -18,7 +21,10 @@
  *
  * It prints "version <fmi2GetVersion()>", "outputs <hex bits of each double>" (the Real values
  * of the listed value references after the default experiment, exact, for the comparison with
- * linux64) and one "check <name> ok" or "check <name> FAIL <why>" line per check; exits 0 only
+ * linux64), "initial_state <hex bytes>" (the serialized FMU state right after initialization,
+ * which the harness deserializes into the linux64 binary: a chassis state carries the
+ * fingerprint of its terrain layers, so this proves the layers bit-identical) and one
+ * "check <name> ok" or "check <name> FAIL <why>" line per check; exits 0 only
  * if every check passed. Types and signatures follow FMI 2.0.4 §2.1 (fmi2TypesPlatform.h,
  * fmi2FunctionTypes.h); this file declares them itself.
  */
@@ -70,6 +76,8 @@ typedef fmi2Status (*SetupExperimentFn)(fmi2Component, fmi2Boolean, fmi2Real, fm
                                         fmi2Boolean, fmi2Real);
 typedef fmi2Status (*ComponentFn)(fmi2Component);
 typedef fmi2Status (*GetRealFn)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
+typedef fmi2Status (*SetIntegerFn)(fmi2Component, const fmi2ValueReference *, size_t,
+                                   const fmi2Integer *);
 typedef fmi2Status (*DoStepFn)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
 typedef fmi2Status (*GetStateFn)(fmi2Component, fmi2FMUstate *);
 typedef fmi2Status (*SetStateFn)(fmi2Component, fmi2FMUstate);
@@ -88,6 +96,7 @@ static struct {
     ComponentFn terminate;
     ComponentFn reset;
     GetRealFn getReal;
+    SetIntegerFn setInteger;
     DoStepFn doStep;
     GetStateFn getFMUstate;
     SetStateFn setFMUstate;
@@ -104,6 +113,10 @@ static struct {
     long steps;
     fmi2ValueReference *vrs;
     size_t count;
+    /* Integer start values (the optional last argument). */
+    fmi2ValueReference *set_vrs;
+    fmi2Integer *set_values;
+    size_t set_count;
 } run;
 
 static int failures = 0;
@@ -182,11 +195,17 @@ static fmi2Component instantiate(const char *name, const char *guid) {
     return fmi.instantiate(name, fmi2CoSimulation, guid, run.resources, &callbacks, 0, 0);
 }
 
+/* The Integer start values of the command line; 0 if accepted (or there are none). */
+static int start_values(fmi2Component c) {
+    if (run.set_count == 0) return 0;
+    return fmi.setInteger(c, run.set_vrs, run.set_count, run.set_values) == fmi2OK ? 0 : -1;
+}
+
 /* Instantiate and initialize; NULL if a call failed. */
 static fmi2Component initialized(const char *name) {
     fmi2Component c = instantiate(name, run.guid);
     if (c == NULL) return NULL;
-    if (fmi.setupExperiment(c, 0, 0.0, run.start, 1, run.stop) != fmi2OK ||
+    if (start_values(c) != 0 || fmi.setupExperiment(c, 0, 0.0, run.start, 1, run.stop) != fmi2OK ||
         fmi.enterInitializationMode(c) != fmi2OK || fmi.exitInitializationMode(c) != fmi2OK) {
         fmi.freeInstance(c);
         return NULL;
@@ -210,6 +229,25 @@ static int same_bits(const double *a, const double *b) {
     return memcmp(a, b, run.count * sizeof(double)) == 0;
 }
 
+/* Print the serialized state of `c` as "initial_state <hex>"; 0 if every call answered fmi2OK. */
+static int print_state(fmi2Component c) {
+    fmi2FMUstate state = NULL;
+    size_t size = 0;
+    fmi2Byte *bytes = NULL;
+    int result = -1;
+    if (fmi.getFMUstate(c, &state) != fmi2OK) return -1;
+    if (fmi.serializedFMUstateSize(c, state, &size) == fmi2OK && size > 0 &&
+        (bytes = malloc(size)) != NULL && fmi.serializeFMUstate(c, state, bytes, size) == fmi2OK) {
+        printf("initial_state ");
+        for (size_t i = 0; i < size; i++) printf("%02x", (unsigned)(unsigned char)bytes[i]);
+        printf("\n");
+        result = 0;
+    }
+    free(bytes);
+    if (fmi.freeFMUstate(c, &state) != fmi2OK) result = -1;
+    return result;
+}
+
 /* The default experiment; its outputs go to `values`. */
 static void check_default(double *values) {
     fmi2Component c = initialized("default");
@@ -218,7 +256,8 @@ static void check_default(double *values) {
         return;
     }
     const char *why = NULL;
-    if (steps(c, 0, run.steps) != 0) why = "a fmi2DoStep did not answer fmi2OK";
+    if (print_state(c) != 0) why = "serializing the initial FMU state did not answer fmi2OK";
+    else if (steps(c, 0, run.steps) != 0) why = "a fmi2DoStep did not answer fmi2OK";
     else if (outputs(c, values) != 0) why = "fmi2GetReal did not answer fmi2OK";
     else if (fmi.terminate(c) != fmi2OK) why = "fmi2Terminate did not answer fmi2OK";
     fmi.freeInstance(c);
@@ -291,7 +330,7 @@ static void check_reset(const double *reference) {
     if (again == NULL || c == NULL) why = "out of memory, or instantiation or initialization failed";
     else if (steps(c, 0, run.steps) != 0) why = "a step of the first run failed";
     else if (fmi.reset(c) != fmi2OK) why = "fmi2Reset";
-    else if (fmi.setupExperiment(c, 0, 0.0, run.start, 1, run.stop) != fmi2OK ||
+    else if (start_values(c) != 0 || fmi.setupExperiment(c, 0, 0.0, run.start, 1, run.stop) != fmi2OK ||
              fmi.enterInitializationMode(c) != fmi2OK ||
              fmi.exitInitializationMode(c) != fmi2OK)
         why = "initialization after fmi2Reset";
@@ -350,6 +389,27 @@ static void check_illegal_sequence(void) {
     report("illegal_sequence", why);
 }
 
+/* "VR=INT,VR=INT,...": the Integer start values; 0 if the list is well formed. */
+static int parse_settings(const char *list) {
+    size_t n = 1;
+    for (const char *p = list; *p; p++) n += *p == ',';
+    run.set_vrs = calloc(n, sizeof *run.set_vrs);
+    run.set_values = calloc(n, sizeof *run.set_values);
+    if (run.set_vrs == NULL || run.set_values == NULL) return -1;
+    char *end = NULL;
+    const char *p = list;
+    for (size_t i = 0; i < n; i++) {
+        run.set_vrs[i] = (fmi2ValueReference)strtoul(p, &end, 10);
+        if (end == p || *end != '=') return -1;
+        p = end + 1;
+        run.set_values[i] = (fmi2Integer)strtol(p, &end, 10);
+        if (end == p || (*end != ',' && *end != '\0')) return -1;
+        p = end + (*end == ',');
+    }
+    run.set_count = n;
+    return 0;
+}
+
 static fmi2ValueReference *parse_references(const char *list, size_t *count) {
     size_t n = 1;
     for (const char *p = list; *p; p++) n += *p == ',';
@@ -370,8 +430,9 @@ static fmi2ValueReference *parse_references(const char *list, size_t *count) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 8) {
-        fprintf(stderr, "usage: %s DLL GUID RESOURCE_URI START STOP STEP VR,VR,...\n", argv[0]);
+    if (argc != 8 && argc != 9) {
+        fprintf(stderr, "usage: %s DLL GUID RESOURCE_URI START STOP STEP VR,VR,... [VR=INT,...]\n",
+                argv[0]);
         return 2;
     }
     Library dll = load(argv[1]);
@@ -385,6 +446,7 @@ int main(int argc, char **argv) {
     fmi.terminate = (ComponentFn)symbol(dll, "fmi2Terminate");
     fmi.reset = (ComponentFn)symbol(dll, "fmi2Reset");
     fmi.getReal = (GetRealFn)symbol(dll, "fmi2GetReal");
+    fmi.setInteger = (SetIntegerFn)symbol(dll, "fmi2SetInteger");
     fmi.doStep = (DoStepFn)symbol(dll, "fmi2DoStep");
     fmi.getFMUstate = (GetStateFn)symbol(dll, "fmi2GetFMUstate");
     fmi.setFMUstate = (SetStateFn)symbol(dll, "fmi2SetFMUstate");
@@ -399,6 +461,10 @@ int main(int argc, char **argv) {
     run.stop = strtod(argv[5], NULL);
     run.step = strtod(argv[6], NULL);
     run.vrs = parse_references(argv[7], &run.count);
+    if (argc == 9 && parse_settings(argv[8]) != 0) {
+        fprintf(stderr, "bad start values %s (VR=INT,VR=INT,...)\n", argv[8]);
+        return 2;
+    }
     if (run.vrs == NULL || !(run.step > 0.0) || !(run.stop > run.start)) {
         fprintf(stderr, "bad experiment or value references\n");
         return 2;
@@ -416,6 +482,8 @@ int main(int argc, char **argv) {
     check_illegal_sequence();
     free(reference);
     free(run.vrs);
+    free(run.set_vrs);
+    free(run.set_values);
     /* The library stays loaded: the process ends here, and the system unloads it with it. */
     return failures == 0 ? 0 : 1;
 }
