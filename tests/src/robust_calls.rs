@@ -648,6 +648,8 @@ impl<M: FmuModel> Driver<M> {
             ),
             29 => {
                 let null_pointer = bytes.below(8);
+                // A step event asking for Event Mode is the importer's to follow (the ordinary
+                // progress does); a random sequence may ignore it.
                 self.completed_integrator_step(index, null_pointer);
             }
             30 => {

@@ -180,8 +180,9 @@ impl<M: FmuModel> Driver<M> {
     }
 
     /// fmi2CompletedIntegratorStep; `null_pointer` 0 makes enterEventMode NULL, 1 makes
-    /// terminateSimulation NULL. The models have no step events: both answers are fmi2False.
-    pub(super) fn completed_integrator_step(&mut self, index: usize, null_pointer: usize) {
+    /// terminateSimulation NULL. When accepted: both answers are fmi2True or fmi2False, no
+    /// termination is asked for; returns whether a step event asks for Event Mode.
+    pub(super) fn completed_integrator_step(&mut self, index: usize, null_pointer: usize) -> bool {
         let noted = self.note(index);
         let mut enter = 7;
         let mut terminate = 7;
@@ -204,7 +205,7 @@ impl<M: FmuModel> Driver<M> {
                 terminate_pointer,
             )
         };
-        if self.check(
+        if !self.check(
             index,
             Call::CompletedIntegratorStep,
             noted,
@@ -212,12 +213,17 @@ impl<M: FmuModel> Driver<M> {
             null_pointer < 2,
             true,
         ) {
-            assert_eq!(
-                (enter, terminate),
-                (FMI2_FALSE, FMI2_FALSE),
-                "fmi2CompletedIntegratorStep: enterEventMode, terminateSimulation"
-            );
+            return false;
         }
+        assert!(
+            enter == FMI2_TRUE || enter == FMI2_FALSE,
+            "fmi2CompletedIntegratorStep: enterEventMode = {enter}"
+        );
+        assert_eq!(
+            terminate, FMI2_FALSE,
+            "fmi2CompletedIntegratorStep: terminateSimulation"
+        );
+        enter == FMI2_TRUE
     }
 
     /// fmi2SetTime; a non-finite time is refused.
@@ -353,7 +359,7 @@ impl<M: FmuModel> Driver<M> {
         if !self.put_states(index, &next, false) {
             return;
         }
-        self.completed_integrator_step(index, 2);
+        let step_event = self.completed_integrator_step(index, 2);
         let Some(end) = self.read_vector(index, Vector::EventIndicators, ni, false) else {
             return;
         };
@@ -362,7 +368,7 @@ impl<M: FmuModel> Driver<M> {
             .iter()
             .zip(&end.values)
             .any(|(a, b)| (*a > 0.0) != (*b > 0.0));
-        if crossed && end.status == fmi2Status::OK {
+        if (crossed || step_event) && end.status == fmi2Status::OK {
             self.transition(
                 index,
                 Call::EnterEventMode,

@@ -1,0 +1,138 @@
+#!/usr/bin/env bash
+# Runs the packaged FMUs through three third-party FMI tools (issue 15), as a manual check that
+# is not part of CI (docs/testing.md, "External checkers"):
+#
+#   fmusim (Modelica Reference FMUs)   Model Exchange with CVODE, and Co-Simulation
+#   FMU Compliance Checker             `-k me` and `-k cs`
+#   OMSimulator                        Model Exchange with its own CVODE, and Co-Simulation
+#
+# for every FMU in target/fmu (Model Exchange where the modelDescription.xml has a
+# <ModelExchange> element). A run passes when the tool exits 0 and reports no warning and no
+# error (the Compliance Checker's summary: 0 FMU warnings/errors, 0 checker warnings, 0 errors;
+# fmusim and OMSimulator: no line of their log marked warning or error).
+#
+# The tools are not built here: build them yourself from their public sources (the versions
+# this project ran are in docs/testing.md) and name the executables:
+#
+#   FMUSIM=/path/fmusim FMUCHK=/path/fmuCheck.linux64 OMSIMULATOR=/path/OMSimulator \
+#       bash scripts/external-checkers.sh [FMU_DIR] [OUT_DIR]
+#
+# A tool whose variable is unset (and which is not on PATH) is skipped with a note; the script
+# exits 1 if any run failed, 2 if no tool was found.
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+FMU_DIR="${1:-$ROOT/target/fmu}"
+OUT_DIR="${2:-$ROOT/target/external-checkers}"
+mkdir -p "$OUT_DIR"
+
+tool() { # tool VARIABLE_VALUE NAME_ON_PATH
+    if [ -n "$1" ]; then echo "$1"; else command -v "$2" 2>/dev/null || true; fi
+}
+FMUSIM="$(tool "${FMUSIM:-}" fmusim)"
+FMUCHK="$(tool "${FMUCHK:-}" fmuCheck.linux64)"
+OMSIMULATOR="$(tool "${OMSIMULATOR:-}" OMSimulator)"
+if [ -z "$FMUSIM$FMUCHK$OMSIMULATOR" ]; then
+    echo "external-checkers: no tool found (set FMUSIM, FMUCHK, OMSIMULATOR)" >&2
+    exit 2
+fi
+
+failures=0
+summary=()
+
+# record NAME STATUS SECONDS DETAIL
+record() {
+    summary+=("$(printf '%-44s %-4s %6ss  %s' "$1" "$2" "$3" "$4")")
+    [ "$2" = ok ] || failures=$((failures + 1))
+}
+
+# The DefaultExperiment's stopTime of an unpacked FMU.
+stop_time() {
+    sed -n 's/.*<DefaultExperiment[^>]*stopTime="\([^"]*\)".*/\1/p' "$1/modelDescription.xml" | head -1
+}
+
+# Lines of a log that a tool marks as a warning or an error: fmusim prints every FMI call with
+# " -> <status>" (--log-fmi-calls) and every FMU message with "[<status>]" (--logging-on),
+# OMSimulator prefixes its lines with "warning:", "error:" or "fatal:" (FMU messages included).
+# The FMU's notices ([OK], info:) do not count, whatever their text says.
+problems() {
+    grep -E -- '-> (Warning|Discard|Error|Fatal|Pending)|^\[(Warning|Discard|Error|Fatal|WARNING|ERROR)\]|^(warning|error|fatal):' "$1" || true
+}
+
+run_fmusim() { # run_fmusim ID INTERFACE
+    local id=$1 interface=$2 log="$OUT_DIR/$1-fmusim-$2.log" extra=()
+    [ "$interface" = me ] && extra=(--solver cvode)
+    local start=$SECONDS
+    "$FMUSIM" --interface-type "$interface" "${extra[@]}" --log-fmi-calls --logging-on \
+        --output-file "$OUT_DIR/$id-fmusim-$interface.csv" "$FMU_DIR/$id.fmu" >"$log" 2>&1
+    local rc=$? seconds=$((SECONDS - start))
+    local bad
+    bad=$(problems "$log" | head -5)
+    if [ $rc -eq 0 ] && [ -z "$bad" ]; then
+        record "fmusim $interface${extra:+ cvode} $id" ok $seconds "$(wc -l <"$OUT_DIR/$id-fmusim-$interface.csv") result rows"
+    else
+        record "fmusim $interface${extra:+ cvode} $id" FAIL $seconds "exit $rc; $(echo "$bad" | head -1) (see $log)"
+    fi
+}
+
+run_fmuchk() { # run_fmuchk ID INTERFACE
+    local id=$1 interface=$2 log="$OUT_DIR/$1-fmuchk-$2.log"
+    local tmp
+    tmp=$(mktemp -d)
+    local start=$SECONDS
+    "$FMUCHK" -k "$interface" -l 3 -t "$tmp" -o "$OUT_DIR/$id-fmuchk-$interface.csv" \
+        "$FMU_DIR/$id.fmu" >"$log" 2>&1
+    local rc=$? seconds=$((SECONDS - start))
+    rm -rf "$tmp"
+    local fmu_reported checker_warnings checker_errors
+    fmu_reported=$(sed -n 's/^[[:space:]]*\([0-9]*\) warning(s) and error(s).*/\1/p' "$log" | tail -1)
+    checker_warnings=$(sed -n 's/^[[:space:]]*\([0-9]*\) Warning(s).*/\1/p' "$log" | tail -1)
+    checker_errors=$(sed -n 's/^[[:space:]]*\([0-9]*\) Error(s).*/\1/p' "$log" | tail -1)
+    local detail="FMU reported ${fmu_reported:-?}, checker ${checker_warnings:-?} warnings, ${checker_errors:-?} errors"
+    if [ $rc -eq 0 ] && [ "$fmu_reported" = 0 ] && [ "$checker_warnings" = 0 ] && [ "$checker_errors" = 0 ]; then
+        record "fmuCheck -k $interface $id" ok $seconds "$detail"
+    else
+        record "fmuCheck -k $interface $id" FAIL $seconds "exit $rc; $detail (see $log)"
+    fi
+}
+
+run_omsimulator() { # run_omsimulator ID MODE
+    local id=$1 mode=$2 log="$OUT_DIR/$1-omsimulator-$2.log"
+    local tmp stop
+    tmp=$(mktemp -d)
+    stop=$(stop_time "$FMU_DIR/$id")
+    local start=$SECONDS
+    (cd "$tmp" && "$OMSIMULATOR" --mode="$mode" --solver=cvode --stopTime="${stop:-1}" \
+        --tempDir="$tmp" --resultFile="$OUT_DIR/$id-omsimulator-$mode.csv" \
+        "$FMU_DIR/$id.fmu") >"$log" 2>&1
+    local rc=$? seconds=$((SECONDS - start))
+    rm -rf "$tmp"
+    local bad
+    bad=$(problems "$log" | head -5)
+    if [ $rc -eq 0 ] && [ -z "$bad" ]; then
+        record "OMSimulator $mode $id" ok $seconds "stopTime ${stop:-1} s"
+    else
+        record "OMSimulator $mode $id" FAIL $seconds "exit $rc; $(echo "$bad" | head -1) (see $log)"
+    fi
+}
+
+for fmu in "$FMU_DIR"/*.fmu; do
+    [ -e "$fmu" ] || { echo "external-checkers: no FMU in $FMU_DIR (cargo run --release -p tools -- build)" >&2; exit 2; }
+    id=$(basename "$fmu" .fmu)
+    interfaces=(cs)
+    grep -q '<ModelExchange' "$FMU_DIR/$id/modelDescription.xml" && interfaces=(me cs)
+    for interface in "${interfaces[@]}"; do
+        [ -n "$FMUSIM" ] && run_fmusim "$id" "$interface"
+        [ -n "$FMUCHK" ] && run_fmuchk "$id" "$interface"
+        [ -n "$OMSIMULATOR" ] && run_omsimulator "$id" "$interface"
+    done
+done
+
+echo "external checkers (logs and results in $OUT_DIR):"
+[ -n "$FMUSIM" ] && echo "  fmusim:      $("$FMUSIM" --version 2>&1 | head -1)"
+[ -n "$FMUCHK" ] && echo "  fmuCheck:    $("$FMUCHK" -v 2>&1 | head -1)"
+[ -n "$OMSIMULATOR" ] && echo "  OMSimulator: $("$OMSIMULATOR" --version 2>&1 | head -1)"
+printf '  %s\n' "${summary[@]}"
+passed=$((${#summary[@]} - failures))
+echo "$passed passed, $failures failed"
+[ $failures -eq 0 ]
