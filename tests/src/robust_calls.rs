@@ -622,30 +622,12 @@ impl<M: FmuModel> Driver<M> {
             18 => self.status_getter(index, bytes),
             19 => self.not_provided(index, bytes),
             20 => self.do_step(index, bytes),
-            26 => self.transition(
-                index,
-                Call::EnterEventMode,
-                true,
-                |c| unsafe { capi::enter_event_mode::<M>(c) },
-                |before| Shadow {
-                    state: State::EventMode,
-                    ..before
-                },
-            ),
+            26 => self.enter_event_mode(index),
             27 => {
                 let null_info = bytes.u8() == 9;
                 self.new_discrete_states(index, null_info);
             }
-            28 => self.transition(
-                index,
-                Call::EnterContinuousTimeMode,
-                true,
-                |c| unsafe { capi::enter_continuous_time_mode::<M>(c) },
-                |before| Shadow {
-                    state: State::ContinuousTimeMode,
-                    ..before
-                },
-            ),
+            28 => self.enter_continuous_time_mode(index),
             29 => {
                 let null_pointer = bytes.below(8);
                 // A step event asking for Event Mode is the importer's to follow (the ordinary

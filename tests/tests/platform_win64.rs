@@ -269,27 +269,20 @@ fn the_dlls_import_only_system_dlls_carry_the_guid_and_no_test_shim_is_packaged(
 const ROUGH_CLASS_D: i32 = 4;
 const ROUGH_SECONDS: f64 = 1.0;
 
-/// A linux64 instance of `fmu` with `settings` set in Instantiated, initialized for `experiment`.
+/// A linux64 instance of `fmu` with `settings` set in Initialization Mode, initialized for
+/// `experiment` (which starts at 0, as the chassis' DefaultExperiment).
 fn linux64_initialized(
     fmu: &std::sync::Arc<Fmu>,
     experiment: &Experiment,
     settings: &[(u32, i32)],
 ) -> Instance {
+    assert_eq!(experiment.start, 0.0);
     let mut instance = fmu.instantiate("linux64 rough ground");
-    for (vr, value) in settings {
-        assert_eq!(instance.set_integer(&[*vr], &[*value]), Status::Ok);
-    }
-    assert_eq!(
-        instance.setup_experiment(None, experiment.start, Some(experiment.stop)),
-        Status::Ok
-    );
-    assert_eq!(instance.enter_initialization_mode(), Status::Ok);
-    assert_eq!(
-        instance.exit_initialization_mode(),
-        Status::Ok,
-        "{}",
-        instance.log().dump()
-    );
+    instance.initialize_with(Some(experiment.stop), |instance| {
+        for (vr, value) in settings {
+            assert_eq!(instance.set_integer(&[*vr], &[*value]), Status::Ok);
+        }
+    });
     instance
 }
 

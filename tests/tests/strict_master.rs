@@ -198,6 +198,16 @@ impl<'t> Strict<'t> {
         }
     }
 
+    /// The texts of the notices logged so far (`logNotices`).
+    fn notices(&self) -> Vec<String> {
+        self.instance
+            .messages()
+            .into_iter()
+            .filter(|m| m.category == "logNotices")
+            .map(|m| m.text)
+            .collect()
+    }
+
     fn finish(mut self) {
         let status = self.instance.terminate();
         self.ok("fmi2Terminate", status);
@@ -356,13 +366,7 @@ fn run_default_experiment(
         strict.do_step(start + index as f64 * step, step);
         strict.read_outputs(&outputs);
     }
-    let notices = strict
-        .instance
-        .messages()
-        .into_iter()
-        .filter(|m| m.category == "logNotices")
-        .map(|m| m.text)
-        .collect();
+    let notices = strict.notices();
     strict.finish();
     (steps, notices)
 }
@@ -650,13 +654,7 @@ fn run_model_exchange(
         }
         strict.read_outputs(&outputs);
     }
-    run.notices = strict
-        .instance
-        .messages()
-        .into_iter()
-        .filter(|m| m.category == "logNotices")
-        .map(|m| m.text)
-        .collect();
+    run.notices = strict.notices();
     strict.finish();
     run
 }

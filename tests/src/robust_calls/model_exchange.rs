@@ -312,17 +312,7 @@ impl<M: FmuModel> Driver<M> {
                 return;
             };
             if info.new_discrete_states_needed == FMI2_FALSE {
-                self.transition(
-                    index,
-                    Call::EnterContinuousTimeMode,
-                    true,
-                    // SAFETY: a live instance.
-                    |c| unsafe { capi::enter_continuous_time_mode::<M>(c) },
-                    |before| Shadow {
-                        state: State::ContinuousTimeMode,
-                        ..before
-                    },
-                );
+                self.enter_continuous_time_mode(index);
                 return;
             }
         }
@@ -369,17 +359,37 @@ impl<M: FmuModel> Driver<M> {
             .zip(&end.values)
             .any(|(a, b)| (*a > 0.0) != (*b > 0.0));
         if (crossed || step_event) && end.status == fmi2Status::OK {
-            self.transition(
-                index,
-                Call::EnterEventMode,
-                true,
-                // SAFETY: a live instance.
-                |c| unsafe { capi::enter_event_mode::<M>(c) },
-                |before| Shadow {
-                    state: State::EventMode,
-                    ..before
-                },
-            );
+            self.enter_event_mode(index);
         }
+    }
+
+    /// fmi2EnterEventMode, which must succeed where it is legal.
+    pub(super) fn enter_event_mode(&mut self, index: usize) {
+        self.transition(
+            index,
+            Call::EnterEventMode,
+            true,
+            // SAFETY: a live instance (or NULL).
+            |c| unsafe { capi::enter_event_mode::<M>(c) },
+            |before| Shadow {
+                state: State::EventMode,
+                ..before
+            },
+        );
+    }
+
+    /// fmi2EnterContinuousTimeMode, which must succeed where it is legal.
+    pub(super) fn enter_continuous_time_mode(&mut self, index: usize) {
+        self.transition(
+            index,
+            Call::EnterContinuousTimeMode,
+            true,
+            // SAFETY: a live instance (or NULL).
+            |c| unsafe { capi::enter_continuous_time_mode::<M>(c) },
+            |before| Shadow {
+                state: State::ContinuousTimeMode,
+                ..before
+            },
+        );
     }
 }
