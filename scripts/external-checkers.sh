@@ -51,6 +51,11 @@ stop_time() {
     sed -n 's/.*<DefaultExperiment[^>]*stopTime="\([^"]*\)".*/\1/p' "$1/modelDescription.xml" | head -1
 }
 
+# The DefaultExperiment's stepSize of an unpacked FMU.
+step_size() {
+    sed -n 's/.*<DefaultExperiment[^>]*stepSize="\([^"]*\)".*/\1/p' "$1/modelDescription.xml" | head -1
+}
+
 # Lines of a log that a tool marks as a warning or an error: fmusim prints every FMI call with
 # " -> <status>" (--log-fmi-calls) and every FMU message with "[<status>]" (--logging-on),
 # OMSimulator prefixes its lines with "warning:", "error:" or "fatal:" (FMU messages included).
@@ -77,11 +82,15 @@ run_fmusim() { # run_fmusim ID INTERFACE
 
 run_fmuchk() { # run_fmuchk ID INTERFACE
     local id=$1 interface=$2 log="$OUT_DIR/$1-fmuchk-$2.log"
-    local tmp
+    local tmp step
     tmp=$(mktemp -d)
+    # The checker's Model Exchange run is explicit Euler with stopTime/500 by default (30 ms for
+    # the chassis' 15 s, beyond its tyres' stability limit: the frame flips over at the
+    # touchdown); it runs with the DefaultExperiment's stepSize as the step instead.
+    step=$(step_size "$FMU_DIR/$id")
     local start=$SECONDS
-    "$FMUCHK" -k "$interface" -l 3 -t "$tmp" -o "$OUT_DIR/$id-fmuchk-$interface.csv" \
-        "$FMU_DIR/$id.fmu" >"$log" 2>&1
+    "$FMUCHK" -k "$interface" -l 3 ${step:+-h "$step"} -t "$tmp" \
+        -o "$OUT_DIR/$id-fmuchk-$interface.csv" "$FMU_DIR/$id.fmu" >"$log" 2>&1
     local rc=$? seconds=$((SECONDS - start))
     rm -rf "$tmp"
     local fmu_reported checker_warnings checker_errors
@@ -90,9 +99,9 @@ run_fmuchk() { # run_fmuchk ID INTERFACE
     checker_errors=$(sed -n 's/^[[:space:]]*\([0-9]*\) Error(s).*/\1/p' "$log" | tail -1)
     local detail="FMU reported ${fmu_reported:-?}, checker ${checker_warnings:-?} warnings, ${checker_errors:-?} errors"
     if [ $rc -eq 0 ] && [ "$fmu_reported" = 0 ] && [ "$checker_warnings" = 0 ] && [ "$checker_errors" = 0 ]; then
-        record "fmuCheck -k $interface $id" ok $seconds "$detail"
+        record "fmuCheck -k $interface -h ${step:-auto} $id" ok $seconds "$detail"
     else
-        record "fmuCheck -k $interface $id" FAIL $seconds "exit $rc; $detail (see $log)"
+        record "fmuCheck -k $interface -h ${step:-auto} $id" FAIL $seconds "exit $rc; $detail (see $log)"
     fi
 }
 
