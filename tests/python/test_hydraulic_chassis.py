@@ -103,12 +103,17 @@ def runs():
 
 def test_the_hydraulic_levelling_cuts_the_p1_peak(runs):
     """Levelled through the valves and the oil, P1's peak joint pitch falls well below the
-    locked legs' (12.99°; the ideal velocity-source cylinders of closed_loop.py: 2.95°)."""
+    locked legs' (12.99°) and stays near the ideal velocity-source cylinders' of closed_loop.py
+    (2.95°; the hydraulic 3.19°: valves that give the commanded velocity only in steady state,
+    and the oil's compliance)."""
     hydraulic, locked = runs
     peak = closed_loop.peak_joint_pitch(hydraulic)
     reference = closed_loop.peak_joint_pitch(locked)
+    ideal = closed_loop.peak_joint_pitch(closed_loop.run_closed_loop(
+        *closed_loop.scenario(hydraulic_chassis.SPEED, False), stop_time=STOP))
     assert reference > 12.0  # the locked run crossed the obstacle in the window
     assert peak < 0.5 * reference, (peak, reference)
+    assert abs(peak - ideal) < 0.5, (peak, ideal)
 
 
 def test_the_valves_moved_the_legs_and_the_oil_carried_them(runs):
@@ -162,21 +167,8 @@ def test_an_engaged_end_stop_is_a_notice():
     """Through the FMU: the legs held by the reported holding forces engage no end stop; 2 kN
     more on leg 1's lift cylinder runs it onto its stop, which the chassis reports once, as a
     notice answered fmi2OK (issue 14: as the kinematic modes report their stroke stops)."""
-    import ctypes
-
-    from fmpy.fmi1 import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-    from fmpy.logging import addLoggerProxy
-
-    messages = []
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(
-        lambda _e, _i, status, _c, message: messages.append((status, message.decode())))
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(ctypes.byref(callbacks))
-    chassis = closed_loop.Slave(fmu_dir() / "ForestryChassis.fmu", "stops", callbacks=callbacks)
+    log = hydraulic_chassis.FmuLog(hidden="")
+    chassis = closed_loop.Slave(fmu_dir() / "ForestryChassis.fmu", "stops", callbacks=log.callbacks)
     step = 0.0075
     try:
         chassis.fmu.setDebugLogging(True, [])
@@ -186,13 +178,13 @@ def test_an_engaged_end_stop_is_a_notice():
         chassis.fmu.setReal(applied, holding)
         for k in range(40):
             chassis.fmu.doStep(k * step, step)
-        held = [m for _, m in messages if "stroke stop" in m]
+        held = [m for _, m in log.messages if hydraulic_chassis.END_STOP_NOTICE in m]
         chassis.fmu.setReal(applied, [holding[0] + 2000.0, *holding[1:]])
         for k in range(40, 80):
             chassis.fmu.doStep(k * step, step)
     finally:
         chassis.close()
-    stops = [(status, m) for status, m in messages if "stroke stop" in m]
+    stops = [(status, m) for status, m in log.messages if hydraulic_chassis.END_STOP_NOTICE in m]
     assert held == []
     assert len(stops) == 1, stops
     status, message = stops[0]

@@ -73,11 +73,16 @@ Usage:  python tools/python/hydraulic_chassis.py [--stop 15] [--step 5e-4] [--he
 from __future__ import annotations
 
 import argparse
+import ctypes
 import dataclasses
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
+from fmpy.fmi1 import calloc, free
+from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True,
+                       fmi2ValueReference)
+from fmpy.logging import addLoggerProxy
 
 import closed_loop
 import hydraulic_leg
@@ -102,9 +107,12 @@ RECORDED = ["joint.pitch", "joint.roll", "rearFrame.pitch", "rearFrame.roll", "d
 FORCE_MODE = 5  # the LegMode item `force`
 
 # The cylinders of hydraulic_leg.py with a leakage that lets a closed valve hold a leg for the
-# run (2e-12 m³/(s·Pa) sinks a loaded leg by about a centimetre per second) and a valve sized
-# for the controller's commands (0.21 m/s extending, 0.27 m/s retracting at full opening under
-# the neutral 4.8 kN).
+# run and a valve sized for the controller's commands (0.21 m/s extending, 0.27 m/s retracting
+# at full opening under the neutral 4.8 kN). Across the piston of a loaded cylinder behind a
+# closed valve, oil flows from the cap to the rod side until both reach F/(AA - AB) ≈ 153 bar,
+# the load then carried on the rod's area: 2e-12 m³/(s·Pa) sinks the leg 6.6 mm within 2 s
+# (11 mm/s at first); 2e-14 (5 cm³/min at the 39 bar across it, a worn seal's order) 0.4 mm by
+# the obstacle at 3.5 s.
 HYDRAULICS = dataclasses.replace(hydraulic_leg.Hydraulics(), leakage=2e-14,
                                  valve_coefficient=6e-8)
 
@@ -232,7 +240,10 @@ def spool_for_velocity(hydraulics: hydraulic_leg.Hydraulics, velocity, load) -> 
     under the rod force `load` (N, push > 0): with both metering edges open by u and
     w = v/(Kv·u), extending needs ps - pA = (AA·w)², pB - pt = (AB·w)², retracting
     pA - pt = (AA·w)², ps - pB = (AB·w)², and pA·AA - pB·AB = F gives w². Clipped to [-1, 1];
-    a velocity the supply cannot give under this load opens fully."""
+    a velocity the supply cannot give under this load opens fully. The master passes the applied
+    force as F, which leaves out the seal friction b·v the pressures also carry in steady state
+    (≤ 140 N at the valve's full speeds against ≥ 8 kN of the supply's margin: about 1 % of the
+    opening, which the controller's loop corrects)."""
     h = hydraulics
     velocity = np.asarray(velocity, dtype=float)
     cubes = h.cap_area**3 + h.rod_area**3
@@ -244,6 +255,36 @@ def spool_for_velocity(hydraulics: hydraulic_leg.Hydraulics, velocity, load) -> 
     spool = np.where(w > 0.0, velocity / (h.valve_coefficient * np.maximum(w, 1e-300)),
                      np.sign(velocity))
     return np.clip(spool, -1.0, 1.0)
+
+
+STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+END_STOP_NOTICE = "reached a stroke stop"
+
+
+class FmuLog:
+    """fmpy callbacks that keep every message of an FMU as (status, text) in `messages` and print
+    those that do not contain `hidden` (None: print all). The example hides the end-stop
+    notices: the lift cylinders stand at their stroke end at the neutral pose, so the oil's give
+    runs them onto their stop springs by fractions of a millimetre, 154 notices in P1, which
+    main() counts in one line instead of printing each."""
+
+    def __init__(self, hidden: str | None = None):
+        self.messages = []
+        self.hidden = hidden
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(self.callbacks))  # formats the FMU's printf-style messages
+
+    def _log(self, _environment, _instance, status, _category, message):
+        text = message.decode(errors="replace")
+        self.messages.append((status, text))
+        if self.hidden is None or self.hidden not in text:
+            print(f"[{STATUS_NAMES[min(status, 5)]}] {text}")
+
+    def count(self, part: str) -> int:
+        return sum(part in text for _, text in self.messages)
 
 
 class Port:
@@ -269,11 +310,13 @@ class Port:
 
 def run(stop_time: float = STOP, step: float = STEP, speed: float = SPEED,
         hydraulics: hydraulic_leg.Hydraulics = HYDRAULICS, preview: bool = False,
-        directory: Path | None = None, coupling: str = "extrapolated") -> dict:
+        directory: Path | None = None, coupling: str = "extrapolated",
+        log: FmuLog | None = None) -> dict:
     """The master algorithm of the module docstring. Returns, per controller sample (the
     communication points t_j = j·CONTROL_PERIOD): "time", the RECORDED chassis outputs,
     "lengths", "commands" (velocities held from t_j), "spools", "forces", "capPressure",
-    "rodPressure" (columns LENGTHS), and "strokes", "criticalSteps", "holding"."""
+    "rodPressure" (columns LENGTHS), and "strokes", "criticalSteps", "holding". `log`: the
+    chassis' message callbacks (default: fmpy's, which print every message)."""
     if coupling not in COUPLINGS:
         raise ValueError(f"coupling {coupling!r} is none of {COUPLINGS}")
     extrapolate = coupling == "extrapolated"
@@ -286,7 +329,8 @@ def run(stop_time: float = STOP, step: float = STEP, speed: float = SPEED,
     directory = directory or closed_loop.fmu_dir()
     chassis_values, controller_values = closed_loop.scenario(speed, preview)
     chassis_values["legs.mode"] = FORCE_MODE
-    chassis = closed_loop.Slave(directory / "ForestryChassis.fmu", "chassis")
+    chassis = closed_loop.Slave(directory / "ForestryChassis.fmu", "chassis",
+                                callbacks=log.callbacks if log else None)
     controller = closed_loop.Slave(directory / "LevelingController.fmu", "controller")
     try:
         to_controller, _ = closed_loop.wiring(chassis, controller)
@@ -389,7 +433,8 @@ def main() -> None:
     args = parser.parse_args()
     coupling = "held" if args.held else "extrapolated"
     step = args.step or (HELD_STEP if args.held else STEP)
-    result = run(stop_time=args.stop, step=step, coupling=coupling)
+    log = FmuLog(hidden=END_STOP_NOTICE)
+    result = run(stop_time=args.stop, step=step, coupling=coupling, log=log)
     locked = closed_loop.run_locked(SPEED, stop_time=args.stop)
     chassis_values, controller_values = closed_loop.scenario(SPEED, False)
     ideal = closed_loop.run_closed_loop(chassis_values, controller_values, stop_time=args.stop)
@@ -399,7 +444,8 @@ def main() -> None:
           f"{1e3 * result['criticalSteps'][coupling]:.3f} ms): peak joint pitch {peak:.3f} deg, locked legs "
           f"{reference:.3f} deg ({100 * (peak / reference - 1):+.1f} %), ideal cylinders "
           f"{ideal_peak:.3f} deg; cap pressures {1e-5 * result['capPressure'].min():.0f}–"
-          f"{1e-5 * result['capPressure'].max():.0f} bar")
+          f"{1e-5 * result['capPressure'].max():.0f} bar; {log.count(END_STOP_NOTICE)} end-stop "
+          "notices (fmi2OK, not printed: the lift cylinders stand at their stroke end)")
     if args.plot:
         plot(result, locked, ideal, args.plot)
 
