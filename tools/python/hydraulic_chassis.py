@@ -434,15 +434,19 @@ def main() -> None:
     coupling = "held" if args.held else "extrapolated"
     step = args.step or (HELD_STEP if args.held else STEP)
     log = FmuLog(hidden=END_STOP_NOTICE)
-    result = run(stop_time=args.stop, step=step, coupling=coupling, log=log)
-    locked = closed_loop.run_locked(SPEED, stop_time=args.stop)
+    # Whole controller periods, so that the three runs end together and within their stop time.
+    stop = CONTROL_PERIOD * max(1, round(args.stop / CONTROL_PERIOD))
+    result = run(stop_time=stop, step=step, coupling=coupling, log=log)
+    locked = closed_loop.run_locked(SPEED, stop_time=stop)
     chassis_values, controller_values = closed_loop.scenario(SPEED, False)
-    ideal = closed_loop.run_closed_loop(chassis_values, controller_values, stop_time=args.stop)
+    ideal = closed_loop.run_closed_loop(chassis_values, controller_values, stop_time=stop)
     peak = closed_loop.peak_joint_pitch(result)
     reference, ideal_peak = closed_loop.peak_joint_pitch(locked), closed_loop.peak_joint_pitch(ideal)
+    # Before the obstacle (--stop below 3.8 s) the locked legs' peak is ~0: no relative change.
+    change = f"{100 * (peak / reference - 1):+.1f} %" if reference > 0.1 else "no obstacle yet"
     print(f"P1, hydraulic cylinders, {coupling} forces at h = {1e3 * step:g} ms (stable below "
           f"{1e3 * result['criticalSteps'][coupling]:.3f} ms): peak joint pitch {peak:.3f} deg, locked legs "
-          f"{reference:.3f} deg ({100 * (peak / reference - 1):+.1f} %), ideal cylinders "
+          f"{reference:.3f} deg ({change}), ideal cylinders "
           f"{ideal_peak:.3f} deg; cap pressures {1e-5 * result['capPressure'].min():.0f}–"
           f"{1e-5 * result['capPressure'].max():.0f} bar; {log.count(END_STOP_NOTICE)} end-stop "
           "notices (fmi2OK, not printed: the lift cylinders stand at their stroke end)")
