@@ -120,6 +120,7 @@ pub fn fresh_model<M: FmuModel>() -> M {
             _ => {}
         }
     }
+    model.start_values_applied();
     model
 }
 

@@ -115,6 +115,11 @@ pub trait FmuModel: Clone + Send + Serialize + DeserializeOwned + 'static {
     /// `fmi2Reset`). A model that reads files from it keeps it; the default ignores it.
     fn use_resources(&mut self, _folder: Option<&std::path::Path>) {}
 
+    /// Called once the shell has applied every start value through the setters (at
+    /// instantiation and at fmi2Reset): setter calls from now on come from the master. A model
+    /// that tracks which inputs a master set starts tracking here; the default does nothing.
+    fn start_values_applied(&mut self) {}
+
     /// Frees the variable table when the library is unloaded: `export_fmu!` registers a
     /// finalizer that calls it at dlclose (ELF targets). A model whose table lives in a
     /// [`super::variables::TableCell`] releases it there, so that repeated loading and unloading

@@ -24,6 +24,8 @@
 //! FMI 2.0 function (full-API importers load it); the Model Exchange ones answer fmi2Error with
 //! [`CO_SIMULATION_ONLY`], and fmi2Instantiate refuses `fmi2ModelExchange` with it.
 
+mod scanner_inputs;
+
 use modeldescription::{ModelInfo, RealAttributes, Variability};
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +38,7 @@ use crate::model::controller::{
     Commands, LevelingController as Law, LevelingParameters, Measurements, PreviewSource,
 };
 use crate::model::terrain::ObstacleShape;
+use scanner_inputs::ScannerInputsSet;
 
 /// The controller FMU: parameters, the latest inputs, the law and its last commands.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -54,6 +57,10 @@ pub struct LevelingController {
     deferred: Option<Measurements>,
     /// Whether a master has set an input since initialization (before that no sample is taken).
     inputs_set: bool,
+    /// Which scanner inputs a master has set since instantiation (the first step names the
+    /// others when the scanner preview reads them).
+    #[serde(default)]
+    scanner_inputs_set: ScannerInputsSet,
     /// Length of the last communication step (s); the default experiment's before the first.
     last_step: Option<f64>,
     commands: Commands,
@@ -192,6 +199,7 @@ fn scan_height(m: &LevelingController, left: bool, point: usize) -> f64 {
 
 fn set_scan_height(m: &mut LevelingController, left: bool, point: usize, value: f64) {
     m.inputs_set = true;
+    m.scanner_inputs_set.mark(left, point);
     let line = if left {
         &mut m.inputs.scan_left
     } else {
@@ -302,6 +310,7 @@ impl FmuModel for LevelingController {
             pending: None,
             deferred: None,
             inputs_set: false,
+            scanner_inputs_set: ScannerInputsSet::default(),
             last_step: None,
             commands: Commands {
                 scale: 1.0,
@@ -324,6 +333,11 @@ impl FmuModel for LevelingController {
         Ok(())
     }
 
+    fn start_values_applied(&mut self) {
+        // The start values went through the setters; from now on a setter is the master's.
+        self.scanner_inputs_set = ScannerInputsSet::default();
+    }
+
     fn use_tolerance(&mut self, tolerance: Option<f64>, diagnostics: &mut dyn Diagnostics) {
         let Some(tolerance) = tolerance else {
             return;
@@ -343,13 +357,20 @@ impl FmuModel for LevelingController {
         &mut self,
         _time: f64,
         dt: f64,
-        _diagnostics: &mut dyn Diagnostics,
+        diagnostics: &mut dyn Diagnostics,
     ) -> Result<(), ModelError> {
         let Some(law) = &mut self.law else {
             return Err(ModelError::Invalid(
                 "the controller was not initialized".to_owned(),
             ));
         };
+        let preview = &self.parameters.preview;
+        if self.last_step.is_none() && preview.enabled && preview.source == PreviewSource::Scanner {
+            // First step: scanner inputs the master never set read as ground at z = 0.
+            if let Some(notice) = self.scanner_inputs_set.notice() {
+                diagnostics.notice(&notice);
+            }
+        }
         if self.pending.is_none() {
             // No getter since the last step: its sample, with the parameters it had then.
             if let Some(inputs) = self.deferred.take() {
@@ -409,7 +430,8 @@ heaving J (ψ̇* = −K_ψ(ψ − ψ_t) − D_ψ ψ̇, ż_J* = L_f (ψ̇* + θ̇
 ḋ_i = ż_J* − x_i θ̇* + y_i φ̇* plus a feed-forward: the terrain preview of MODEL.md §7.4 c
 (<code>preview.enabled</code>) on the ground the chassis' scanner measured (the 32
 <code>scanner.*.height[k]</code> inputs, <code>preview.source</code> = scanner, default) or on
-the obstacle known from its parameters (<code>preview.source</code> = obstacle), otherwise the wheelbase preview, the front
+the obstacle known from its parameters (<code>preview.source</code> = obstacle; scanner inputs a
+master never set read as ground at z = 0, and the first step names them in a notice), otherwise the wheelbase preview, the front
 axle's measured path replayed for each leg by distance. One cylinder per leg moves at a time
 (dropping cylinder above neutral, lifting cylinder below, MODEL.md §7.4 c); the fastest cylinder
 is held to <code>cylinder.maxSpeed</code> by scaling all legs together, and no rod is commanded
@@ -572,6 +594,103 @@ mod tests {
                 .any(|c| c.lift != 0.0 || c.drop != 0.0);
             assert!(commanded, "{pattern}");
         }
+    }
+
+    /// Notices a model sent, in order.
+    #[derive(Default)]
+    struct Heard(Vec<String>);
+
+    impl Diagnostics for Heard {
+        fn report(&mut self, severity: crate::fmi2::Severity, message: &str) {
+            assert!(
+                matches!(severity, crate::fmi2::Severity::Notice),
+                "{message}"
+            );
+            self.0.push(message.to_owned());
+        }
+    }
+
+    /// Sets `name` through its declared setter, as fmi2SetReal/Boolean/Integer do.
+    fn set_by_name(model: &mut LevelingController, name: &str, value: f64) {
+        match LevelingController::variables()
+            .by_name(name)
+            .map(|v| &v.access)
+        {
+            Some(Access::Real(_, Some(set))) => set(model, value),
+            Some(Access::Boolean(_, Some(set))) => set(model, value != 0.0),
+            Some(Access::Integer(_, Some(set))) => set(model, value as i32),
+            _ => panic!("{name} is not a settable variable"),
+        }
+    }
+
+    /// The notices of two steps of an instance made as the shell makes it (start values through
+    /// the setters), configured by `configure` through the variables' setters.
+    fn notices_of_two_steps(configure: impl FnOnce(&mut LevelingController)) -> Vec<String> {
+        let mut model = crate::fmi2::instance::fresh_model::<LevelingController>();
+        configure(&mut model);
+        let mut heard = Heard::default();
+        model
+            .initialize(&mut heard)
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        set_by_name(&mut model, "distance", 0.0);
+        for step in 0..2 {
+            model.update_outputs();
+            model
+                .advance(f64::from(step) * 0.0075, 0.0075, &mut heard)
+                .unwrap_or_else(|e| panic!("{e:?}"));
+        }
+        heard.0
+    }
+
+    #[test]
+    fn scanner_inputs_never_set_are_named_once_at_the_first_step() {
+        let preview_on = |m: &mut LevelingController| set_by_name(m, "preview.enabled", 1.0);
+        // No scanner input wired: one notice at the first step naming all 32, none after.
+        let unwired = notices_of_two_steps(preview_on);
+        assert_eq!(unwired.len(), 1, "{unwired:?}");
+        assert!(
+            unwired[0].contains(
+                "scanner.left.height[1] to [16], scanner.right.height[1] to [16] since \
+                 instantiation"
+            ),
+            "{}",
+            unwired[0]
+        );
+        assert!(unwired[0].contains("ground at z = 0 m"), "{}", unwired[0]);
+        // All wired (flat ground at z = 0 set by the master, in Initialization Mode): silent.
+        let wired = notices_of_two_steps(|m| {
+            preview_on(m);
+            for side in ["left", "right"] {
+                for k in 1..=SCANNER_POINTS {
+                    set_by_name(m, &format!("scanner.{side}.height[{k}]"), 0.0);
+                }
+            }
+        });
+        assert!(wired.is_empty(), "{wired:?}");
+        // One missing: named alone.
+        let one_missing = notices_of_two_steps(|m| {
+            preview_on(m);
+            for side in ["left", "right"] {
+                for k in 1..=SCANNER_POINTS {
+                    if (side, k) != ("right", 7) {
+                        set_by_name(m, &format!("scanner.{side}.height[{k}]"), 0.1);
+                    }
+                }
+            }
+        });
+        assert_eq!(one_missing.len(), 1, "{one_missing:?}");
+        assert!(
+            one_missing[0].contains("has not set scanner.right.height[7] since"),
+            "{}",
+            one_missing[0]
+        );
+        // The scanner is not read: the preview off (the default) or on the obstacle's parameters.
+        assert!(notices_of_two_steps(|_| {}).is_empty());
+        let obstacle = notices_of_two_steps(|m| {
+            preview_on(m);
+            set_by_name(m, "preview.source", 1.0);
+        });
+        assert!(obstacle.is_empty(), "{obstacle:?}");
     }
 
     #[test]
