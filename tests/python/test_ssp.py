@@ -78,9 +78,11 @@ def test_fmpy_validates_the_ssd_and_reads_a_system_it_can_drive(ssp):
     ssd = read_ssd(str(ssp), validate=True)  # raises on any SSP 1.0 schema violation
     system = ssd.system
     assert [(c.name, c.kind) for c in system.connectors] == [
-        *[(name, "input") for name in FREE_INPUTS], ("legs.mode", "parameter")]
+        *[(name, "input") for name in FREE_INPUTS], ("legs.mode", "parameter"),
+        ("scanner.range", "parameter")]
     assert bound_values(system) == {"drive.speed": "0.42", "steering.angle": "0.0",
-                                    **{name: "0.0" for name in PORT_INPUTS}, "legs.mode": "external"}
+                                    **{name: "0.0" for name in PORT_INPUTS}, "legs.mode": "external",
+                                    "scanner.range": "3.0"}
     components = {e.name: e for e in system.elements if isinstance(e, Component)}
     assert sorted(components) == ["chassis", "controller"]
     assert bound_values(components["chassis"]) == {"legs.mode": "external"}
@@ -99,6 +101,13 @@ def test_fmpy_validates_the_ssd_and_reads_a_system_it_can_drive(ssp):
         shutil.rmtree(unpacked, ignore_errors=True)
     for name in FREE_INPUTS:
         assert driven_by[("chassis", name)] == (system.name, name)
+    # One scanner.range of the system reaches both (as fmpy parsed the connections; its
+    # get_connections follows inputs only): the controller files the scans where the chassis'
+    # scanner takes them.
+    range_ends = sorted(c.endElement for c in system.connections
+                        if c.startElement is None and c.startConnector == "scanner.range"
+                        and c.endConnector == "scanner.range")
+    assert range_ends == ["chassis", "controller"]
 
 
 def fmpy_ssp_run(ssp, legs_mode=None):
@@ -142,6 +151,9 @@ def test_fmu_manipulation_toolbox_builds_a_container_with_the_driving_inputs(ssp
     description = fmpy.read_model_description(str(container))
     exposed = {v.name: (v.causality, v.start) for v in description.modelVariables
                if v.causality in ("input", "parameter")}
+    # The system's scanner.range (both FMUs'), at the FMUs' start value: no binding applied.
+    range_causality, range_start = exposed.pop("scanner.range")
+    assert range_causality == "parameter" and float(range_start) == 3.0
     assert exposed == {"drive.speed": ("input", "0.42"), "steering.angle": ("input", "0"),
                        **{name: ("input", "0") for name in PORT_INPUTS},
                        "legs.mode": ("parameter", "3")}  # 3: the chassis default, not the SSD's binding

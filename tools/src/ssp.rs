@@ -15,7 +15,7 @@
 use std::collections::BTreeMap;
 use std::io::{Cursor, Read, Write};
 
-use modeldescription::{Causality, FmiModelDescription, ScalarType};
+use modeldescription::{Causality, FmiModelDescription, RealAttributes, ScalarType};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::{Reader, Writer};
 use zip::write::SimpleFileOptions;
@@ -286,6 +286,36 @@ pub fn closed_loop(
         end_element: Some(CHASSIS.to_owned()),
         end_connector: legs_mode.to_owned(),
     });
+    // scanner.range: the controller's preview must file the scans where the chassis' scanner
+    // takes them, so one parameter of the system (the chassis' start value) drives both.
+    let range = "scanner.range";
+    let (Some(chassis_range), Some(_)) = (find(chassis, range), find(controller, range)) else {
+        return Err("the chassis or the controller has no scanner.range parameter".to_owned());
+    };
+    let ScalarType::Real(RealAttributes {
+        start: Some(range_start),
+        ..
+    }) = &chassis_range.ty
+    else {
+        return Err("the chassis' scanner.range is not a Real with a start value".to_owned());
+    };
+    let range_connector = Connector {
+        name: range.to_owned(),
+        kind: kind_of(chassis_range.causality).to_owned(),
+        ty: Some(Type::Real),
+    };
+    chassis_connectors.push(range_connector.clone());
+    controller_connectors.push(range_connector.clone());
+    system_connectors.push(range_connector);
+    system_parameters.push((range.to_owned(), Value::Real(*range_start)));
+    for element in [CHASSIS, CONTROLLER] {
+        connections.push(Connection {
+            start_element: None,
+            start_connector: range.to_owned(),
+            end_element: Some(element.to_owned()),
+            end_connector: range.to_owned(),
+        });
+    }
     let experiment = chassis.info.default_experiment.as_ref();
     Ok(System {
         name: "ClosedLoopChassis".to_owned(),
@@ -958,9 +988,13 @@ mod tests {
             .count();
         // 5 attitude/velocity inputs, 8 cylinder lengths, distance, speed and the 32 terrain-
         // scanner heights (issue 18); 8 velocity outputs; the system's drive.speed,
-        // steering.angle, the 20 port inputs of issue 14 and legs.mode into the chassis.
+        // steering.angle, the 20 port inputs of issue 14 and legs.mode into the chassis; the
+        // system's scanner.range into both.
         assert_eq!(inputs, 15 + 32);
-        assert_eq!(system.connections.len(), inputs + 8 + 3 + PORT_INPUTS.len());
+        assert_eq!(
+            system.connections.len(),
+            inputs + 8 + 3 + PORT_INPUTS.len() + 2
+        );
         for c in &system.connections {
             assert_eq!(c.start_connector, c.end_connector);
         }
@@ -983,6 +1017,7 @@ mod tests {
         ];
         expected.extend(PORT_INPUTS.map(|name| (name, "input", Some(Type::Real))));
         expected.push(("legs.mode", "parameter", None));
+        expected.push(("scanner.range", "parameter", Some(Type::Real)));
         assert_eq!(connectors, expected);
         let names = connectors.iter().map(|c| c.0);
         // Start values: the chassis' own (the P runs' 0.42 m/s, straight ahead), and the legs
@@ -995,6 +1030,10 @@ mod tests {
         expected_parameters.push((
             "legs.mode".to_owned(),
             Value::Enumeration("external".to_owned()),
+        ));
+        expected_parameters.push((
+            "scanner.range".to_owned(),
+            Value::Real(fmu::model::chassis::DEFAULT_SCANNER_RANGE),
         ));
         assert_eq!(system.parameters, expected_parameters);
         for name in names {
@@ -1047,6 +1086,60 @@ mod tests {
             "{problems:?}"
         );
         assert_eq!(problems.len(), 3, "{problems:?}");
+    }
+
+    /// The value an element's parameter `name` receives from the system: the system's binding
+    /// of the connector connected to it.
+    fn bound_to(system: &System, element: &str, name: &str) -> Option<Value> {
+        let connection = system.connections.iter().find(|c| {
+            c.start_element.is_none()
+                && c.end_element.as_deref() == Some(element)
+                && c.end_connector == name
+        })?;
+        let (_, value) = system
+            .parameters
+            .iter()
+            .find(|(bound, _)| *bound == connection.start_connector)?;
+        Some(value.clone())
+    }
+
+    #[test]
+    fn a_changed_scanner_range_reaches_the_chassis_and_the_controller() {
+        let (chassis, controller) = descriptions();
+        let Ok(mut system) = closed_loop(&chassis, &controller) else {
+            panic!("system")
+        };
+        for element in [CHASSIS, CONTROLLER] {
+            assert_eq!(
+                bound_to(&system, element, "scanner.range"),
+                Some(Value::Real(fmu::model::chassis::DEFAULT_SCANNER_RANGE)),
+                "{element}"
+            );
+        }
+        let Some((_, range)) = system
+            .parameters
+            .iter_mut()
+            .find(|(name, _)| name == "scanner.range")
+        else {
+            panic!("no scanner.range binding")
+        };
+        *range = Value::Real(12.0);
+        // Through the SSD as written and read back, checked against both FMUs.
+        let back = match ssd_xml(&system).and_then(|xml| read_ssd(&xml)) {
+            Ok(back) => back,
+            Err(e) => panic!("{e}"),
+        };
+        let mut map = BTreeMap::new();
+        map.insert(source_of(&chassis), parsed(&chassis));
+        map.insert(source_of(&controller), parsed(&controller));
+        assert_eq!(check(&back, &map), Vec::<String>::new());
+        for element in [CHASSIS, CONTROLLER] {
+            assert_eq!(
+                bound_to(&back, element, "scanner.range"),
+                Some(Value::Real(12.0)),
+                "{element}"
+            );
+        }
     }
 
     #[test]
