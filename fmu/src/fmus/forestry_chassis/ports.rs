@@ -8,7 +8,7 @@ use modeldescription::Variability;
 use super::{metres, ChassisDependencies, ForestryChassis, LEG_NAMES, WHEEL_NAMES};
 use crate::fmi2::variables::{real, real_unset, RealAttributesExt};
 use crate::fmi2::VariableTable;
-use crate::model::chassis::{ChassisParameters, LEG_COUNT, WHEEL_COUNT};
+use crate::model::chassis::{ChassisParameters, LEG_COUNT, MAX_CRANE_MOUNT_REACH, WHEEL_COUNT};
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 /// Largest |crane.force.*| (N) and |crane.torque.*| (N·m) accepted (see `declare_ports`).
@@ -136,7 +136,7 @@ pub(super) fn declare_ports(
     for (index, axis) in AXES.into_iter().enumerate() {
         table.real_parameter(
             &format!("crane.mount.{axis}"),
-            &format!("Crane mount point relative to J, {axis} in rear-frame axes: where the crane.force/torque inputs and crane.payload.mass act"),
+            &format!("Crane mount point relative to J, {axis} in rear-frame axes: where the crane.force/torque inputs and crane.payload.mass act; the point must lie within {MAX_CRANE_MOUNT_REACH} m of J (initialization refuses one farther, off the vehicle)"),
             Variability::Fixed,
             metres(d.crane.position.get(index).copied().unwrap_or(0.0)),
             move |m| m.parameters.crane.position.get(index).copied().unwrap_or(0.0),
@@ -255,4 +255,43 @@ pub(super) fn declare_ports(
     }
     // Declared last, so that the value references of every earlier variable keep their numbers.
     declare_force_legs(table, depends);
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::fmi2::{Access, Diagnostics, FmuModel, ModelError, Severity};
+    use crate::fmus::forestry_chassis::ForestryChassis;
+
+    struct Quiet;
+
+    impl Diagnostics for Quiet {
+        fn report(&mut self, _severity: Severity, _message: &str) {}
+    }
+
+    fn initialized_with(name: &str, value: f64) -> Result<(), ModelError> {
+        let mut model = crate::fmi2::instance::fresh_model::<ForestryChassis>();
+        match ForestryChassis::variables()
+            .by_name(name)
+            .map(|v| &v.access)
+        {
+            Some(Access::Real(_, Some(set))) => set(&mut model, value),
+            _ => panic!("{name} is not a settable Real"),
+        }
+        model.initialize(&mut Quiet)
+    }
+
+    /// A mount in millimetres instead of metres fails initialization (the shell answers
+    /// fmi2Error for `ModelError::Invalid`), naming the variable; one on the frame passes.
+    #[test]
+    fn a_crane_mount_out_of_reach_fails_initialization_naming_it() {
+        assert_eq!(initialized_with("crane.mount.x", -2.4), Ok(()));
+        match initialized_with("crane.mount.y", 735.0) {
+            Err(ModelError::Invalid(message)) => assert!(
+                message.starts_with("crane.mount.y = 735 is out of range")
+                    && message.contains("within 5 m of J"),
+                "{message}"
+            ),
+            other => panic!("{other:?}"),
+        }
+    }
 }

@@ -38,7 +38,8 @@ pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{
     ChassisParameters, CraneMount, CylinderStops, EndStop, FrameParameters, LegClock, LegMode,
-    ParameterError, SolverMode, DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, SEAT_REACH,
+    ParameterError, SolverMode, DEFAULT_SEAT, DEFAULT_WHEEL_SPIN_INERTIA, MAX_CRANE_MOUNT_REACH,
+    SEAT_REACH,
 };
 pub use ports::PowerFlows;
 pub use scanner::{

@@ -169,6 +169,15 @@ impl Default for CraneMount {
     }
 }
 
+/// Farthest crane mount point from J (m): the rear frame ends about 2.4 m behind J (its rear
+/// wheels at x = -2.10 m, MODEL.md A6, plus a 0.30 m overhang) and is 1.47 m wide (y = ±0.735 m,
+/// A7), so a mount farther than 5 m lies off the vehicle: a typing or unit mistake (millimetres
+/// for metres), whose lever arm would turn a modest crane load into an absurd moment.
+pub const MAX_CRANE_MOUNT_REACH: f64 = 5.0;
+
+/// [`MAX_CRANE_MOUNT_REACH`] as the error message states it.
+const CRANE_MOUNT_RANGE: &str = "finite, with the mount point |crane.mount.x/y/z| within 5 m of J";
+
 /// Spin inertia of each wheel about its axle for `drive.mode` = torque (kg·m²): tyre and rim of
 /// a 357 mm wheel of about 25 kg, ½·m·r² ≈ 0.40 kg·m² (the paper gives no value).
 pub const DEFAULT_WHEEL_SPIN_INERTIA: f64 = 0.4;
@@ -491,6 +500,27 @@ impl ChassisParameters {
         check("crane.mount.x", mount.x, FINITE, |_| true)?;
         check("crane.mount.y", mount.y, FINITE, |_| true)?;
         check("crane.mount.z", mount.z, FINITE, |_| true)?;
+        if mount.norm() > MAX_CRANE_MOUNT_REACH {
+            // Named by the coordinate that reaches farthest (the likeliest mistake).
+            let (name, value) = [
+                ("crane.mount.x", mount.x),
+                ("crane.mount.y", mount.y),
+                ("crane.mount.z", mount.z),
+            ]
+            .into_iter()
+            .fold(("crane.mount.x", 0.0_f64), |far, (name, value)| {
+                if value.abs() > far.1.abs() {
+                    (name, value)
+                } else {
+                    far
+                }
+            });
+            return Err(ParameterError {
+                name,
+                value,
+                range: CRANE_MOUNT_RANGE,
+            });
+        }
         check(
             "crane.payload.mass",
             self.crane.payload_mass,
@@ -703,6 +733,33 @@ mod tests {
                 "{message}"
             );
         }
+    }
+
+    #[test]
+    fn a_crane_mount_beyond_its_reach_is_refused_by_its_farthest_coordinate() {
+        assert!(CRANE_MOUNT_RANGE.contains(&format!("within {MAX_CRANE_MOUNT_REACH} m")));
+        let with_mount = |x: f64, y: f64, z: f64| {
+            let mut parameters = ChassisParameters::default();
+            parameters.crane.position = Vector3::new(x, y, z);
+            parameters.validate()
+        };
+        // At the reach (3-4-0 triangle scaled to 5 m) and just inside: accepted.
+        assert_eq!(with_mount(-3.0, 4.0, 0.0), Ok(()));
+        assert_eq!(with_mount(-2.4, 0.735, 1.5), Ok(()));
+        // Millimetres for metres: refused, naming crane.mount.x with its value.
+        let error = with_mount(-1450.0, 0.0, 300.0).err();
+        assert_eq!(error.as_ref().map(|e| e.name), Some("crane.mount.x"));
+        assert_eq!(error.as_ref().map(|e| e.value), Some(-1450.0));
+        // No coordinate alone beyond 5 m, the point is (|r| = 5.2 m): the largest one is named.
+        let error = with_mount(-3.0, 3.0, 3.0 + 0.1).err();
+        assert_eq!(error.as_ref().map(|e| e.name), Some("crane.mount.z"));
+        let message = error.map(|e| e.to_string()).unwrap_or_default();
+        assert!(
+            message.contains(
+                "crane.mount.z = 3.1 is out of range: must be finite, with the mount point"
+            ) && message.contains("within 5 m of J"),
+            "{message}"
+        );
     }
 
     #[test]
