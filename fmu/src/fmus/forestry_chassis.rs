@@ -65,6 +65,9 @@ pub struct ForestryChassis {
     /// `scanner.*` (issue 18) and the last scan, computed with the outputs.
     scanner: ScannerParameters,
     scan: Scan,
+    /// `wheel[i].holdingTorque`: the drive torques that hold the start (ports.rs).
+    #[serde(default)]
+    holding_torques: [f64; WHEEL_COUNT],
 }
 
 /// `terrain.roughness.class`, `.seed`, `terrain.file` and its placement.
@@ -1036,6 +1039,7 @@ fn table() -> VariableTable<ForestryChassis> {
     declare_terrain(&mut table);
     declare_scanner(&mut table);
     declare_solver_mode(&mut table);
+    ports::declare_holding_torques(&mut table, &depends);
     table
 }
 
@@ -1279,6 +1283,7 @@ impl FmuModel for ForestryChassis {
             resources: None,
             scanner: ScannerParameters::default(),
             scan: Scan::default(),
+            holding_torques: [0.0; WHEEL_COUNT],
         }
     }
 
@@ -1358,7 +1363,8 @@ impl FmuModel for ForestryChassis {
             diagnostics.notice(
                 "drive.mode = torque on a slope: the start is the vehicle's creep balance with \
                  the wheel spins set from drive.speed; the spins' own equations are not part of \
-                 that balance, so the wheels accelerate from t0 under the input torques",
+                 that balance, so the wheels accelerate from t0 under the input torques \
+                 (wheel[i].holdingTorque: the torques that hold the balance)",
             );
         }
         if self.parameters.solver_mode == SolverMode::FixedStep {
@@ -1381,6 +1387,7 @@ impl FmuModel for ForestryChassis {
         if self.parameters.leg_mode == LegMode::Force {
             report_holding_forces(diagnostics, &chassis, &state, &self.inputs);
         }
+        self.holding_torques = ports::holding_torques(&chassis, &state, &self.inputs);
         self.chassis = Some(chassis);
         self.state = Some(state);
         Ok(())

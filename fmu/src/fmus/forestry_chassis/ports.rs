@@ -8,7 +8,11 @@ use modeldescription::Variability;
 use super::{metres, ChassisDependencies, ForestryChassis, LEG_NAMES, WHEEL_NAMES};
 use crate::fmi2::variables::{real, real_unset, RealAttributesExt};
 use crate::fmi2::VariableTable;
-use crate::model::chassis::{ChassisParameters, LEG_COUNT, MAX_CRANE_MOUNT_REACH, WHEEL_COUNT};
+use crate::model::chassis::{
+    Chassis, ChassisInputs, ChassisParameters, ChassisState, LEG_COUNT, MAX_CRANE_MOUNT_REACH,
+    WHEEL_COUNT,
+};
+use crate::model::tyre::Drive;
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 /// Largest |crane.force.*| (N) and |crane.torque.*| (N·m) accepted (see `declare_ports`).
@@ -257,6 +261,50 @@ pub(super) fn declare_ports(
     declare_force_legs(table, depends);
 }
 
+/// The drive torques (N·m per wheel, positive forward) that hold the start of `drive.mode` =
+/// torque; zero in the other drive modes. That start is the creep balance with the ideal drive's
+/// tyre forces (MODEL.md A13; the notice at initialization says the wheel spins are not part of
+/// it), so the torques that hold it are the ones the ideal speed control applies at that state:
+/// traction × loaded radius plus the rolling moment (tyre.rs). A master that applies them at
+/// t0 starts in balance instead of letting the vehicle roll away on a slope.
+pub(super) fn holding_torques(
+    chassis: &Chassis,
+    state: &ChassisState,
+    inputs: &ChassisInputs,
+) -> [f64; WHEEL_COUNT] {
+    if chassis.parameters.drive != Drive::Torque {
+        return [0.0; WHEEL_COUNT];
+    }
+    let mut ideal = chassis.clone();
+    ideal.parameters.drive = Drive::SpeedControlled;
+    // The cached evaluation is the torque drive's: evaluate afresh.
+    let mut start = *state;
+    start.cache = None;
+    ideal
+        .outputs(&start, inputs)
+        .map_or([0.0; WHEEL_COUNT], |outputs| {
+            outputs.wheels.map(|wheel| wheel.drive_torque)
+        })
+}
+
+/// `wheel[i].holdingTorque`, declared after every earlier variable (their value references keep
+/// their numbers).
+pub(super) fn declare_holding_torques(
+    table: &mut VariableTable<ForestryChassis>,
+    depends: &ChassisDependencies,
+) {
+    for (wheel, name) in WHEEL_NAMES.iter().enumerate() {
+        let index = wheel + 1;
+        table.real_output(
+            &format!("wheel[{index}].holdingTorque"),
+            &format!("drive.mode = torque: the wheel[{index}].driveTorque ({name}) that holds the start (the creep balance with the ideal drive's tyre forces, on a slope the torque against rolling away), computed at initialization; apply it from t0 to start in balance; 0 in the other drive modes"),
+            real_unset().unit_only("N.m"),
+            depends.pose(),
+            move |m| m.holding_torques.get(wheel).copied().unwrap_or(0.0),
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use crate::fmi2::{Access, Diagnostics, FmuModel, ModelError, Severity};
@@ -278,6 +326,87 @@ mod tests {
             _ => panic!("{name} is not a settable Real"),
         }
         model.initialize(&mut Quiet)
+    }
+
+    fn set(model: &mut ForestryChassis, name: &str, value: f64) {
+        match ForestryChassis::variables()
+            .by_name(name)
+            .map(|v| &v.access)
+        {
+            Some(Access::Real(_, Some(set))) => set(model, value),
+            Some(Access::Integer(_, Some(set))) => set(model, value as i32),
+            _ => panic!("{name} is not a settable Real or Integer"),
+        }
+    }
+
+    fn get(model: &mut ForestryChassis, name: &str) -> f64 {
+        model.update_outputs();
+        match ForestryChassis::variables()
+            .by_name(name)
+            .map(|v| &v.access)
+        {
+            Some(Access::Real(get, _)) => get(model),
+            _ => panic!("{name} is not a Real"),
+        }
+    }
+
+    /// Speed of J at the start, speed and distance after `seconds` in drive.mode = torque at
+    /// drive.speed = 0 on a 10° grade, the wheels driven by the holding torques times `share`;
+    /// and those torques.
+    fn on_the_grade(share: f64, seconds: f64) -> (f64, f64, f64, [f64; 6]) {
+        let mut model = crate::fmi2::instance::fresh_model::<ForestryChassis>();
+        set(&mut model, "drive.mode", 2.0);
+        set(&mut model, "drive.speed", 0.0);
+        set(&mut model, "terrain.grade", 10_f64.to_radians());
+        if let Err(e) = model.initialize(&mut Quiet) {
+            panic!("{e:?}");
+        }
+        let holding: [f64; 6] =
+            std::array::from_fn(|i| get(&mut model, &format!("wheel[{}].holdingTorque", i + 1)));
+        for (i, torque) in holding.iter().enumerate() {
+            set(
+                &mut model,
+                &format!("wheel[{}].driveTorque", i + 1),
+                share * torque,
+            );
+        }
+        let start_speed = get(&mut model, "speed");
+        let step = 0.0075;
+        let steps = (seconds / step).round() as u32;
+        for k in 0..steps {
+            if let Err(e) = model.advance(f64::from(k) * step, step, &mut Quiet) {
+                panic!("{e:?}");
+            }
+        }
+        let (speed, distance) = (get(&mut model, "speed"), get(&mut model, "distance"));
+        (start_speed, speed, distance, holding)
+    }
+
+    #[test]
+    fn the_holding_torques_keep_the_creep_balance_on_a_10_degree_grade() {
+        let (creep, held_speed, held_distance, holding) = on_the_grade(1.0, 3.0);
+        let (_, free_speed, free_distance, _) = on_the_grade(0.0, 3.0);
+        println!(
+            "holding torques {holding:?} N.m; start (creep) speed {creep:e} m/s; after 3 s \
+             held: speed {held_speed:e} m/s, distance {held_distance:e} m; with zero torques: \
+             speed {free_speed:e} m/s, distance {free_distance:e} m"
+        );
+        // Uphill is +x: the torques push forward, against rolling back.
+        assert!(holding.iter().all(|t| *t > 0.0), "{holding:?}");
+        assert!(free_distance < -0.5, "zero torques: {free_distance} m");
+        // "At rest" is the creep balance's steady creep (the paper's tyre has no static
+        // friction: holding a slope takes slip, 3.5 cm/s back here); the torques keep it
+        // steady, within 5 % of the start's speed and distance, instead of a roll-away.
+        assert!(creep.abs() < 0.05, "creep {creep} m/s");
+        assert!(
+            (held_speed - creep).abs() < 0.05 * creep.abs(),
+            "held: {held_speed} m/s against {creep}"
+        );
+        assert!(
+            (held_distance - 3.0 * creep).abs() < 0.05 * (3.0 * creep).abs(),
+            "held: {held_distance} m against {}",
+            3.0 * creep
+        );
     }
 
     /// A mount in millimetres instead of metres fails initialization (the shell answers
