@@ -69,6 +69,9 @@ pub struct ForestryChassis {
     /// normalized one the configuration holds; dropped at the next event (renormalization).
     #[serde(default)]
     raw_orientation: Option<[f64; 4]>,
+    /// `wheel[i].holdingTorque`: the drive torques that hold the start (ports.rs).
+    #[serde(default)]
+    holding_torques: [f64; WHEEL_COUNT],
 }
 
 /// `terrain.roughness.class`, `.seed`, `terrain.file` and its placement.
@@ -1040,6 +1043,7 @@ fn table() -> VariableTable<ForestryChassis> {
     declare_terrain(&mut table);
     declare_scanner(&mut table);
     declare_solver_mode(&mut table);
+    ports::declare_holding_torques(&mut table, &depends);
     // Last, so that every earlier value reference keeps its number.
     ode::declare_states(&mut table, &depends.equilibrium());
     table
@@ -1293,6 +1297,7 @@ impl FmuModel for ForestryChassis {
             scanner: ScannerParameters::default(),
             scan: Scan::default(),
             raw_orientation: None,
+            holding_torques: [0.0; WHEEL_COUNT],
         }
     }
 
@@ -1372,7 +1377,8 @@ impl FmuModel for ForestryChassis {
             diagnostics.notice(
                 "drive.mode = torque on a slope: the start is the vehicle's creep balance with \
                  the wheel spins set from drive.speed; the spins' own equations are not part of \
-                 that balance, so the wheels accelerate from t0 under the input torques",
+                 that balance, so the wheels accelerate from t0 under the input torques \
+                 (wheel[i].holdingTorque: the torques that hold the balance)",
             );
         }
         if self.parameters.solver_mode == SolverMode::FixedStep {
@@ -1395,6 +1401,7 @@ impl FmuModel for ForestryChassis {
         if self.parameters.leg_mode == LegMode::Force {
             report_holding_forces(diagnostics, &chassis, &state, &self.inputs);
         }
+        self.holding_torques = ports::holding_torques(&chassis, &state, &self.inputs);
         self.chassis = Some(chassis);
         self.state = Some(state);
         Ok(())

@@ -247,7 +247,9 @@ pub(super) fn declare_states(table: &mut VariableTable<ForestryChassis>, initial
             real_unset().unit_only(row.unit),
             initial,
             move |m: &ForestryChassis| {
-                let mut x = [f64::NAN; ODE_STATES];
+                // Before initialization there is no configuration yet: the states read 0, as
+                // the outputs do (FMI 2.0 allows reading them then for debugging only).
+                let mut x = [0.0; ODE_STATES];
                 m.continuous_states(&mut x);
                 x.get(index).copied().unwrap_or(f64::NAN)
             },
@@ -258,7 +260,8 @@ pub(super) fn declare_states(table: &mut VariableTable<ForestryChassis>, initial
 
 fn discard(error: ChassisError) -> ModelError {
     match error {
-        ChassisError::Invalid { .. } => ModelError::Discard(error.to_string()),
+        // The shell's message names the time already ("at t = … s: …").
+        ChassisError::Invalid { message, .. } => ModelError::Discard(message.to_owned()),
         other => ModelError::Invalid(other.to_string()),
     }
 }
@@ -335,7 +338,7 @@ impl OdeModel for ForestryChassis {
             .raw_orientation
             .map_or(1.0, |q| q.iter().map(|c| c * c).sum::<f64>().sqrt());
         chassis
-            .ode_event_indicators(&state.configuration, norm, &self.inputs, z)
+            .ode_event_indicators(&state.configuration, &state.stops, norm, &self.inputs, z)
             .map_err(discard)
     }
 

@@ -17,7 +17,7 @@
 //! **Event indicators** ([`ODE_EVENT_INDICATORS`], in this order): the gap of every terrain
 //! segment of every tyre (a touchdown or lift-off on any segment, where the damped normal force
 //! jumps, as the Co-Simulation step locates them), each cylinder's distance to its two stroke
-//! ends, each passive joint's distance to its end stop, the schedule clock's distance to every
+//! ends (with LuffingWheelLeg's 1 nm hysteresis, so never identically 0 on a stroke end), each passive joint's distance to its end stop, the schedule clock's distance to every
 //! schedule boundary on the distance clock (on the time clock these are time events,
 //! [`Chassis::next_schedule_event`]), the quaternion's norm drift and the steering rate limit's
 //! saturation boundary. Each is continuous in the states between the events it marks.
@@ -141,6 +141,7 @@ impl Chassis {
     pub fn ode_event_indicators(
         &self,
         configuration: &Configuration,
+        stops: &StopFlags,
         orientation_norm: f64,
         inputs: &ChassisInputs,
         z: &mut [f64],
@@ -155,19 +156,25 @@ impl Chassis {
                 .map(|gap| gap.min(OUT_OF_REACH_GAP)),
         );
         let geometry = &p.leg_geometry;
-        for motion in &work.legs {
+        for ((motion, &lift_held), &drop_held) in work.legs.iter().zip(&stops.lift).zip(&stops.drop)
+        {
             if p.leg_mode == LegMode::Locked {
                 // Constant lengths: nothing to locate.
                 values.extend([1.0; 4]);
                 continue;
             }
             let (lift, drop) = (motion.lengths.lift, motion.lengths.drop);
-            values.extend([
+            let [to_lift_max, to_lift_min] = stroke_indicators(
                 geometry.lift_stroke.max - lift,
                 lift - geometry.lift_stroke.min,
+                lift_held,
+            );
+            let [to_drop_max, to_drop_min] = stroke_indicators(
                 geometry.drop_stroke.max - drop,
                 drop - geometry.drop_stroke.min,
-            ]);
+                drop_held,
+            );
+            values.extend([to_lift_max, to_lift_min, to_drop_max, to_drop_min]);
         }
         for (stop, angle) in [
             (&p.pitch_stop, configuration.joint_pitch),
@@ -272,5 +279,25 @@ impl Chassis {
         schedule_boundaries()
             .filter(|boundary| *boundary > time)
             .reduce(f64::min)
+    }
+}
+
+/// The hysteresis of the stroke-end indicators (as LuffingWheelLeg's, 1 nm): a free cylinder's
+/// indicator is its distance to the end plus 1 nm, a held one's the distance to the end it is
+/// held on minus 1 nm. So no indicator is identically 0 while a cylinder rests on a stroke end
+/// (CVODE warns of and drops a root function that is 0 at the start, and the default lift
+/// cylinders start on their maximum), and a held stop does not chatter: it changes sign only
+/// once the cylinder has left the end by 1 nm.
+const STROKE_HYSTERESIS: f64 = 1e-9;
+
+/// `[to_max, to_min]` indicators of one cylinder from its distances to the two stroke ends;
+/// `held` is its stop flag (the end it is held on is the nearer one).
+fn stroke_indicators(to_max: f64, to_min: f64, held: bool) -> [f64; 2] {
+    if !held {
+        [to_max + STROKE_HYSTERESIS, to_min + STROKE_HYSTERESIS]
+    } else if to_max <= to_min {
+        [to_max - STROKE_HYSTERESIS, to_min]
+    } else {
+        [to_max, to_min - STROKE_HYSTERESIS]
     }
 }
