@@ -100,7 +100,8 @@ impl Stencil {
 /// without `fmod`: u/n and k·n are then exact, so u − ⌊u/n⌋·n is one rounding of the exact
 /// Euclidean remainder, which is what `rem_euclid` returns (fmod is exact; a negative remainder
 /// plus n is rounded once). Other `n` take `rem_euclid` itself.
-fn wrap(u: f64, n: usize) -> f64 {
+#[inline]
+pub(crate) fn wrap(u: f64, n: usize) -> f64 {
     let period = n as f64;
     if n.is_power_of_two() && u.abs() < 4503599627370496.0 {
         // |u| < 2⁵²: the quotient's truncation is exact, and the floor is it or one below.
@@ -145,6 +146,40 @@ fn node_index(i: i64, n: usize, edges: Edges) -> usize {
         }
     };
     mapped as usize
+}
+
+/// Σₖ |cₖ(t)| ≤ this for every t ∈ [0, 1], where the stencil's first derivative is
+/// Σᵢ w′ᵢ(t)·pᵢ = Σₖ cₖ(t)·(pₖ₊₁ − pₖ) (c₀ = −w′₀, c₁ = −w′₀ − w′₁, c₂ = w′₃; the largest sum,
+/// at t = ½, is 0.125 + 1.25 + 0.125; a test checks it over the cell).
+pub(crate) const FIRST_DIFFERENCE_WEIGHT_SUM: f64 = 1.5;
+
+/// The largest |p(t)| over t ∈ [0, 1] of the Catmull-Rom cubic through `nodes` (p(0) = nodes[1],
+/// p(1) = nodes[2]): at an end or where p′ = 0.
+pub(crate) fn catmull_rom_abs_max(nodes: [f64; 4]) -> f64 {
+    let [a0, a1, a2, a3] = nodes;
+    let c1 = 0.5 * (a2 - a0);
+    let c2 = 0.5 * (2.0 * a0 - 5.0 * a1 + 4.0 * a2 - a3);
+    let c3 = 0.5 * (3.0 * a1 - a0 - 3.0 * a2 + a3);
+    let at = |t: f64| a1 + t * (c1 + t * (c2 + t * c3));
+    let mut largest = a1.abs().max(a2.abs());
+    // p′(t) = c1 + 2·c2·t + 3·c3·t².
+    let (qa, qb, qc) = (3.0 * c3, 2.0 * c2, c1);
+    let mut consider = |t: f64| {
+        if t > 0.0 && t < 1.0 {
+            largest = largest.max(at(t).abs());
+        }
+    };
+    if qa.abs() > 1e-12 * (qb.abs() + qc.abs()) {
+        let discriminant = qb * qb - 4.0 * qa * qc;
+        if discriminant >= 0.0 {
+            let root = discriminant.sqrt();
+            consider((-qb + root) / (2.0 * qa));
+            consider((-qb - root) / (2.0 * qa));
+        }
+    } else if qb != 0.0 {
+        consider(-qc / qb);
+    }
+    largest
 }
 
 impl<T: Copy + Into<f64>> GridView<'_, T> {
@@ -312,6 +347,52 @@ mod tests {
             let left = grid.sample(3.0 - 1e-12, 2.4);
             let right = grid.sample(3.0 + 1e-12, 2.4);
             assert!((left.slope_x - right.slope_x).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_derivative_bound_constants_hold_over_the_cell() {
+        let mut largest = 0.0_f64;
+        for k in 0..=10_000 {
+            let t = f64::from(k) / 10_000.0;
+            let w = [
+                0.5 * (-1.0 + 4.0 * t - 3.0 * t * t),
+                0.5 * (-10.0 * t + 9.0 * t * t),
+                0.5 * (1.0 + 8.0 * t - 9.0 * t * t),
+                0.5 * (-2.0 * t + 3.0 * t * t),
+            ];
+            let c = [-w[0], -w[0] - w[1], w[3]];
+            largest = largest.max(c.iter().map(|c| c.abs()).sum());
+        }
+        assert!(largest <= FIRST_DIFFERENCE_WEIGHT_SUM + 1e-12, "{largest}");
+        assert!(largest > FIRST_DIFFERENCE_WEIGHT_SUM - 1e-6, "{largest}");
+        // The cubic's largest magnitude, against a fine scan.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..2000 {
+            let mut node = || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let nodes = [node(), node(), node(), node()];
+            let [a0, a1, a2, a3] = nodes;
+            let scanned = (0..=2000)
+                .map(|k| {
+                    let t = f64::from(k) / 2000.0;
+                    let value = 0.5
+                        * (2.0 * a1
+                            + (a2 - a0) * t
+                            + (2.0 * a0 - 5.0 * a1 + 4.0 * a2 - a3) * t * t
+                            + (3.0 * a1 - a0 - 3.0 * a2 + a3) * t * t * t);
+                    value.abs()
+                })
+                .fold(0.0, f64::max);
+            let exact = catmull_rom_abs_max(nodes);
+            assert!(
+                exact >= scanned - 1e-15 && exact <= scanned + 1e-6,
+                "{nodes:?}"
+            );
         }
     }
 

@@ -33,14 +33,15 @@
 //! holds nothing); generation briefly needs a 16 MiB complex work array.
 
 mod fft;
+mod periodic;
 mod splitmix;
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
 mod welch;
 
-use super::bicubic::{Edges, GridView};
-use super::field::{HeightField, SurfaceSample};
+use super::bicubic::{catmull_rom_abs_max, Edges, GridView, FIRST_DIFFERENCE_WEIGHT_SUM};
+use super::field::{CurvedSample, HeightField, SurfaceSample};
 use super::fingerprint::Fingerprint;
 use fft::{Complex, Direction, Fft};
 use serde::{Deserialize, Serialize};
@@ -136,7 +137,15 @@ pub struct RoughGround {
     /// `NODES_PER_SIDE²` heights (m), row-major: `heights[j · N + i]` at (x, y) = (i, j)·SPACING.
     /// Empty for `RoughnessClass::None`.
     heights: Vec<f32>,
+    /// Per cell (row-major, the cell [i, i+1] × [j, j+1] at `j · N + i`): a bound on the
+    /// surface's second derivative along any horizontal direction over the cell (1/m), rounded
+    /// up to f32, derived from `heights` (`curvature_bounds`). Empty for `RoughnessClass::None`.
+    curvature_bounds: Vec<f32>,
 }
+
+/// The most cells along either axis a curvature bound's segment may span (a longer one gets
+/// no bound): 8 cells, 1 m, several tyre diameters.
+const MAX_BOUNDED_CELLS: usize = 8;
 
 impl std::fmt::Debug for RoughGround {
     // The heights are millions of numbers: a debug print names the surface instead.
@@ -167,10 +176,12 @@ impl RoughGround {
         } else {
             synthesize(class.reference_psd(), seed)
         };
+        let curvature_bounds = curvature_bounds(&heights);
         RoughGround {
             class,
             seed,
             heights,
+            curvature_bounds,
         }
     }
 
@@ -223,6 +234,149 @@ impl HeightField for RoughGround {
 
     fn memory_bytes(&self) -> usize {
         self.heights.capacity() * std::mem::size_of::<f32>()
+            + self.curvature_bounds.capacity() * std::mem::size_of::<f32>()
+    }
+
+    fn curvature_bound(&self, start: (f64, f64), end: (f64, f64)) -> Option<f64> {
+        if self.heights.is_empty() {
+            return Some(0.0);
+        }
+        const N: usize = RoughGround::NODES_PER_SIDE;
+        // The cells of the segment's bounding box: first cell (before wrapping) and count.
+        let span = |a: f64, b: f64| -> Option<(i64, i64)> {
+            let first = periodic::exact_floor(a.min(b) / Self::SPACING)?;
+            let last = periodic::exact_floor(a.max(b) / Self::SPACING)?;
+            let cells = last - first + 1;
+            (cells <= MAX_BOUNDED_CELLS as i64).then_some((first, cells))
+        };
+        let (first_column, columns) = span(start.0, end.0)?;
+        let (first_row, rows) = span(start.1, end.1)?;
+        let mask = (N - 1) as i64;
+        let mut largest = 0.0_f32;
+        for row in first_row..first_row + rows {
+            let row_start = (row & mask) as usize * N;
+            for column in first_column..first_column + columns {
+                let bound = self
+                    .curvature_bounds
+                    .get(row_start + (column & mask) as usize)?;
+                largest = largest.max(*bound);
+            }
+        }
+        Some(f64::from(largest))
+    }
+
+    fn height(&self, x: f64, y: f64) -> f64 {
+        if self.heights.is_empty() {
+            return 0.0;
+        }
+        periodic::height(&self.heights, x / Self::SPACING, y / Self::SPACING)
+    }
+
+    fn curved_sample(&self, x: f64, y: f64) -> Option<CurvedSample> {
+        if self.heights.is_empty() {
+            return Some(CurvedSample {
+                smooth_reach: f64::INFINITY,
+                ..CurvedSample::default()
+            });
+        }
+        let grid = periodic::curved(&self.heights, x / Self::SPACING, y / Self::SPACING);
+        let per_metre = 1.0 / Self::SPACING;
+        let per_square_metre = per_metre * per_metre;
+        Some(CurvedSample {
+            height: grid.height,
+            slope_x: grid.slope_x * per_metre,
+            slope_y: grid.slope_y * per_metre,
+            curvature_xx: grid.curvature_xx * per_square_metre,
+            curvature_xy: grid.curvature_xy * per_square_metre,
+            curvature_yy: grid.curvature_yy * per_square_metre,
+            smooth_reach: grid.smooth_reach * Self::SPACING,
+        })
+    }
+}
+
+/// Per cell of the periodic `heights` (N² nodes): a bound on the second derivative along any
+/// horizontal direction (1/m) over the cell; empty for no heights.
+///
+/// In a cell, the Catmull-Rom surface's ∂²z/∂x² is Σⱼ wⱼ(v)·gⱼ″(u) with gⱼ″ linear in u (the
+/// stencil's second differences, `bicubic.rs`): its extremes over the cell lie at u = 0 or 1,
+/// each a cubic in v whose largest magnitude is found exactly ([`catmull_rom_abs_max`]); ∂²z/∂y²
+/// alike. ∂²z/∂x∂y = Σₖₗ cₖ(u)·cₗ(v)·(mixed differences) is at most 1.5² times the largest
+/// mixed difference. A direction h's second derivative hₓ²z_xx + 2hₓhᵧz_xy + hᵧ²z_yy is at
+/// most max(|z_xx|, |z_yy|) + |z_xy|.
+fn curvature_bounds(heights: &[f32]) -> Vec<f32> {
+    let n = RoughGround::NODES_PER_SIDE;
+    if heights.len() != n * n {
+        return Vec::new();
+    }
+    let at = |i: usize, j: usize| -> f64 {
+        heights
+            .get((j % n) * n + (i % n))
+            .copied()
+            .map_or(0.0, f64::from)
+    };
+    let before = |i: usize| (i + n - 1) % n;
+    // Per node, as f32 (relative error 6·10⁻⁸, covered by the margin below): the second
+    // differences along x and y at the node and the mixed difference of the square above right.
+    let mut second_x = Vec::with_capacity(n * n);
+    let mut second_y = Vec::with_capacity(n * n);
+    let mut mixed = Vec::with_capacity(n * n);
+    for j in 0..n {
+        for i in 0..n {
+            let centre = at(i, j);
+            second_x.push((at(before(i), j) - 2.0 * centre + at(i + 1, j)) as f32);
+            second_y.push((at(i, before(j)) - 2.0 * centre + at(i, j + 1)) as f32);
+            mixed.push((at(i + 1, j + 1) - at(i + 1, j) - at(i, j + 1) + centre) as f32);
+        }
+    }
+    let node = |values: &[f32], i: usize, j: usize| -> f64 {
+        values
+            .get((j % n) * n + (i % n))
+            .copied()
+            .map_or(f64::INFINITY, f64::from)
+    };
+    // The cubic's extremes at the cell's two ends of the linear direction.
+    let ends = |[a0, a1, a2, a3]: [f64; 4], [b0, b1, b2, b3]: [f64; 4]| -> f64 {
+        let at_start = [2.0 * a0 - b0, 2.0 * a1 - b1, 2.0 * a2 - b2, 2.0 * a3 - b3];
+        let at_end = [2.0 * b0 - a0, 2.0 * b1 - a1, 2.0 * b2 - a2, 2.0 * b3 - a3];
+        catmull_rom_abs_max(at_start).max(catmull_rom_abs_max(at_end))
+    };
+    let mut bounds = Vec::with_capacity(n * n);
+    let per_square_metre = 1.0 / (RoughGround::SPACING * RoughGround::SPACING);
+    for j in 0..n {
+        let rows = [before(j), j, j + 1, j + 2];
+        for i in 0..n {
+            // Cell [i, i+1] × [j, j+1]; its stencil rows and columns are i−1 … i+2, j−1 … j+2.
+            let columns = [before(i), i, i + 1, i + 2];
+            let xx = ends(
+                rows.map(|row| node(&second_x, i, row)),
+                rows.map(|row| node(&second_x, i + 1, row)),
+            );
+            let yy = ends(
+                columns.map(|column| node(&second_y, column, j)),
+                columns.map(|column| node(&second_y, column, j + 1)),
+            );
+            let mut xy = 0.0_f64;
+            for b in [before(j), j, j + 1] {
+                for a in [before(i), i, i + 1] {
+                    xy = xy.max(node(&mixed, a, b).abs());
+                }
+            }
+            let bound = xx.max(yy) + FIRST_DIFFERENCE_WEIGHT_SUM * FIRST_DIFFERENCE_WEIGHT_SUM * xy;
+            // A margin for the f32 differences and the rounding of the interpolation, then
+            // rounded up to f32.
+            bounds.push(round_up_to_f32(bound * per_square_metre * (1.0 + 1e-6)));
+        }
+    }
+    bounds
+}
+
+/// The smallest f32 at or above the non-negative `value`.
+fn round_up_to_f32(value: f64) -> f32 {
+    let rounded = value as f32;
+    if f64::from(rounded) < value {
+        f32::from_bits(rounded.to_bits() + 1)
+    } else {
+        rounded
     }
 }
 

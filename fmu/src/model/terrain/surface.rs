@@ -11,6 +11,7 @@ use std::sync::Arc;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use super::field::CurvedSample;
 use super::{
     Contact, GridPlacement, HeightField, MeasuredGrid, RoughGround, RoughnessClass, SurfaceSample,
 };
@@ -329,9 +330,35 @@ impl Ground {
             .fold(plane, |sum, layer| sum.plus(layer.field.sample(x, y)))
     }
 
+    /// A bound on the second derivative along any horizontal direction on the segment from
+    /// `start` to `end` (1/m; the plane's is 0), or `None` when a layer gives none.
+    pub fn curvature_bound(&self, start: (f64, f64), end: (f64, f64)) -> Option<f64> {
+        self.layers.iter().try_fold(0.0, |sum, layer| {
+            Some(sum + layer.field.curvature_bound(start, end)?)
+        })
+    }
+
+    /// Height, slopes and second derivatives of the plane plus every layer at (x, y), or
+    /// `None` when a layer gives none.
+    pub fn curved_sample(&self, x: f64, y: f64) -> Option<CurvedSample> {
+        let plane = CurvedSample {
+            height: x * self.slope_x + y * self.slope_y,
+            slope_x: self.slope_x,
+            slope_y: self.slope_y,
+            smooth_reach: f64::INFINITY,
+            ..CurvedSample::default()
+        };
+        self.layers.iter().try_fold(plane, |sum, layer| {
+            Some(sum.plus(layer.field.curved_sample(x, y)?))
+        })
+    }
+
     /// Height of the ground at (x, y) (m).
     pub fn height(&self, x: f64, y: f64) -> f64 {
-        self.sample(x, y).height
+        let plane = x * self.slope_x + y * self.slope_y;
+        self.layers
+            .iter()
+            .fold(plane, |sum, layer| sum + layer.field.height(x, y))
     }
 
     /// Heap bytes of the layers' data (reported apart from the instance's memory).
@@ -428,6 +455,24 @@ pub(crate) fn disk_on_ground(
         }
         return gap;
     }
+    if let Some(gap) =
+        disk_on_gently_curved_ground(ground, extra, centre, heading, axle, radius, &mut visit)
+    {
+        return gap;
+    }
+    disk_on_ground_densely(ground, extra, centre, heading, axle, radius, visit)
+}
+
+/// [`disk_on_ground`]'s dense search of the section (any curved ground).
+fn disk_on_ground_densely(
+    ground: &Ground,
+    extra: f64,
+    centre: &Vector3<f64>,
+    heading: &nalgebra::Vector2<f64>,
+    axle: &Vector3<f64>,
+    radius: f64,
+    mut visit: impl FnMut(&Contact),
+) -> f64 {
     // The section point at s and the derivative of the squared distance / 2 there.
     let at = |s: f64| {
         let x = centre.x + heading.x * s;
@@ -502,9 +547,150 @@ pub(crate) fn disk_on_ground(
     smallest_gap
 }
 
+/// The fast path's condition: the ground's curvature bound K and the distance bound A from
+/// the centre to the section's points must satisfy A·K ≤ this, so that the derivative of
+/// [`disk_on_ground`]'s distance function, 1 + z′² − (c_z − z)·z″, is at least 0.05 along the
+/// whole reach (one closest point at most).
+const MONOTONE_MARGIN: f64 = 0.95;
+/// Newton steps at most (the fast path gives way to the dense search beyond).
+const NEWTON_STEPS: usize = 12;
+/// Newton's last step (m): once a step is at most this long (and stays in the sample's cells,
+/// [`CurvedSample::smooth_reach`]), the point it lands on is taken from the second-order
+/// expansion of the sample it starts from (no further sample). The expansion's error is
+/// z‴·δ³/6 < 10⁻¹¹ m for the rough ground's z‴ (tens of 1/m² at most), and the root's, one Newton
+/// step after an error of δ, of the order f″/f′·δ² ≈ 10⁻⁸ m. The depth of a cambered disk moves
+/// with the root to first order (the closest point is the section's, not the tilted disk's),
+/// by about K·r·sin(camber) per metre: 10⁻⁹ m here. Typically two samples: below the centre
+/// and one Newton step on.
+const EXTRAPOLATION_STEP: f64 = 1e-4;
+
+/// [`disk_on_ground`] where the ground curves gently enough under the wheel that its section
+/// has at most one closest point to the centre within the reach: Newton on the distance
+/// function's derivative f(s) = s − (c_z − z(s))·z′(s), f′ = 1 + z′² − (c_z − z)·z″, with the
+/// second derivatives of the surface, safeguarded by bisection in [−r, r]; typically two
+/// surface samples instead of the dense search's 28 ([`EXTRAPOLATION_STEP`]). The same contact
+/// (depth to 10⁻⁸ m) as the dense search, which finds exactly one closest point there too.
+///
+/// Uniqueness: with K the layers' bound on z″ along any direction on the section's segment
+/// ([`Ground::curvature_bound`]), |z(s) − z(0)| ≤ |s|·|z′(0)| + s²·K/2, so |c_z − z(s)| ≤ A =
+/// |c_z − z(0)| + r·|z′(0)| + r²·K/2 and f′ ≥ 1 − A·K ≥ 0.05 under [`MONOTONE_MARGIN`]: f rises
+/// strictly, one root at most. `None` (take the dense search) where a layer gives no bound (a
+/// measured grid), the bound fails (steep curvature: classes F–H in places, a wheel far above
+/// the ground) or Newton does not settle.
+fn disk_on_gently_curved_ground(
+    ground: &Ground,
+    extra: f64,
+    centre: &Vector3<f64>,
+    heading: &nalgebra::Vector2<f64>,
+    axle: &Vector3<f64>,
+    radius: f64,
+    visit: &mut impl FnMut(&Contact),
+) -> Option<f64> {
+    let curvature_bound = ground.curvature_bound(
+        (centre.x - heading.x * radius, centre.y - heading.y * radius),
+        (centre.x + heading.x * radius, centre.y + heading.y * radius),
+    )?;
+    // The section point at s; f(s), f′(s) there.
+    let at = |s: f64| -> Option<(Vector3<f64>, CurvedSample, f64, f64)> {
+        let x = centre.x + heading.x * s;
+        let y = centre.y + heading.y * s;
+        let sample = ground.curved_sample(x, y)?;
+        let z = sample.height + extra;
+        let slope = heading.x * sample.slope_x + heading.y * sample.slope_y;
+        let curvature = heading.x * heading.x * sample.curvature_xx
+            + 2.0 * heading.x * heading.y * sample.curvature_xy
+            + heading.y * heading.y * sample.curvature_yy;
+        let above = centre.z - z;
+        Some((
+            Vector3::new(x, y, z),
+            sample,
+            s - above * slope,
+            1.0 + slope * slope - above * curvature,
+        ))
+    };
+    let below_centre = at(0.0)?;
+    let (point, sample, _, _) = below_centre;
+    let slope = heading.x * sample.slope_x + heading.y * sample.slope_y;
+    let distance_bound =
+        (centre.z - point.z).abs() + radius * slope.abs() + 0.5 * radius * radius * curvature_bound;
+    // Also refused for a NaN bound.
+    let monotone = distance_bound * curvature_bound <= MONOTONE_MARGIN;
+    if !monotone {
+        return None;
+    }
+    let tangent_plane_gap = |point: &Vector3<f64>, sample: &CurvedSample| {
+        let normal = surface_normal(sample.slope_x, sample.slope_y);
+        disk_on_plane(centre, axle, radius, point, &normal)
+    };
+    // f rises strictly on [−r, r]: the root is above every s with f < 0 and below every s with
+    // f ≥ 0. An end is only known to bracket the root once sampled.
+    let (mut low, mut high) = ((-radius, false), (radius, false));
+    let (mut s, mut current) = (0.0, below_centre);
+    for _ in 0..NEWTON_STEPS {
+        let (point, sample, value, derivative) = current;
+        if value < 0.0 {
+            low = (s, true);
+        } else {
+            high = (s, true);
+        }
+        let step = -value / derivative;
+        let mut next = s + step;
+        if step.abs() <= EXTRAPOLATION_STEP.min(sample.smooth_reach)
+            && next > low.0
+            && next < high.0
+        {
+            // The last Newton step lands within the second-order expansion of this sample (in
+            // its cells: the surface's second derivatives jump at cell lines).
+            let (dx, dy) = (heading.x * step, heading.y * step);
+            let height = sample.height
+                + sample.slope_x * dx
+                + sample.slope_y * dy
+                + 0.5
+                    * (sample.curvature_xx * dx * dx
+                        + 2.0 * sample.curvature_xy * dx * dy
+                        + sample.curvature_yy * dy * dy);
+            let slope_x = sample.slope_x + sample.curvature_xx * dx + sample.curvature_xy * dy;
+            let slope_y = sample.slope_y + sample.curvature_xy * dx + sample.curvature_yy * dy;
+            let root = Vector3::new(point.x + dx, point.y + dy, height + extra);
+            let normal = surface_normal(slope_x, slope_y);
+            let (gap, contact) = disk_on_plane(centre, axle, radius, &root, &normal);
+            if let Some(contact) = contact {
+                visit(&contact);
+            }
+            return Some(gap);
+        }
+        if !(next > low.0 && next < high.0) {
+            let (end, known) = if next >= high.0 { high } else { low };
+            if !known {
+                // Newton points beyond an unsampled end of the reach: sample it.
+                let at_end = at(end)?;
+                let (_, _, end_value, _) = at_end;
+                let beyond = if end > 0.0 {
+                    end_value < 0.0
+                } else {
+                    end_value >= 0.0
+                };
+                if beyond {
+                    // The closest point lies outside the reach: no contact, and the gap to the
+                    // tangent plane below the centre (as the dense search's).
+                    let (point, sample, _, _) = below_centre;
+                    return Some(tangent_plane_gap(&point, &sample).0);
+                }
+                (s, current) = (end, at_end);
+                continue;
+            }
+            next = 0.5 * (s + end);
+        }
+        s = next;
+        current = at(s)?;
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::terrain::SplitMix64;
 
     const RADIUS: f64 = 0.1785;
 
@@ -525,6 +711,83 @@ mod tests {
             |c| found = Some(*c),
         );
         (gap, found)
+    }
+
+    /// Every contact and the gap of a disk by one search.
+    fn contacts_by(search: impl Fn(&mut dyn FnMut(&Contact)) -> f64) -> (f64, Vec<Contact>) {
+        let mut found = Vec::new();
+        let gap = search(&mut |c: &Contact| found.push(*c));
+        (gap, found)
+    }
+
+    /// Where the fast path applies (one closest point within the reach), it finds the dense
+    /// search's contact: the same gap and depth to 10⁻⁸ m, point and normal to 10⁻⁵; and it
+    /// applies almost everywhere on class C and D ground (wheels within ±3 cm of rest depth).
+    #[test]
+    fn the_gently_curved_path_finds_the_dense_search_contact() {
+        let mut generator = SplitMix64::new(7);
+        let mut uniform = || (generator.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        // Class F curves too sharply for the bound almost everywhere (the dense search serves it).
+        for (class, expected_share) in [
+            (RoughnessClass::C, 0.99),
+            (RoughnessClass::D, 0.95),
+            (RoughnessClass::F, 0.0),
+        ] {
+            let ground = Ground::new(BasePlane {
+                grade: 0.05,
+                cross_slope: -0.03,
+            })
+            .with_layers(&[LayerSpec::Rough { class, seed: 3 }])
+            .unwrap_or_else(|e| panic!("{e}"));
+            let (mut fast, mut total, mut touching) = (0, 0, 0);
+            for _ in 0..4000 {
+                let (x, y) = (uniform() * 300.0 - 150.0, uniform() * 300.0 - 150.0);
+                let angle = uniform() * std::f64::consts::TAU;
+                let heading = nalgebra::Vector2::new(angle.cos(), angle.sin());
+                let tilt = (uniform() - 0.5) * 0.2;
+                let axle =
+                    Vector3::new(-heading.y * tilt.cos(), heading.x * tilt.cos(), tilt.sin());
+                let centre =
+                    Vector3::new(x, y, ground.height(x, y) + RADIUS - 0.03 + uniform() * 0.06);
+                let extra = 0.0;
+                let dense = contacts_by(|visit| {
+                    disk_on_ground_densely(&ground, extra, &centre, &heading, &axle, RADIUS, visit)
+                });
+                let mut found = Vec::new();
+                let Some(gap) = disk_on_gently_curved_ground(
+                    &ground,
+                    extra,
+                    &centre,
+                    &heading,
+                    &axle,
+                    RADIUS,
+                    &mut |c: &Contact| found.push(*c),
+                ) else {
+                    total += 1;
+                    continue;
+                };
+                total += 1;
+                fast += 1;
+                touching += usize::from(!found.is_empty());
+                assert!(
+                    (gap - dense.0).abs() < 1e-8,
+                    "{class:?} gap {gap} {} fast {found:?} dense {:?} centre {centre:?} heading {heading:?} axle {axle:?}",
+                    dense.0, dense.1
+                );
+                assert_eq!(found.len(), dense.1.len(), "{class:?} at ({x}, {y})");
+                for (a, b) in found.iter().zip(&dense.1) {
+                    assert!((a.depth - b.depth).abs() < 1e-8, "{a:?} {b:?}");
+                    // The root to ≈ 10⁻⁶ m (EXTRAPOLATION_STEP), the dense search's regula falsi
+                    // to about as much: the points and normals agree to 10⁻⁵.
+                    assert!((a.point - b.point).norm() < 1e-5, "{a:?} {b:?}");
+                    assert!((a.normal - b.normal).norm() < 1e-5, "{a:?} {b:?}");
+                }
+            }
+            let share = fast as f64 / total as f64;
+            println!("{class:?}: fast path {share:.4} of {total}, {touching} touching");
+            assert!(share >= expected_share, "{class:?}: {share}");
+            assert!(touching >= fast / 4, "{class:?}: {touching}");
+        }
     }
 
     #[test]

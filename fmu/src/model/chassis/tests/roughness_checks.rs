@@ -76,7 +76,8 @@ fn seat_vibration_is_ordered_by_roughness_class() {
         let av = [&b, &d, &f].map(|run| run.comfort.seat_vector_sum);
         println!(
             "seed {seed}: seat a_wz B / D / F = {:.4} / {:.4} / {:.4} m/s² (×{:.2}, ×{:.2}), \
-             a_v = {:.4} / {:.4} / {:.4} m/s² (×{:.2}, ×{:.2}), peak pitch {:.2} / {:.2} / {:.2}°",
+             a_v = {:.4} / {:.4} / {:.4} m/s² (×{:.2}, ×{:.2}), peak pitch {:.2} / {:.2} / {:.2}°, \
+             VDV_z on D {:.3} m/s^1.75",
             awz[0],
             awz[1],
             awz[2],
@@ -90,6 +91,7 @@ fn seat_vibration_is_ordered_by_roughness_class() {
             b.peak_pitch.to_degrees(),
             d.peak_pitch.to_degrees(),
             f.peak_pitch.to_degrees(),
+            d.comfort.seat[2].vdv,
         );
         assert!(
             awz[0] < awz[1] && awz[1] < awz[2],

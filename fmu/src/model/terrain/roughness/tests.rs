@@ -359,7 +359,8 @@ fn the_patch_variance_is_the_spectrum_s_and_the_classes_scale_by_four() {
             let (h, a) = (f64::from(*h), f64::from(*a));
             assert!((h - factor * a).abs() <= 1e-6 * h.abs() + 1e-12);
         }
-        assert_eq!(ground.memory_bytes(), 4 * 1024 * 1024);
+        // 4 MiB of f32 heights and 4 MiB of f32 curvature bounds (one per cell).
+        assert_eq!(ground.memory_bytes(), 8 * 1024 * 1024);
     }
 }
 
@@ -404,4 +405,108 @@ fn the_surface_tiles_the_plane_passes_through_its_nodes_and_stays_finite() {
         let s = ground.sample(x, y);
         assert!(s.height.is_finite() && s.slope_x.is_finite() && s.slope_y.is_finite());
     }
+}
+
+/// The curvature bound holds: at random points of random segments of up to a tyre's diameter
+/// and in random directions, the surface's second derivative along the direction is within the
+/// segment's bound; and the bound is tight enough for the contact's fast path (class D: a few
+/// 1/m).
+#[test]
+fn the_curvature_bound_holds_along_its_segment() {
+    for class in [RoughnessClass::D, RoughnessClass::H] {
+        let ground = RoughGround::generate(class, 4);
+        let mut generator = SplitMix64::new(99);
+        let mut uniform = || (generator.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let (mut tightest, mut largest_bound, mut sum) = (0.0_f64, 0.0_f64, 0.0);
+        let trials = 20_000;
+        for _ in 0..trials {
+            let (x, y) = (uniform() * 400.0 - 200.0, uniform() * 400.0 - 200.0);
+            let angle = uniform() * std::f64::consts::TAU;
+            let half = uniform() * 0.2;
+            let (dx, dy) = (half * angle.cos(), half * angle.sin());
+            let Some(bound) = ground.curvature_bound((x - dx, y - dy), (x + dx, y + dy)) else {
+                panic!("no bound at ({x}, {y})");
+            };
+            let along = 2.0 * uniform() - 1.0;
+            let (px, py) = (x + along * dx, y + along * dy);
+            let direction = uniform() * std::f64::consts::TAU;
+            let (hx, hy) = (direction.cos(), direction.sin());
+            let Some(s) = ground.curved_sample(px, py) else {
+                panic!("no curved sample");
+            };
+            let second = hx * hx * s.curvature_xx
+                + 2.0 * hx * hy * s.curvature_xy
+                + hy * hy * s.curvature_yy;
+            assert!(
+                second.abs() <= bound,
+                "{class:?} at ({px}, {py}): {second} > {bound}"
+            );
+            tightest = tightest.max(second.abs() / bound);
+            largest_bound = largest_bound.max(bound);
+            sum += bound;
+        }
+        let mean = sum / f64::from(trials);
+        println!(
+            "class {class:?}: bound mean {mean:.2} 1/m, largest {largest_bound:.2} 1/m; largest \
+             |z''|/bound {tightest:.3}"
+        );
+        if class == RoughnessClass::D {
+            assert!(mean < 3.0 && largest_bound < 6.0, "{mean} {largest_bound}");
+        }
+    }
+    // A segment over more than 8 cells gets none.
+    let ground = RoughGround::generate(RoughnessClass::D, 1);
+    assert_eq!(ground.curvature_bound((0.0, 0.0), (1.2, 0.0)), None);
+    assert!(ground.curvature_bound((-0.1, -0.1), (0.1, 0.1)).is_some());
+}
+
+/// The rough ground's own samplers give the surface the generic periodic grid view gives, and
+/// the second derivatives are the slopes' derivatives.
+#[test]
+fn the_periodic_samplers_are_the_grid_view_s_surface() {
+    let ground = RoughGround::generate(RoughnessClass::E, 8);
+    let h = 1e-6;
+    for &(x, y) in &[
+        (3.21, 7.65),
+        (-0.01, 127.99),
+        (64.03, -63.97),
+        (0.06, 0.07),
+        (127.9, 0.2),
+        (-300.3, 411.1),
+    ] {
+        let plain = ground.sample(x, y);
+        let Some(curved) = ground.curved_sample(x, y) else {
+            panic!("no curved sample");
+        };
+        assert!((HeightField::height(&ground, x, y) - plain.height).abs() < 1e-15);
+        assert!((curved.height - plain.height).abs() < 1e-15, "({x}, {y})");
+        assert!((curved.slope_x - plain.slope_x).abs() < 1e-13, "({x}, {y})");
+        assert!((curved.slope_y - plain.slope_y).abs() < 1e-13, "({x}, {y})");
+        let xx = (ground.sample(x + h, y).slope_x - ground.sample(x - h, y).slope_x) / (2.0 * h);
+        let xy = (ground.sample(x, y + h).slope_x - ground.sample(x, y - h).slope_x) / (2.0 * h);
+        let yy = (ground.sample(x, y + h).slope_y - ground.sample(x, y - h).slope_y) / (2.0 * h);
+        let scale = 1e-6 * (1.0 + xx.abs() + yy.abs() + xy.abs());
+        assert!(
+            (curved.curvature_xx - xx).abs() < scale,
+            "({x}, {y}) {curved:?} {xx}"
+        );
+        assert!(
+            (curved.curvature_xy - xy).abs() < scale,
+            "({x}, {y}) {curved:?} {xy}"
+        );
+        assert!(
+            (curved.curvature_yy - yy).abs() < scale,
+            "({x}, {y}) {curved:?} {yy}"
+        );
+    }
+    let none = RoughGround::generate(RoughnessClass::None, 1);
+    assert_eq!(HeightField::height(&none, 1.0, 2.0), 0.0);
+    assert_eq!(
+        none.curved_sample(1.0, 2.0),
+        Some(CurvedSample {
+            smooth_reach: f64::INFINITY,
+            ..CurvedSample::default()
+        })
+    );
+    assert_eq!(none.curvature_bound((1.0, 2.0), (1.2, 2.0)), Some(0.0));
 }
