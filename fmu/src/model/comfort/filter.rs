@@ -19,10 +19,15 @@ use serde::{Deserialize, Serialize};
 
 use super::weighting::{Weighting, MAX_MODES};
 
-/// The filters' fixed sample rate (Hz): 8× the low-pass band limit, so that the first-order hold
-/// between samples costs at most sinc²(f/800 Hz), −0.11 dB at 50 Hz, and 6 samples per default
-/// 7.5 ms sub-step (whose ends then lie on the sample grid).
-pub const SAMPLE_RATE: f64 = 800.0;
+/// The filters' fixed sample rate (Hz): 4× the 100 Hz band limit (ISO 2631-1 Annex A), Nyquist
+/// 200 Hz, where the band-limiting low-pass and the weighting have cut a weighted signal by more
+/// than 30 dB, so the sampled weighted signal's r.m.s., VDV and MTVV are the continuous ones;
+/// 3 samples per default 7.5 ms sub-step, whose ends lie on the grid, so the exact first-order-
+/// hold discretization is exact for the chassis' piecewise-linear acceleration at any rate. A
+/// sine sampled at this rate loses sinc²(f/400 Hz) to the hold, −0.45 dB at 50 Hz (the test of
+/// Table 3's magnitudes, within 0.5 dB). docs/chassis-model.md, "Sample rate", gives the
+/// decision.
+pub const SAMPLE_RATE: f64 = 400.0;
 /// 1 / [`SAMPLE_RATE`] (s).
 pub const SAMPLE_INTERVAL: f64 = 1.0 / SAMPLE_RATE;
 

@@ -4,7 +4,7 @@
 //! r.m.s. in its exponential form (eq. 3) with τ = 1 s.
 //!
 //! Why exponential rather than the linear integration of eq. 2 (the standard allows either): the
-//! linear window needs the last τ of samples (800 per channel) inside the chassis state, which
+//! linear window needs the last τ of samples (400 per channel) inside the chassis state, which
 //! every fmi2GetFMUstate and every step's rollback copy would carry; the exponential form needs
 //! one number, its discretization is exact (below), and for a shock shorter than τ, or for steady
 //! vibration, both forms have the same maximum (E/τ, resp. the mean square).

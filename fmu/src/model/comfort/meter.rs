@@ -5,7 +5,7 @@
 //! The meter samples that piecewise-linear acceleration on a fixed grid t = k·Δ
 //! ([`SAMPLE_INTERVAL`]) and advances every filter exactly for an input linear between two
 //! grid samples (`filter`). Where a piece ends between two grid samples, the hold replaces the
-//! kink by the chord over one interval Δ (1.25 ms); the default 7.5 ms sub-steps end on the grid.
+//! kink by the chord over one interval Δ (2.5 ms); the default 7.5 ms sub-steps end on the grid.
 
 use serde::{Deserialize, Serialize};
 

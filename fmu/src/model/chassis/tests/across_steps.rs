@@ -174,9 +174,10 @@ fn the_vibration_meter_stops_at_the_served_point() {
                 .unwrap_or_else(|e| panic!("{e}"));
             let served = state.configuration.time;
             let sampled = state.comfort().duration();
-            // Sampled up to the last grid instant at or before the served point (grid 1.25 ms).
+            // Sampled up to the last grid instant at or before the served point.
             assert!(
-                sampled <= served + 1e-9 && sampled > served - 0.00125 - 1e-9,
+                sampled <= served + 1e-9
+                    && sampled > served - crate::model::comfort::SAMPLE_INTERVAL - 1e-9,
                 "step {index}: meter at {sampled} s, served point {served} s"
             );
         }
