@@ -8,6 +8,8 @@
 //!   and implements [`fmi2::FmuModel`]. The cdylib crates under `fmu/` export one adapter each.
 #![cfg_attr(not(test), deny(clippy::indexing_slicing))]
 
+/// `file:` URIs and percent-escapes, shared by the shell and the terrain (neither FMI nor physics).
+pub mod file_uri;
 pub mod fmi2;
 /// Re-exported so that model crates use the same declaration types as the shell.
 pub use modeldescription;

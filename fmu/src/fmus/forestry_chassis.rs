@@ -1370,9 +1370,13 @@ impl FmuModel for ForestryChassis {
                 self.parameters.max_step, self.step_tolerance
             ));
         }
-        let state = chassis
-            .equilibrium(&self.inputs)
+        let (state, start) = chassis
+            .start(&self.inputs)
             .map_err(|e| ModelError::Invalid(e.to_string()))?;
+        if let Some(notice) = start.notice() {
+            // A fallback start handled as designed: said once, fmi2OK.
+            diagnostics.notice(notice);
+        }
         diagnostics.event(&format!(
             "static equilibrium: J at z = {:.6} m, joint pitch {:.4} deg",
             state.configuration.joint_position.z,

@@ -20,6 +20,49 @@ const TOLERANCE: f64 = 1e-8;
 /// The default vehicle settles in 5 steps, the shortest neutral cylinders of the strokes in ≈ 10.
 const MAX_HEIGHT_STEP: f64 = 0.02;
 
+/// Which start [`Chassis::start`] took (docs/chassis-model.md, "Initial state on sloped
+/// ground").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// Static equilibrium, or on sloped ground the steady creep: balanced at t0.
+    Balanced,
+    /// Rough ground or a grid on a nearly level plane without a steady creep: the flat-ground
+    /// Newton's pose on that ground, settling in the first tenths of a second.
+    LevelGroundPose,
+    /// The pose at rest (the potential energy's minimum), from which Newton found the steady
+    /// creep: balanced at t0, but found by the fallback.
+    RestPoseThenCreep,
+    /// The pose at rest moving at the drive speed, without a creep balance: the vehicle
+    /// settles from it in the first tenths of a second.
+    RestPose,
+}
+
+impl Start {
+    /// What a log should say about this start, if anything (a start by design: information,
+    /// not a warning).
+    pub fn notice(self) -> Option<&'static str> {
+        match self {
+            Start::Balanced => None,
+            Start::LevelGroundPose => Some(
+                "start: no steady creep found on this ground; the vehicle starts from the \
+                 flat-ground equilibrium's pose laid on it and settles in the first tenths of a \
+                 second (docs/chassis-model.md, \"Initial state on sloped ground\")",
+            ),
+            Start::RestPoseThenCreep => Some(
+                "start: the steady creep was found from the pose at rest (the potential \
+                 energy's minimum on this ground), as the direct Newton found none \
+                 (docs/chassis-model.md, \"Initial state on sloped ground\")",
+            ),
+            Start::RestPose => Some(
+                "start: no steady creep found on this ground; the vehicle starts from its pose \
+                 at rest (the potential energy's minimum) moving at the drive speed and settles \
+                 in the first tenths of a second (docs/chassis-model.md, \"Initial state on \
+                 sloped ground\")",
+            ),
+        }
+    }
+}
+
 /// The net generalized force of an equilibrium candidate: force and moment about J in world
 /// axes, and the two passive joint torques (N, N·m).
 struct Balance {
@@ -110,11 +153,16 @@ impl Chassis {
     /// Where neither is found on ground with a rough or grid layer, the start comes from the pose
     /// at rest (`Chassis::rest_start`).
     pub fn equilibrium(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
+        self.start(inputs).map(|(state, _)| state)
+    }
+
+    /// [`Chassis::equilibrium`], and which of its starts it took (for the shell's log).
+    pub fn start(&self, inputs: &ChassisInputs) -> Result<(ChassisState, Start), ChassisError> {
         if self.ground.is_flat() {
-            return self.vertical_equilibrium(inputs);
+            return Ok((self.vertical_equilibrium(inputs)?, Start::Balanced));
         }
         let creep = match self.creep_equilibrium(inputs) {
-            Ok(state) => return Ok(state),
+            Ok(state) => return Ok((state, Start::Balanced)),
             Err(creep) => creep,
         };
         if self.ground.plane().is_nearly_level() {
@@ -123,7 +171,7 @@ impl Chassis {
                 .ok()
                 .filter(|state| self.starts_stably(state, inputs))
             {
-                return Ok(state);
+                return Ok((state, Start::LevelGroundPose));
             }
         }
         if self.ground.layer_specs().next().is_none() {

@@ -33,6 +33,7 @@ mod step;
 #[cfg(test)]
 mod tests;
 
+pub use equilibrium::Start;
 pub use legs::{schedule_velocity, Channel, FIRST_CONTACT_TIME};
 pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};

@@ -14,7 +14,7 @@
 
 use nalgebra::{SMatrix, Vector3};
 
-use super::{supported_stably, CreepUnknowns, Unknowns, CREEP_TRUST_ANGLE, MAX_ITERATIONS};
+use super::{supported_stably, CreepUnknowns, Start, Unknowns, CREEP_TRUST_ANGLE, MAX_ITERATIONS};
 use super::{MAX_HEIGHT_STEP, TOLERANCE};
 use crate::model::chassis::dynamics::Evaluation;
 use crate::model::chassis::model::{Chassis, WHEEL_COUNT};
@@ -180,7 +180,10 @@ impl Chassis {
     /// more; where it finds none, the vehicle starts from the pose at rest moving at the drive
     /// speed along the ground at J and settles in the first tenths of a second
     /// (docs/chassis-model.md, "Initial state on sloped ground").
-    pub(super) fn rest_start(&self, inputs: &ChassisInputs) -> Result<ChassisState, ChassisError> {
+    pub(super) fn rest_start(
+        &self,
+        inputs: &ChassisInputs,
+    ) -> Result<(ChassisState, Start), ChassisError> {
         let mut unknowns = self.laid_start(inputs)?;
         self.lay_on_footprint(inputs, &mut unknowns)?;
         let start = Unknowns::from_iterator(unknowns.iter().take(5).copied());
@@ -205,9 +208,10 @@ impl Chassis {
         }
         let mut creep = CreepUnknowns::zeros();
         creep.fixed_rows_mut::<5>(0).copy_from(&pose);
-        Ok(self
-            .creep_newton(inputs, creep)
-            .unwrap_or_else(|_| self.creep_state(inputs, &creep)))
+        Ok(match self.creep_newton(inputs, creep) {
+            Ok(state) => (state, Start::RestPoseThenCreep),
+            Err(_) => (self.creep_state(inputs, &creep), Start::RestPose),
+        })
     }
 }
 
@@ -216,6 +220,28 @@ mod tests {
     use super::*;
     use crate::model::chassis::tests::rough::{rough_chassis, STALLED_STARTS};
     use crate::model::chassis::ChassisParameters;
+
+    /// A start from the pose at rest says so (the shell logs it as a notice, fmi2OK); the
+    /// flat ground's start says nothing.
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+    fn a_start_from_the_pose_at_rest_has_a_notice() {
+        let friction = ChassisParameters::default().tyre.friction;
+        let inputs = ChassisInputs::driving(1.0);
+        let (class, seed) = STALLED_STARTS[0];
+        let chassis = rough_chassis(class, seed, friction);
+        let (_, start) = chassis
+            .start(&inputs)
+            .unwrap_or_else(|e| panic!("{class:?} {seed}: {e}"));
+        assert!(
+            matches!(start, Start::RestPose | Start::RestPoseThenCreep),
+            "{class:?} {seed}: {start:?}"
+        );
+        let notice = start.notice().unwrap_or_default();
+        println!("{class:?} {seed}: {start:?}: {notice}");
+        assert!(notice.contains("pose at rest"), "{notice}");
+        assert_eq!(Start::Balanced.notice(), None);
+    }
 
     /// The residual is the energy's negative gradient (what makes the energy a merit function),
     /// and the pose at rest found is a minimum of it, balanced, on tyres both sides and on two

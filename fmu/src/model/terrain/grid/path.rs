@@ -5,6 +5,7 @@
 //! it here as `Option<&Path>` (`None` when the importer gave no usable location).
 
 use super::{GridError, GridErrorKind};
+use crate::file_uri::FileUriError;
 use std::path::{Path, PathBuf};
 
 /// The file `reference` names: `file:///abs/path`, `file://localhost/abs/path` and
@@ -69,26 +70,14 @@ fn has_drive_letter(text: &str) -> bool {
 }
 
 fn file_uri_path(uri: &str, windows: bool) -> Result<PathBuf, String> {
-    let rest = uri.get(5..).unwrap_or("");
-    let path = match rest.strip_prefix("//") {
-        Some(authority_and_path) => {
-            let slash = authority_and_path
-                .find('/')
-                .unwrap_or(authority_and_path.len());
-            let (host, path) = authority_and_path.split_at(slash);
-            if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
-                return Err(format!(
-                    "the URI names the remote host `{host}`; only local files are read"
-                ));
-            }
-            path
+    let decoded = crate::file_uri::file_uri_path(uri).map_err(|error| match error {
+        FileUriError::NotFile => "only file: URIs are read".to_owned(),
+        FileUriError::RemoteHost(host) => {
+            format!("the URI names the remote host `{host}`; only local files are read")
         }
-        None => rest,
-    };
-    if !path.starts_with('/') {
-        return Err("a file: URI needs an absolute path".to_owned());
-    }
-    let decoded = percent_decode(path).ok_or("the URI has an invalid percent-escape")?;
+        FileUriError::NotAbsolute => "a file: URI needs an absolute path".to_owned(),
+        FileUriError::BadEscape => "the URI has an invalid percent-escape".to_owned(),
+    })?;
     // RFC 8089 Appendix E.2: on Windows `/C:/dir` is the drive path `C:/dir`.
     let local = match decoded.get(1..) {
         Some(without_slash) if windows && has_drive_letter(without_slash) => {
@@ -97,22 +86,6 @@ fn file_uri_path(uri: &str, windows: bool) -> Result<PathBuf, String> {
         _ => decoded,
     };
     Ok(PathBuf::from(local))
-}
-
-/// Decodes `%hh` escapes; `None` for a bad escape or a result that is not UTF-8.
-fn percent_decode(text: &str) -> Option<String> {
-    let mut bytes = text.bytes();
-    let mut out = Vec::with_capacity(text.len());
-    while let Some(byte) = bytes.next() {
-        if byte == b'%' {
-            let high = char::from(bytes.next()?).to_digit(16)?;
-            let low = char::from(bytes.next()?).to_digit(16)?;
-            out.push((high * 16 + low) as u8);
-        } else {
-            out.push(byte);
-        }
-    }
-    String::from_utf8(out).ok()
 }
 
 #[cfg(test)]
