@@ -195,8 +195,8 @@ fn summary() {
             black_box(chassis.outputs(black_box(&flat), &inputs).ok());
         }),
         summarize("comfort_meter_7_5ms", 15, 2000, || {
-            // The vibration meter's share of one quiet step: one piece of 7.5 ms (6 samples of
-            // the 5 weighted channels at 800 Hz); the step adds one `comfort_input` per
+            // The vibration meter's share of one quiet step: one piece of 7.5 ms (3 samples of
+            // the 5 weighted channels at 400 Hz); the step adds one `comfort_input` per
             // sub-step (a few cross products).
             meter_time += OUTPUT_INTERVAL;
             let phase = meter_time * 37.0;

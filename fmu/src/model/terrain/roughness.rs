@@ -30,7 +30,9 @@
 //! transcendental function, a radix-2 FFT with half-angle twiddles: only correctly rounded IEEE
 //! operations in a fixed order, so the same seed gives the same surface bit for bit on every
 //! platform. **Memory:** the heights are stored as f32 (4 MiB for every class but `None`, which
-//! holds nothing); generation briefly needs a 16 MiB complex work array.
+//! holds nothing), with one f32 curvature bound per cell (4 MiB more, for the contact's fast
+//! path, `surface.rs`); generation briefly needs a 16 MiB complex work array, then 12 MiB of f32
+//! differences for the bounds.
 
 mod fft;
 mod periodic;
