@@ -147,7 +147,10 @@ fn set_known(instance: &mut Instance, known: &Known, states: &[f64; 4], value: f
 }
 
 /// Compare every column ∂unknowns/∂known of fmi2GetDirectionalDerivative with a central
-/// difference; returns the worst |exact − FD| / max(1, ‖FD column‖∞).
+/// difference, entry by entry: each within 10⁻⁶·max(1, |FD|) plus the difference's own
+/// rounding bound (64 ulps of the larger value over 2h). So a small entry (∂wheel.x ≈ 0.1) is
+/// held as tightly as a large one (∂force ≈ 10⁵): no column's largest entry hides an error of
+/// another. Returns the worst |exact − FD| as a fraction of its tolerance.
 #[allow(clippy::too_many_arguments)]
 fn compare_columns(
     instance: &mut Instance,
@@ -162,24 +165,21 @@ fn compare_columns(
     for (known, vr, value) in knowns {
         let (status, exact) = instance.get_directional_derivative(unknown_refs, &[*vr], &[1.0]);
         ok!(instance, status);
-        // 1 µm, 1 µm/s, 1 mN per kN: rounding and truncation both far below the bound.
+        // 1 µm, 1 µm/s, 1 mN per kN: the truncation error (of order h²) far below the bound.
         let h = 1e-6 * value.abs().max(1.0);
         set_known(instance, known, states, value + h);
         let plus = values(instance, unknown_refs, with_derivatives);
         set_known(instance, known, states, value - h);
         let minus = values(instance, unknown_refs, with_derivatives);
         set_known(instance, known, states, *value);
-        let difference: Vec<f64> = plus
-            .iter()
-            .zip(&minus)
-            .map(|(p, m)| (p - m) / (2.0 * h))
-            .collect();
-        let scale = difference.iter().fold(1.0_f64, |a, d| a.max(d.abs()));
-        for ((e, d), name) in exact.iter().zip(&difference).zip(unknown_names) {
-            let error = (e - d).abs() / scale;
+        for (((e, p), m), name) in exact.iter().zip(&plus).zip(&minus).zip(unknown_names) {
+            let d = (p - m) / (2.0 * h);
+            let rounding = 64.0 * f64::EPSILON * p.abs().max(m.abs()) / (2.0 * h);
+            let tolerance = 1e-6 * d.abs().max(1.0) + rounding;
+            let error = (e - d).abs() / tolerance;
             assert!(
-                error <= 1e-6,
-                "{context}: ∂{name}/∂(vr {vr}) exact {e:e}, central difference {d:e} (scale {scale:e})"
+                error <= 1.0,
+                "{context}: ∂{name}/∂(vr {vr}) exact {e:e}, central difference {d:e} (tolerance {tolerance:e})"
             );
             worst = worst.max(error);
         }
@@ -241,7 +241,7 @@ fn model_exchange_derivatives_match_central_differences() {
                 assert!((c - s).abs() <= 1e-9 * s.abs().max(1.0), "{c} vs {s}");
             }
         }
-        println!("Model Exchange, actuation {actuation}: worst relative error {worst:e}");
+        println!("Model Exchange, actuation {actuation}: worst error {worst:.3} of the tolerance");
     }
 }
 
@@ -281,7 +281,7 @@ fn co_simulation_outputs_match_central_differences_in_the_inputs() {
                 &context,
             ));
         }
-        println!("Co-Simulation, actuation {actuation}: worst relative error {worst:e}");
+        println!("Co-Simulation, actuation {actuation}: worst error {worst:.3} of the tolerance");
     }
 }
 
