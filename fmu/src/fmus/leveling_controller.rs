@@ -429,10 +429,10 @@ every FMI 2.0 function, and the Model Exchange ones answer fmi2Error saying so.<
 heaving J (ψ̇* = −K_ψ(ψ − ψ_t) − D_ψ ψ̇, ż_J* = L_f (ψ̇* + θ̇*)). Leg i lowers its wheel at
 ḋ_i = ż_J* − x_i θ̇* + y_i φ̇* plus a feed-forward: the terrain preview of MODEL.md §7.4 c
 (<code>preview.enabled</code>) on the ground the chassis' scanner measured (the 32
-<code>scanner.*.height[k]</code> inputs, <code>preview.source</code> = scanner, default) or on
-the obstacle known from its parameters (<code>preview.source</code> = obstacle; scanner inputs a
-master never set read as ground at z = 0, and the first step names them in a notice), otherwise the wheelbase preview, the front
-axle's measured path replayed for each leg by distance. One cylinder per leg moves at a time
+<code>scanner.*.height[k]</code> inputs, <code>preview.source</code> = scanner, default; scanner
+inputs a master never set read as ground at z = 0, and the first step names them in a notice) or
+on the obstacle known from its parameters (<code>preview.source</code> = obstacle), otherwise the
+wheelbase preview, the front axle's measured path replayed for each leg by distance. One cylinder per leg moves at a time
 (dropping cylinder above neutral, lifting cylinder below, MODEL.md §7.4 c); the fastest cylinder
 is held to <code>cylinder.maxSpeed</code> by scaling all legs together, and no rod is commanded
 past a switch point or a stroke end within a step.</p>
