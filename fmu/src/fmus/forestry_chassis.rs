@@ -606,6 +606,10 @@ struct ChassisDependencies {
     port_inputs: Vec<String>,
     /// The crane wrench and the drive torques alone (see `ports::wrench_inputs`).
     wrench_inputs: Vec<String>,
+    /// The Model Exchange states (`forestry_chassis_ode.rs`): knowns of every output that reads
+    /// the configuration (FMI 2.0 section 2.2.8: the knowns of `<Outputs>` are the inputs and
+    /// the continuous states; an empty list would say the pose is constant in Model Exchange).
+    states: Vec<String>,
 }
 
 impl ChassisDependencies {
@@ -625,6 +629,7 @@ impl ChassisDependencies {
             all_leg_velocities: (0..LEG_COUNT).flat_map(leg_velocity_inputs).collect(),
             port_inputs,
             wrench_inputs: ports::wrench_inputs(),
+            states: ode::state_names(),
         }
     }
 
@@ -633,15 +638,21 @@ impl ChassisDependencies {
         Dependencies::AllExcept(self.step_only.clone())
     }
 
+    /// The states and the inputs of `groups`: the run-time knowns of an output that reads the
+    /// configuration.
+    fn state_and(&self, groups: &[&[String]]) -> Dependencies {
+        depends_on_groups(&[&[self.states.as_slice()], groups].concat())
+    }
+
     /// Reads the state only, which the equilibrium sets up.
     fn pose(&self) -> OutputDependencies {
-        dependencies(depends_on(&[]), self.equilibrium())
+        dependencies(self.state_and(&[]), self.equilibrium())
     }
 
     /// Reads the accelerations: every tyre force.
     fn accelerations(&self) -> OutputDependencies {
         dependencies(
-            depends_on_groups(&[
+            self.state_and(&[
                 &self.drive_speed,
                 &self.all_leg_velocities,
                 &self.port_inputs,
@@ -654,7 +665,7 @@ impl ChassisDependencies {
     /// state otherwise.
     fn leg_rates(&self, leg: usize) -> OutputDependencies {
         dependencies(
-            depends_on_groups(&[&leg_velocity_inputs(leg)]),
+            self.state_and(&[&leg_velocity_inputs(leg)]),
             self.equilibrium(),
         )
     }
@@ -664,7 +675,7 @@ impl ChassisDependencies {
     /// acceleration, which the crane wrench and the drive torques reach.
     fn leg_force(&self, leg: usize) -> OutputDependencies {
         dependencies(
-            depends_on_groups(&[
+            self.state_and(&[
                 &self.drive_speed,
                 &leg_velocity_inputs(leg),
                 &self.wrench_inputs,
@@ -678,8 +689,8 @@ impl ChassisDependencies {
     /// not the normal force.
     fn normal_force(&self, wheel: usize) -> OutputDependencies {
         let direct = match wheel.checked_sub(2) {
-            Some(leg) => depends_on_groups(&[&leg_velocity_inputs(leg)]),
-            None => depends_on(&[]),
+            Some(leg) => self.state_and(&[&leg_velocity_inputs(leg)]),
+            None => self.state_and(&[]),
         };
         dependencies(direct, self.equilibrium())
     }
@@ -688,7 +699,7 @@ impl ChassisDependencies {
     /// cylinder rates.
     fn all_normal_forces(&self) -> OutputDependencies {
         dependencies(
-            depends_on_groups(&[&self.all_leg_velocities]),
+            self.state_and(&[&self.all_leg_velocities]),
             self.equilibrium(),
         )
     }
@@ -698,7 +709,7 @@ impl ChassisDependencies {
     /// and the schedule clock at t0 is 0 or 3.8 s − s_c / v_ref.
     fn parameters_then_state(&self) -> OutputDependencies {
         dependencies(
-            depends_on(&[]),
+            self.state_and(&[]),
             Dependencies::AllExcept(self.step_only_and_inputs.clone()),
         )
     }
@@ -794,7 +805,10 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
         "Articulation joint yaw (steering) angle",
         real_unset().unit("rad", "deg"),
         // The equilibrium starts the joint at the steering angle.
-        dependencies(depends_on(&[]), depends_on(&["steering.angle"])),
+        dependencies(
+            depends_on(&["state.joint.yaw"]),
+            depends_on(&["steering.angle"]),
+        ),
         |m| m.outputs.joint_yaw,
     );
     table.real_output("joint.pitch", "Articulation joint pitch angle, front relative to rear frame, positive = front nose down; the paper's Fig. 7 angle is -joint.pitch", real_unset().unit("rad", "deg"), depends.pose(), |m| m.outputs.joint_pitch);
@@ -811,7 +825,7 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
         "Distance travelled by the articulation joint since t = 0",
         real_unset().unit("m", "mm"),
         // 0 at t0, whatever the parameters and inputs.
-        dependencies(depends_on(&[]), depends_on(&[])),
+        dependencies(depends_on(&["state.distance"]), depends_on(&[])),
         |m| m.outputs.distance,
     );
     table.real_output("legs.scheduleTime", "Time on the leg schedule's clock (paper time, or 3.8 s + distance since first contact / legs.referenceSpeed)", real_unset().unit_only("s"), depends.parameters_then_state(), |m| m.outputs.schedule_time);

@@ -258,6 +258,11 @@ pub(super) fn declare_states(table: &mut VariableTable<ForestryChassis>, initial
     crate::fmi2::ode::declare_derivatives(table);
 }
 
+/// The state variables' names, in the order of the state vector.
+pub(super) fn state_names() -> Vec<String> {
+    ROWS.iter().map(|row| row.state.name.to_owned()).collect()
+}
+
 fn discard(error: ChassisError) -> ModelError {
     match error {
         // The shell's message names the time already ("at t = … s: …").
@@ -646,5 +651,47 @@ mod tests {
         let listed: Vec<&str> = EVERYTHING[ODE_STATES..].to_vec();
         assert_eq!(listed.len(), inputs.len());
         assert!(inputs.iter().all(|name| listed.contains(&name.as_str())));
+    }
+
+    #[test]
+    fn the_outputs_that_read_the_configuration_name_the_states() {
+        // FMI 2.0 section 2.2.8: the knowns of <Outputs> are the inputs and the continuous
+        // states. In Model Exchange the pose outputs are functions of the states (an empty list
+        // would declare them constant); the comfort measures read the meter's history only.
+        let description = crate::fmi2::description::model_description::<M>();
+        let description = description.unwrap_or_else(|e| panic!("{e}"));
+        let variables = &description.model_variables.variables;
+        let index_of = |name: &str| {
+            variables
+                .iter()
+                .position(|v| v.name == name)
+                .map(|i| i as u32 + 1)
+        };
+        let outputs = description.model_structure.outputs.unwrap_or_default();
+        let dependencies_of = |name: &str| -> Vec<u32> {
+            outputs
+                .unknowns
+                .iter()
+                .find(|u| Some(u.index) == index_of(name))
+                .and_then(|u| u.dependencies.clone())
+                .map(|list| list.0)
+                .unwrap_or_else(|| panic!("{name}: no dependencies listed"))
+        };
+        for (output, state) in [
+            ("joint.pitch", "state.joint.pitch"),
+            ("frontFrame.z", "state.joint.z"),
+            ("joint.yaw", "state.joint.yaw"),
+            ("distance", "state.distance"),
+            ("wheel[3].normalForce", "state.leg[1].dropCylinder.length"),
+            ("frontFrame.az", "state.rearFrame.angularVelocity.y"),
+        ] {
+            let state = index_of(state).unwrap_or_else(|| panic!("{state}"));
+            assert!(dependencies_of(output).contains(&state), "{output}");
+        }
+        // frontFrame.az reads the crane load at once (an acceleration).
+        let crane = index_of("crane.force.z").unwrap_or_default();
+        assert!(dependencies_of("frontFrame.az").contains(&crane));
+        assert_eq!(dependencies_of("comfort.seat.awz"), Vec::<u32>::new());
+        assert_eq!(dependencies_of("wheel[1].holdingTorque"), Vec::<u32>::new());
     }
 }

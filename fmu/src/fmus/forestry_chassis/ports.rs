@@ -299,7 +299,11 @@ pub(super) fn declare_holding_torques(
             &format!("wheel[{index}].holdingTorque"),
             &format!("drive.mode = torque: the wheel[{index}].driveTorque ({name}) that holds the start (the creep balance with the ideal drive's tyre forces, on a slope the torque against rolling away), computed at initialization; apply it from t0 to start in balance; 0 in the other drive modes"),
             real_unset().unit_only("N.m"),
-            depends.pose(),
+            // Fixed at initialization: no run-time known reaches them.
+            crate::fmi2::variables::dependencies(
+                crate::fmi2::variables::depends_on(&[]),
+                depends.equilibrium(),
+            ),
             move |m| m.holding_torques.get(wheel).copied().unwrap_or(0.0),
         );
     }
