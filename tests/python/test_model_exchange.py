@@ -63,7 +63,9 @@ def test_the_leg_offers_both_interfaces(luffing_wheel_leg):
     assert description.numberOfEventIndicators == 4
     states = [d.variable.derivative.name for d in description.derivatives]
     assert states == LENGTHS + ["liftCylinder.rate", "dropCylinder.rate"]
-    assert not description.modelExchange.providesDirectionalDerivative
+    # Exact partial derivatives in both interfaces (tests/tests/directional_derivatives.rs).
+    assert description.modelExchange.providesDirectionalDerivative
+    assert description.coSimulation.providesDirectionalDerivative
 
 
 @pytest.mark.parametrize("name", ["LevelingController"])
