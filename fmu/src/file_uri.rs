@@ -46,6 +46,24 @@ pub fn file_uri_path(uri: &str) -> Result<String, FileUriError> {
     percent_decode(path).ok_or(FileUriError::BadEscape)
 }
 
+/// [`file_uri_path`] as the platform names the file: on Windows (`windows`) the drive path
+/// `/C:/dir` is `C:/dir` (RFC 8089 Appendix E.2); elsewhere the decoded path as is.
+pub fn file_uri_local_path(uri: &str, windows: bool) -> Result<String, FileUriError> {
+    let decoded = file_uri_path(uri)?;
+    Ok(match decoded.get(1..) {
+        Some(without_slash) if windows && has_drive_letter(without_slash) => {
+            without_slash.to_owned()
+        }
+        _ => decoded,
+    })
+}
+
+/// Whether `text` starts with a Windows drive (`C:`).
+pub fn has_drive_letter(text: &str) -> bool {
+    let bytes = text.as_bytes();
+    matches!(bytes, [letter, b':', ..] if letter.is_ascii_alphabetic())
+}
+
 /// Decodes `%hh` escapes; `None` for a bad escape or a result that is not UTF-8.
 pub fn percent_decode(text: &str) -> Option<String> {
     let mut bytes = text.bytes();
@@ -83,6 +101,18 @@ mod tests {
         assert_eq!(
             file_uri_path("file:///C:/Terrain/dem.asc").as_deref(),
             Ok("/C:/Terrain/dem.asc")
+        );
+        assert_eq!(
+            file_uri_local_path("file:///C:/Terrain/dem%20x.asc", true).as_deref(),
+            Ok("C:/Terrain/dem x.asc")
+        );
+        assert_eq!(
+            file_uri_local_path("file:///C:/Terrain/dem.asc", false).as_deref(),
+            Ok("/C:/Terrain/dem.asc")
+        );
+        assert_eq!(
+            file_uri_local_path("file:///tmp/dem.asc", true).as_deref(),
+            Ok("/tmp/dem.asc")
         );
     }
 

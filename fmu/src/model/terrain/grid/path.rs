@@ -5,7 +5,7 @@
 //! it here as `Option<&Path>` (`None` when the importer gave no usable location).
 
 use super::{GridError, GridErrorKind};
-use crate::file_uri::FileUriError;
+use crate::file_uri::{file_uri_local_path, has_drive_letter, FileUriError};
 use std::path::{Path, PathBuf};
 
 /// The file `reference` names: `file:///abs/path`, `file://localhost/abs/path` and
@@ -64,13 +64,8 @@ fn uri_scheme(text: &str) -> Option<&str> {
     (starts_alpha && rest_valid && scheme.len() > 1).then_some(scheme)
 }
 
-fn has_drive_letter(text: &str) -> bool {
-    let bytes = text.as_bytes();
-    matches!(bytes, [letter, b':', ..] if letter.is_ascii_alphabetic())
-}
-
 fn file_uri_path(uri: &str, windows: bool) -> Result<PathBuf, String> {
-    let decoded = crate::file_uri::file_uri_path(uri).map_err(|error| match error {
+    let local = file_uri_local_path(uri, windows).map_err(|error| match error {
         FileUriError::NotFile => "only file: URIs are read".to_owned(),
         FileUriError::RemoteHost(host) => {
             format!("the URI names the remote host `{host}`; only local files are read")
@@ -78,13 +73,6 @@ fn file_uri_path(uri: &str, windows: bool) -> Result<PathBuf, String> {
         FileUriError::NotAbsolute => "a file: URI needs an absolute path".to_owned(),
         FileUriError::BadEscape => "the URI has an invalid percent-escape".to_owned(),
     })?;
-    // RFC 8089 Appendix E.2: on Windows `/C:/dir` is the drive path `C:/dir`.
-    let local = match decoded.get(1..) {
-        Some(without_slash) if windows && has_drive_letter(without_slash) => {
-            without_slash.to_owned()
-        }
-        _ => decoded,
-    };
     Ok(PathBuf::from(local))
 }
 
