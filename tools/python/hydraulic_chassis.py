@@ -73,18 +73,15 @@ Usage:  python tools/python/hydraulic_chassis.py [--stop 15] [--step 5e-4] [--he
 from __future__ import annotations
 
 import argparse
-import ctypes
 import dataclasses
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi1 import calloc, free
-from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True,
-                       fmi2ValueReference)
-from fmpy.logging import addLoggerProxy
+
+from fmpy.fmi2 import fmi2Real, fmi2True, fmi2ValueReference
 
 import closed_loop
+import fmu_callbacks
 import hydraulic_leg
 
 SPEED = 0.42  # m/s, P1
@@ -271,14 +268,10 @@ class FmuLog:
     def __init__(self, hidden: str | None = None):
         self.messages = []
         self.hidden = hidden
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(self.callbacks))  # formats the FMU's printf-style messages
+        self._callbacks = fmu_callbacks.Callbacks(self._log)
+        self.callbacks = self._callbacks.functions
 
-    def _log(self, _environment, _instance, status, _category, message):
-        text = message.decode(errors="replace")
+    def _log(self, status: int, text: str):
         self.messages.append((status, text))
         if self.hidden is None or self.hidden not in text:
             print(f"[{STATUS_NAMES[min(status, 5)]}] {text}")

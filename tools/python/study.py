@@ -48,7 +48,7 @@ from study_spec import StudyError  # noqa: E402
 
 META = "_study.json"
 PLOTS = "_plots"
-WORKER_MODULES = ("closed_loop.py", "study_metrics.py", "study_worker.py")
+WORKER_MODULES = ("closed_loop.py", "fmu_callbacks.py", "study_metrics.py", "study_worker.py")
 FORMAT_VERSION = 1
 
 

@@ -33,11 +33,9 @@ from ctypes import c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.fmi1 import calloc, free
 
 import closed_loop
+import fmu_callbacks
 import study_metrics
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -70,17 +68,14 @@ class Instance:
     def __init__(self, path: Path, role: str):
         self.messages = collections.deque(maxlen=6)
 
-        def log(_environment, _instance, status, _category, message):
+        def log(status: int, text: str):
             if status >= FMI2_WARNING:
-                self.messages.append(f"[{STATUS_NAMES[min(status, 5)]}] {message.decode(errors='replace')}")
+                self.messages.append(f"[{STATUS_NAMES[min(status, 5)]}] {text}")
 
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        from fmpy.logging import addLoggerProxy  # formats the FMU's printf-style messages
-
-        addLoggerProxy(ctypes.byref(self.callbacks))
+        # Routed by fmu_callbacks: two instances per worker (chassis and controller) each keep
+        # their own messages (fmpy's proxy alone would send both to the newer one).
+        self._callbacks = fmu_callbacks.Callbacks(log)
+        self.callbacks = self._callbacks.functions
         self.slave = closed_loop.Slave(path, role, callbacks=self.callbacks)
         self.role = role
         self.component = self.slave.fmu.component
