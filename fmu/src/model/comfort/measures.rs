@@ -54,7 +54,11 @@ impl Measures {
         self.square_integral += square * SAMPLE_INTERVAL;
         self.fourth_power_integral += square * square * SAMPLE_INTERVAL;
         self.running_mean_square = decay * self.running_mean_square + (1.0 - decay) * square;
-        self.peak_running_mean_square = self.peak_running_mean_square.max(self.running_mean_square);
+        // f64::max without its NaN handling (a NaN mean square leaves the peak either way; the
+        // mean square is never −0): the same value, fewer instructions per sample.
+        if self.running_mean_square > self.peak_running_mean_square {
+            self.peak_running_mean_square = self.running_mean_square;
+        }
     }
 
     /// The values after `duration` (s) of samples; all 0 before the first sample.

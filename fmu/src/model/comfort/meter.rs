@@ -147,25 +147,30 @@ impl VibrationMeter {
         let count = count.min((LONGEST_PIECE / SAMPLE_INTERVAL) as u64 + 2);
         let inverse_length = 1.0 / length;
         let decay = running_decay();
-        // Channel by channel, so that each filter's state stays in registers over the piece.
-        for (((channel, weighting), a), b) in
-            self.channels.iter_mut().zip(WEIGHTINGS).zip(start).zip(end)
-        {
-            let constants = Discretized::at_sample_rate(weighting);
-            let (mut filter, mut measures) = (channel.filter, channel.measures);
-            let mut previous = channel.sampled_input;
-            for index in first..first.saturating_add(count) {
-                let instant = index as f64 * SAMPLE_INTERVAL;
-                let fraction = ((instant - start_time) * inverse_length).clamp(0.0, 1.0);
-                let value = a + (b - a) * fraction;
-                measures.add(filter.advance(constants, previous, value), decay);
-                previous = value;
+        // Per channel: its coefficients, the piece's start value and its rise over the piece.
+        let mut lines = [(Discretized::at_sample_rate(Weighting::Wk), 0.0, 0.0); CHANNELS];
+        for (((line, weighting), a), b) in lines.iter_mut().zip(WEIGHTINGS).zip(start).zip(end) {
+            *line = (Discretized::at_sample_rate(weighting), a, b - a);
+        }
+        // Sample by sample, all channels in each: the grid instant's fraction of the piece is
+        // computed once for the five, and each channel's coefficients are read where they are
+        // used (channel by channel, the compiler hoisted them and spilled the copies to the stack
+        // in every piece, more instructions than the five channels' states cost to load).
+        // The index as f64, counted in f64: exact (the same value as `index as f64`) below 2⁵³,
+        // and without the u64 → f64 conversion in every sample.
+        let mut grid_index = first as f64;
+        for _ in 0..count {
+            let instant = grid_index * SAMPLE_INTERVAL;
+            grid_index += 1.0;
+            let fraction = ((instant - start_time) * inverse_length).clamp(0.0, 1.0);
+            for (channel, &(constants, a, rise)) in self.channels.iter_mut().zip(&lines) {
+                let value = a + rise * fraction;
+                let weighted = channel
+                    .filter
+                    .advance(constants, channel.sampled_input, value);
+                channel.measures.add(weighted, decay);
+                channel.sampled_input = value;
             }
-            *channel = Channel {
-                filter,
-                sampled_input: previous,
-                measures,
-            };
         }
         self.samples = self.samples.saturating_add(count);
         self.next_sample = first.saturating_add(count);
