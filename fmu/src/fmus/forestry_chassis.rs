@@ -1136,9 +1136,9 @@ fn report_stops(
     stops: &StopFlags,
     state: &ChassisState,
     time: f64,
-    force_legs: bool,
+    leg_mode: LegMode,
 ) {
-    let held = if force_legs {
+    let held = if leg_mode == LegMode::Force {
         "its end stop is engaged (a spring-damper, legs.endStop.*)"
     } else {
         "it is held there (MODEL.md §7.2)"
@@ -1484,8 +1484,8 @@ impl FmuModel for ForestryChassis {
                 other => ModelError::Invalid(other.to_string()),
             })?;
         if report.new_stops.any() {
-            let force_legs = chassis.parameters().leg_mode == LegMode::Force;
-            report_stops(diagnostics, &report.new_stops, state, time + dt, force_legs);
+            let leg_mode = chassis.parameters().leg_mode;
+            report_stops(diagnostics, &report.new_stops, state, time + dt, leg_mode);
         }
         Ok(())
     }

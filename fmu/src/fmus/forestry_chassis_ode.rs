@@ -22,7 +22,7 @@ use crate::fmi2::ode::{ContinuousState, EventUpdate, OdeModel};
 use crate::fmi2::variables::{depends_on, real_unset, RealAttributesExt, VariableTable};
 use crate::fmi2::{Diagnostics, ModelError};
 use crate::model::chassis::{
-    ChassisError, Configuration, LegMode, MeterFeed, ODE_EVENT_INDICATORS, ODE_STATES,
+    ChassisError, Configuration, MeterFeed, ODE_EVENT_INDICATORS, ODE_STATES,
 };
 use modeldescription::Dependencies;
 
@@ -365,8 +365,13 @@ impl OdeModel for ForestryChassis {
         let renormalized = self.raw_orientation.take().is_some();
         let clamped = state.configuration.cylinders != before;
         if new_stops.any() {
-            let force_legs = chassis.parameters().leg_mode == LegMode::Force;
-            report_stops(diagnostics, &new_stops, state, time, force_legs);
+            report_stops(
+                diagnostics,
+                &new_stops,
+                state,
+                time,
+                chassis.parameters().leg_mode,
+            );
         }
         // The meter's next piece starts after the event (states or inputs may have jumped).
         chassis
