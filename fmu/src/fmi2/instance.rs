@@ -16,7 +16,7 @@ use super::model::{Diagnostics, FmuModel, ModelError, Severity};
 use super::ode::{EventUpdate, ModelExchange};
 use super::simulation::Simulation;
 use super::snapshot;
-use super::state::{is_legal_for, may_set, Call, Interface, State};
+use super::state::{is_legal_for, Call, Interface, State};
 use super::variables::{Access, Setter, Variable};
 
 /// Relative tolerance of time comparisons (communication point, stop time).
@@ -209,12 +209,21 @@ impl<M: FmuModel> Instance<M> {
     /// Refuse `call` unless the legality table of the instance's interface allows it in the
     /// current state. A Model Exchange function of a model without an ODE form is refused as
     /// not provided, a function of the other interface as illegal for this instance.
+    #[inline]
     pub fn admit(&mut self, call: Call) -> Result<(), fmi2Status> {
+        if is_legal_for(self.simulation.interface, call, self.simulation.state) {
+            Ok(())
+        } else {
+            Err(self.refuse(call))
+        }
+    }
+
+    /// An illegal call: the message says why, and the instance enters the Error state.
+    #[cold]
+    #[inline(never)]
+    fn refuse(&mut self, call: Call) -> fmi2Status {
         let state = self.simulation.state;
         let interface = self.simulation.interface;
-        if is_legal_for(interface, call, state) {
-            return Ok(());
-        }
         let other = call.interface().filter(|i| *i != interface);
         let message = if state == State::Fatal {
             "the instance is unusable after an internal error; only fmi2FreeInstance is allowed"
@@ -239,7 +248,7 @@ impl<M: FmuModel> Instance<M> {
         };
         // An illegal call is an error of the caller; the standard's table does not let it change
         // a Fatal or Error instance into anything else.
-        Err(self.fail(call, &message))
+        self.fail(call, &message)
     }
 
     /// A caught panic: the instance can only be freed from now on.
@@ -269,6 +278,7 @@ impl<M: FmuModel> Instance<M> {
         }
     }
 
+    #[inline]
     pub(super) fn refresh_outputs(&mut self) {
         if self.simulation.outputs_stale {
             self.simulation.model.update_outputs();
@@ -278,9 +288,20 @@ impl<M: FmuModel> Instance<M> {
     }
 
     /// In Initialization Mode: the provisional initialized model the getters read.
+    #[inline]
     fn refresh_provisional(&mut self) {
         if self.simulation.state == State::InitializationMode
             && matches!(self.provisional, Provisional::Stale)
+        {
+            self.compute_provisional();
+        }
+    }
+
+    /// The provisional initialization itself (Initialization Mode only, once per change of the
+    /// knowns): out of the getters' line.
+    #[cold]
+    #[inline(never)]
+    fn compute_provisional(&mut self) {
         {
             let mut model = self.simulation.model.clone();
             model.use_resources(self.resource_folder.as_deref());
@@ -570,6 +591,10 @@ impl<M: FmuModel> Instance<M> {
     /// Check every `(vr, value)` first (existence, type, settable now, value valid); only if all
     /// pass, apply them all: a refused call changes nothing. `setter` answers `None` for a
     /// variable of another type, `Some(None)` for one of this type that has no setter.
+    /// `quick` may let a value pass without `check` (it must only pass values `check` accepts,
+    /// see `SetterChecks`); a value it does not pass goes through `check`, which words the
+    /// refusal.
+    #[allow(clippy::too_many_arguments)]
     fn set_values<T: Copy>(
         &mut self,
         call: Call,
@@ -577,11 +602,14 @@ impl<M: FmuModel> Instance<M> {
         vrs: &[u32],
         values: &[T],
         setter: impl Fn(&Access<M>) -> Option<Option<&Setter<M, T>>>,
+        quick: impl Fn(&Variable<M>, T) -> bool,
         check: impl Fn(&Self, &Variable<M>, T) -> Result<(), String>,
     ) -> fmi2Status {
         let state = self.simulation.state;
+        // One table lookup for the whole call (the table is a `OnceLock`), not two per value.
+        let table = M::variables();
         for (vr, value) in vrs.iter().zip(values.iter()) {
-            let Some(variable) = self.variable(*vr) else {
+            let Some(variable) = table.get(*vr) else {
                 return self.fail(call, &format!("unknown value reference {vr}"));
             };
             let Some(set) = setter(&variable.access) else {
@@ -592,7 +620,8 @@ impl<M: FmuModel> Instance<M> {
                 );
                 return self.fail(call, &message);
             };
-            if set.is_none() || !may_set(&variable.decl, state) {
+            // `settable` is `may_set` of the declaration, and empty without a setter.
+            if set.is_none() || !variable.checks.settable.contains(state) {
                 let message = format!(
                     "{} (causality {:?}, variability {:?}) cannot be set in state {}",
                     describe(variable),
@@ -602,13 +631,16 @@ impl<M: FmuModel> Instance<M> {
                 );
                 return self.fail(call, &message);
             }
+            if quick(variable, *value) {
+                continue;
+            }
             if let Err(reason) = check(self, variable, *value) {
                 let message = format!("{}: {reason}", describe(variable));
                 return self.fail(call, &message);
             }
         }
         for (vr, value) in vrs.iter().zip(values.iter()) {
-            if let Some(Some(set)) = self.variable(*vr).and_then(|v| setter(&v.access)) {
+            if let Some(Some(set)) = table.get(*vr).and_then(|v| setter(&v.access)) {
                 set(&mut self.simulation.model, *value);
             }
         }
@@ -629,6 +661,7 @@ impl<M: FmuModel> Instance<M> {
                 Access::Real(_, set) => Some(set.as_ref()),
                 _ => None,
             },
+            |variable, value| variable.checks.real_in_range(value),
             |_, variable, value| {
                 if !value.is_finite() {
                     return Err(format!("{value} is not a finite number"));
@@ -660,6 +693,7 @@ impl<M: FmuModel> Instance<M> {
                 Access::Integer(_, set) => Some(set.as_ref()),
                 _ => None,
             },
+            |_, _| false,
             |this, variable, value| match &variable.decl.ty {
                 ScalarType::Integer(a) => {
                     if a.min.is_some_and(|min| value < min) || a.max.is_some_and(|max| value > max)
@@ -703,6 +737,7 @@ impl<M: FmuModel> Instance<M> {
                 Access::Boolean(_, set) => Some(set.as_ref()),
                 _ => None,
             },
+            |_, _| true,
             |_, _, _| Ok(()),
         )
     }
@@ -722,7 +757,7 @@ impl<M: FmuModel> Instance<M> {
                 );
                 return self.fail(call, &message);
             };
-            if set.is_none() || !may_set(&variable.decl, state) {
+            if set.is_none() || !variable.checks.settable.contains(state) {
                 let message = format!(
                     "{} cannot be set in state {}",
                     describe(variable),
@@ -816,7 +851,11 @@ impl<M: FmuModel> Instance<M> {
             }
         }
         let max_substep = self.simulation.model.max_substep();
-        let count = if max_substep.is_finite() && max_substep > 0.0 {
+        let count = if step <= max_substep {
+            // What the division below gives for these (a quotient ≤ 1 shrunk below 1, whose
+            // ceiling is at most 1), without the division and the `ceil` call: one sub-step.
+            1.0
+        } else if max_substep.is_finite() && max_substep > 0.0 {
             // The small shrink keeps 7.5 ms / 2.5 ms at 3 sub-steps despite rounding.
             (step / max_substep * (1.0 - 1e-12)).ceil().max(1.0)
         } else {

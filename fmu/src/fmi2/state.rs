@@ -76,6 +76,26 @@ impl State {
         State::Fatal,
     ];
 
+    /// Every state of both interfaces (for tables by state, such as [`SettableStates`]).
+    pub const EVERY: [State; 11] = [
+        State::Instantiated,
+        State::InitializationMode,
+        State::EventMode,
+        State::ContinuousTimeMode,
+        State::StepComplete,
+        State::StepInProgress,
+        State::StepFailed,
+        State::StepCanceled,
+        State::Terminated,
+        State::Error,
+        State::Fatal,
+    ];
+
+    /// This state's bit in a [`SettableStates`] (the enum is fieldless, 11 variants).
+    fn bit(self) -> u16 {
+        1 << (self as u16)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             State::Instantiated => "Instantiated",
@@ -164,6 +184,10 @@ pub enum Call {
 }
 
 impl Call {
+    /// The number of calls (their discriminants are 0, 1, …, `COUNT` − 1: the enum is fieldless
+    /// and declares no values; the last variant is the last one declared).
+    pub const COUNT: usize = Call::GetNominalsOfContinuousStates as usize + 1;
+
     /// The C name of the function.
     pub fn name(self) -> &'static str {
         match self {
@@ -315,24 +339,51 @@ pub const ME_LEGALITY: [(Call, [bool; 7]); 32] = [
 
 /// Whether `call` may be made in `state` of an instance of `interface` (looked up in
 /// [`LEGALITY`] or [`ME_LEGALITY`]).
+/// One bit per column of a legality row (bit `c` set: legal in the state of column `c`).
+type Columns = u16;
+
+/// A table's rows as bit masks indexed by the call's discriminant (0 for a call without a row:
+/// never legal), made at compile time from the transcription above, so that the check every
+/// function makes first is one load and one bit test instead of a search of the rows.
+const fn row_masks<const ROWS: usize, const STATES: usize>(
+    table: &[(Call, [bool; STATES]); ROWS],
+) -> [Columns; Call::COUNT] {
+    let mut masks = [0; Call::COUNT];
+    let mut row = 0;
+    while row < ROWS {
+        let (call, columns) = table[row];
+        let mut mask = 0;
+        let mut column = 0;
+        while column < STATES {
+            if columns[column] {
+                mask |= 1 << column;
+            }
+            column += 1;
+        }
+        masks[call as usize] = mask;
+        row += 1;
+    }
+    masks
+}
+
+const CO_SIMULATION_MASKS: [Columns; Call::COUNT] = row_masks(&LEGALITY);
+const MODEL_EXCHANGE_MASKS: [Columns; Call::COUNT] = row_masks(&ME_LEGALITY);
+
+/// Whether `call` is legal in `state` for an instance of `interface` (the table's answer).
+#[inline]
 pub fn is_legal_for(interface: Interface, call: Call, state: State) -> bool {
     let Some(column) = state.column(interface) else {
         return false;
     };
-    let row = match interface {
-        Interface::CoSimulation => LEGALITY
-            .iter()
-            .find(|(c, _)| *c == call)
-            .and_then(|(_, row)| row.get(column)),
-        Interface::ModelExchange => ME_LEGALITY
-            .iter()
-            .find(|(c, _)| *c == call)
-            .and_then(|(_, row)| row.get(column)),
+    let masks = match interface {
+        Interface::CoSimulation => &CO_SIMULATION_MASKS,
+        Interface::ModelExchange => &MODEL_EXCHANGE_MASKS,
     };
-    row.copied().unwrap_or(false)
+    masks
+        .get(call as usize)
+        .is_some_and(|mask| mask & (1 << column) != 0)
 }
 
-/// Whether `call` may be made in `state` of a Co-Simulation instance (looked up in [`LEGALITY`]).
 pub fn is_legal(call: Call, state: State) -> bool {
     is_legal_for(Interface::CoSimulation, call, state)
 }
@@ -363,9 +414,90 @@ pub fn may_set(decl: &VariableDecl, state: State) -> bool {
     }
 }
 
+/// The states in which one variable may be set, [`may_set`] worked out once per variable when
+/// its model's table is built (one bit per state), so that a setter checks each value with one
+/// bit test instead of the footnotes' comparisons.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SettableStates(u16);
+
+impl SettableStates {
+    /// Where `decl` may be set.
+    pub fn of(decl: &VariableDecl) -> Self {
+        Self(
+            State::EVERY
+                .iter()
+                .filter(|state| may_set(decl, **state))
+                .fold(0, |bits, state| bits | state.bit()),
+        )
+    }
+
+    /// No state (a variable without a setter).
+    pub const NONE: Self = Self(0);
+
+    /// Whether the variable may be set in `state`.
+    #[inline]
+    pub fn contains(self, state: State) -> bool {
+        self.0 & state.bit() != 0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use modeldescription::{Dependencies, RealAttributes, ScalarType};
+
+    #[test]
+    fn settable_states_are_may_set_for_every_kind_of_variable() {
+        use Causality as C;
+        use Variability as V;
+        let causalities = [
+            C::Parameter,
+            C::CalculatedParameter,
+            C::Input,
+            C::Output,
+            C::Local,
+            C::Independent,
+        ];
+        let variabilities = [
+            V::Constant,
+            V::Fixed,
+            V::Tunable,
+            V::Discrete,
+            V::Continuous,
+        ];
+        let initials = [
+            None,
+            Some(Initial::Exact),
+            Some(Initial::Approx),
+            Some(Initial::Calculated),
+        ];
+        for causality in causalities {
+            for variability in variabilities {
+                for initial in initials {
+                    let decl = VariableDecl {
+                        name: "x".to_owned(),
+                        value_reference: 0,
+                        description: String::new(),
+                        causality,
+                        variability,
+                        initial,
+                        ty: ScalarType::Real(RealAttributes::default()),
+                        dependencies: Dependencies::Unknown,
+                        initial_dependencies: Dependencies::Unknown,
+                        derivative_of: None,
+                    };
+                    let settable = SettableStates::of(&decl);
+                    for state in State::EVERY {
+                        assert_eq!(
+                            settable.contains(state),
+                            may_set(&decl, state),
+                            "{causality:?} {variability:?} {initial:?} in {state:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn every_call_has_exactly_one_row() {
@@ -445,6 +577,50 @@ mod tests {
                 *call == Call::FreeInstance,
                 "{call:?}"
             );
+        }
+    }
+
+    /// The row of `call` in `table` by a search of the transcription: what the masks must say.
+    fn searched<const STATES: usize>(
+        table: &[(Call, [bool; STATES])],
+        call: Call,
+        column: Option<usize>,
+    ) -> bool {
+        let row = table.iter().find(|(c, _)| *c == call).map(|(_, row)| row);
+        match (row, column) {
+            (Some(row), Some(column)) => row.get(column).copied().unwrap_or(false),
+            _ => false,
+        }
+    }
+
+    #[test]
+    fn the_masks_answer_what_the_tables_say() {
+        let every_call: Vec<Call> = LEGALITY
+            .iter()
+            .map(|(c, _)| *c)
+            .chain(ME_LEGALITY.iter().map(|(c, _)| *c))
+            .collect();
+        for call in &every_call {
+            assert!(
+                (*call as usize) < Call::COUNT,
+                "{call:?} beyond Call::COUNT"
+            );
+        }
+        for call in every_call {
+            for state in State::ALL.iter().chain(State::MODEL_EXCHANGE.iter()) {
+                let co_simulation = state.column(Interface::CoSimulation);
+                let model_exchange = state.column(Interface::ModelExchange);
+                assert_eq!(
+                    is_legal_for(Interface::CoSimulation, call, *state),
+                    searched(&LEGALITY, call, co_simulation),
+                    "{call:?} in {state:?} (Co-Simulation)"
+                );
+                assert_eq!(
+                    is_legal_for(Interface::ModelExchange, call, *state),
+                    searched(&ME_LEGALITY, call, model_exchange),
+                    "{call:?} in {state:?} (Model Exchange)"
+                );
+            }
         }
     }
 

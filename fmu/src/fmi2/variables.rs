@@ -9,6 +9,8 @@
 use std::sync::atomic::{AtomicPtr, Ordering};
 use std::sync::Mutex;
 
+use super::state::SettableStates;
+
 use modeldescription::{
     BooleanAttributes, Causality, Dependencies, EnumerationAttributes, Initial, IntegerAttributes,
     RealAttributes, ScalarType, StringAttributes, Variability, VariableDecl,
@@ -58,6 +60,55 @@ pub enum Access<M> {
 pub struct Variable<M> {
     pub decl: VariableDecl,
     pub access: Access<M>,
+    /// What the setters check of every value, derived from `decl` when the table is built.
+    pub(crate) checks: SetterChecks,
+}
+
+/// The facts of a declaration that a setter checks on every call, in the form that costs least
+/// to test (issue 16: the shell's `fmi2SetReal` of two inputs was ≈ 300 instructions, most of
+/// them re-deriving these). They only let a value pass quickly: a value that fails them goes
+/// through the full checks of the shell, which word the message from `decl` itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SetterChecks {
+    /// Where the variable may be set ([`may_set`](super::state::may_set), empty without a
+    /// setter).
+    pub settable: SettableStates,
+    /// A Real's `[min, max]`, ±∞ where a bound is not declared (NaN for other types: no
+    /// value passes quickly).
+    pub real_range: [f64; 2],
+}
+
+impl SetterChecks {
+    fn of<M>(decl: &VariableDecl, access: &Access<M>) -> Self {
+        let has_setter = match access {
+            Access::Real(_, set) => set.is_some(),
+            Access::Integer(_, set) => set.is_some(),
+            Access::Boolean(_, set) => set.is_some(),
+            Access::String(_, set) => set.is_some(),
+        };
+        let real_range = match &decl.ty {
+            ScalarType::Real(a) => [
+                a.min.unwrap_or(f64::NEG_INFINITY),
+                a.max.unwrap_or(f64::INFINITY),
+            ],
+            _ => [f64::NAN; 2],
+        };
+        Self {
+            settable: if has_setter {
+                SettableStates::of(decl)
+            } else {
+                SettableStates::NONE
+            },
+            real_range,
+        }
+    }
+
+    /// Whether a Real `value` is finite and inside the declared range (NaN fails).
+    #[inline]
+    pub fn real_in_range(&self, value: f64) -> bool {
+        let [min, max] = self.real_range;
+        value.is_finite() && value >= min && value <= max
+    }
 }
 
 /// Where a model keeps its [`VariableTable`]: built on first use, like a `OnceLock`, and freed by
@@ -245,20 +296,23 @@ impl<M> VariableTable<M> {
         access: Access<M>,
     ) -> u32 {
         let value_reference = self.variables.len() as u32;
+        let decl = VariableDecl {
+            name: name.to_owned(),
+            value_reference,
+            description: description.to_owned(),
+            causality,
+            variability,
+            initial,
+            ty,
+            dependencies: dependencies.direct,
+            initial_dependencies: dependencies.initial,
+            derivative_of: None,
+        };
+        let checks = SetterChecks::of(&decl, &access);
         self.variables.push(Variable {
-            decl: VariableDecl {
-                name: name.to_owned(),
-                value_reference,
-                description: description.to_owned(),
-                causality,
-                variability,
-                initial,
-                ty,
-                dependencies: dependencies.direct,
-                initial_dependencies: dependencies.initial,
-                derivative_of: None,
-            },
+            decl,
             access,
+            checks,
         });
         value_reference
     }
@@ -549,3 +603,7 @@ pub fn depends_on_groups(groups: &[&[String]]) -> Dependencies {
             .collect(),
     )
 }
+
+#[cfg(test)]
+#[path = "variables/setter_checks_tests.rs"]
+mod setter_checks_tests;
