@@ -3,7 +3,7 @@
 //!
 //! State: cylinder lengths and rates (L, L̇). In these coordinates a stroke stop fixes one
 //! coordinate, so a blocked cylinder is exact: L̇_i = L̈_i = 0 and its force becomes whatever the
-//! dynamics needs ([`CylinderDrive::Acceleration`]). Which cylinders are blocked is decided at
+//! dynamics needs ([`super::CylinderDrive::Acceleration`]). Which cylinders are blocked is decided at
 //! the start of each sub-step as a two-cylinder complementarity problem, solved by enumeration
 //! (M_L is positive definite, so exactly one choice is consistent): a cylinder on its stop stays
 //! blocked while the stop has to push back on it, and is released as soon as the applied loads
@@ -18,7 +18,8 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use super::dynamics::{CylinderDrive, CylinderResponse, LegInertia, LengthSpaceDynamics};
+use super::angle_response::AngleSpace;
+use super::dynamics::{CylinderResponse, LegInertia, LengthSpaceDynamics};
 use super::geometry::{LegGeometry, Stroke};
 use super::precomputed::LegKinematics;
 use crate::model::scalar::Real;
@@ -143,21 +144,6 @@ fn dynamics_at<T: Real>(
     )
 }
 
-fn drive<T: Real>(stop: Option<StrokeEnd>, force: T) -> CylinderDrive<T> {
-    match stop {
-        Some(_) => CylinderDrive::Acceleration(T::from(0.0)),
-        None => CylinderDrive::Force(force),
-    }
-}
-
-fn drives_for<T: Real>(loads: &LegLoads<T>, blocked: &Stops) -> [CylinderDrive<T>; 2] {
-    let [lift, drop] = *blocked;
-    [
-        drive(lift, loads.cylinder_forces.x),
-        drive(drop, loads.cylinder_forces.y),
-    ]
-}
-
 /// Whether the response to blocking `blocked` is consistent for cylinder `index` on `candidate`:
 /// a stop can only push its cylinder back into the stroke, and a free cylinder on its stop must
 /// not accelerate out of the stroke.
@@ -200,7 +186,7 @@ fn stop_response_with<T: Real>(
     loads: &LegLoads<T>,
 ) -> Option<(CylinderResponse<T>, Stops)> {
     let geometry = kinematics.geometry();
-    let dynamics = dynamics_at(kinematics, inertia, motion, loads);
+    let dynamics = AngleSpace::at(kinematics, inertia, motion, loads);
     let candidates: Stops = [
         touching(&geometry.lift_stroke, motion.lengths.x, motion.rates.x),
         touching(&geometry.drop_stroke, motion.lengths.y, motion.rates.y),
@@ -214,7 +200,7 @@ fn stop_response_with<T: Real>(
         [None, drop_candidate],
         candidates,
     ] {
-        let response = dynamics.respond(drives_for(loads, &blocked))?;
+        let response = dynamics.respond(loads.cylinder_forces, &blocked);
         let finite = response
             .accelerations
             .iter()
@@ -243,8 +229,8 @@ fn derivative<T: Real>(
     loads: &LegLoads<T>,
     blocked: &Stops,
 ) -> Option<LegMotion<T>> {
-    let dynamics = dynamics_at(kinematics, inertia, motion, loads);
-    let response = dynamics.respond(drives_for(loads, blocked))?;
+    let response =
+        AngleSpace::at(kinematics, inertia, motion, loads).respond(loads.cylinder_forces, blocked);
     slope_from(motion, &response, blocked)
 }
 
@@ -526,7 +512,15 @@ pub fn stop_pushes(
 ) -> Option<[Option<f64>; 2]> {
     let kinematics = LegKinematics::new(geometry);
     let response =
-        dynamics_at(&kinematics, inertia, motion, loads).respond(drives_for(loads, blocked))?;
+        AngleSpace::at(&kinematics, inertia, motion, loads).respond(loads.cylinder_forces, blocked);
+    let finite = response
+        .accelerations
+        .iter()
+        .chain(response.forces.iter())
+        .all(|v| v.is_finite());
+    if !finite {
+        return None;
+    }
     let push = |index: usize| {
         let side = blocked.get(index).copied().flatten()?;
         let reaction = part(&response.forces, index) - part(&loads.cylinder_forces, index);

@@ -4,6 +4,7 @@
 //! Lengths in m, angles in rad, forces in N, all in the leg frame (origin O, +X along O→D, +Y
 //! along O→C, physically down). MODEL.md quotes mm; convert at the boundary.
 
+mod angle_response;
 pub mod dynamics;
 pub mod force_driven;
 pub mod geometry;
