@@ -338,9 +338,9 @@ impl LuffingWheelLeg {
         dt: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<(), ModelError> {
-        if self.kinematics.geometry() != &self.geometry {
-            self.kinematics = LegKinematics::new(&self.geometry);
-        }
+        // `kinematics` is made from `geometry` wherever that can change: at initialization (the
+        // geometry is of variability fixed) and for a deserialized state; a restored
+        // fmi2FMUstate carries both from one instance.
         let step = advance_force_driven_with(
             &self.kinematics,
             &self.inertia,
@@ -579,6 +579,13 @@ impl FmuModel for LuffingWheelLeg {
         self.kinematics = LegKinematics::new(&self.geometry);
         self.initialized = true;
         self.outputs = OnceCell::new();
+        Ok(())
+    }
+
+    fn after_deserialize(&mut self, _folder: Option<&std::path::Path>) -> Result<(), String> {
+        // The bytes may come from anywhere: the constants are remade from the geometry they
+        // carry rather than trusted (the same values for a state this FMU serialized).
+        self.kinematics = LegKinematics::new(&self.geometry);
         Ok(())
     }
 
