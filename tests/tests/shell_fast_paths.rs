@@ -3,16 +3,8 @@
 //! values set and read must not depend on the order of the value references, on repeats, or on
 //! how many are passed in one call, and a refused call must change nothing.
 
+use fmu_tests::description::VariableType;
 use fmu_tests::{Fmu, Instance, Status, LUFFING_WHEEL_LEG};
-
-const INPUTS: [&str; 6] = [
-    "liftCylinder.velocity",
-    "dropCylinder.velocity",
-    "wheel.force.x",
-    "wheel.force.y",
-    "liftCylinder.appliedForce",
-    "dropCylinder.appliedForce",
-];
 
 fn stepping_instance(name: &str) -> Instance {
     let fmu = Fmu::open(LUFFING_WHEEL_LEG);
@@ -25,13 +17,26 @@ fn vrs(instance: &Instance, names: &[&str]) -> Vec<u32> {
     names.iter().map(|name| instance.vr(name)).collect()
 }
 
+/// The leg's Real inputs (its six), in declaration order.
+fn inputs(instance: &Instance) -> Vec<u32> {
+    instance
+        .fmu()
+        .description
+        .of_causality("input")
+        .filter(|v| v.ty == VariableType::Real)
+        .map(|v| v.value_reference)
+        .collect()
+}
+
 #[test]
 fn values_do_not_depend_on_the_order_or_repeats_of_the_value_references() {
     let mut forward = stepping_instance("forward");
     let mut backward = stepping_instance("backward");
     let mut one_by_one = stepping_instance("one by one");
-    let all = vrs(&forward, &INPUTS);
+    let all = inputs(&forward);
+    // Velocities, the wheel force, the applied forces (the leg's declaration order).
     let values = [0.01, -0.02, 150.0, -1815.0, 2900.0, 2700.0];
+    assert_eq!(all.len(), values.len());
     assert_eq!(forward.set_real(&all, &values), Status::Ok);
     let reversed: Vec<u32> = all.iter().rev().copied().collect();
     let reversed_values: Vec<f64> = values.iter().rev().copied().collect();

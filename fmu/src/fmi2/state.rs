@@ -76,21 +76,6 @@ impl State {
         State::Fatal,
     ];
 
-    /// Every state of both interfaces (for tables by state, such as [`SettableStates`]).
-    pub const EVERY: [State; 11] = [
-        State::Instantiated,
-        State::InitializationMode,
-        State::EventMode,
-        State::ContinuousTimeMode,
-        State::StepComplete,
-        State::StepInProgress,
-        State::StepFailed,
-        State::StepCanceled,
-        State::Terminated,
-        State::Error,
-        State::Fatal,
-    ];
-
     /// This state's bit in a [`SettableStates`] (the enum is fieldless, 11 variants).
     fn bit(self) -> u16 {
         1 << (self as u16)
@@ -345,6 +330,10 @@ type Columns = u16;
 /// A table's rows as bit masks indexed by the call's discriminant (0 for a call without a row:
 /// never legal), made at compile time from the transcription above, so that the check every
 /// function makes first is one load and one bit test instead of a search of the rows.
+/// Evaluated only for the two constants below, at compile time: an index out of range there is
+/// a compile error, never a run-time panic (hence the indexing, which `slice::get` cannot
+/// replace in a `const fn`).
+#[allow(clippy::indexing_slicing)]
 const fn row_masks<const ROWS: usize, const STATES: usize>(
     table: &[(Call, [bool; STATES]); ROWS],
 ) -> [Columns; Call::COUNT] {
@@ -423,9 +412,11 @@ pub struct SettableStates(u16);
 impl SettableStates {
     /// Where `decl` may be set.
     pub fn of(decl: &VariableDecl) -> Self {
+        // Both interfaces' states (the common ones twice: the same bit).
         Self(
-            State::EVERY
+            State::ALL
                 .iter()
+                .chain(State::MODEL_EXCHANGE.iter())
                 .filter(|state| may_set(decl, **state))
                 .fold(0, |bits, state| bits | state.bit()),
         )
@@ -444,7 +435,7 @@ impl SettableStates {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use modeldescription::{Dependencies, RealAttributes, ScalarType};
+    use crate::fmi2::FmuModel;
 
     #[test]
     fn settable_states_are_may_set_for_every_kind_of_variable() {
@@ -471,23 +462,24 @@ mod tests {
             Some(Initial::Approx),
             Some(Initial::Calculated),
         ];
+        // Any declaration: only the three fields `may_set` reads are varied.
+        let template = crate::fmus::luffing_wheel_leg::LuffingWheelLeg::variables()
+            .iter()
+            .map(|variable| variable.decl.clone())
+            .next()
+            .unwrap_or_else(|| panic!("the leg declares variables"));
         for causality in causalities {
             for variability in variabilities {
                 for initial in initials {
                     let decl = VariableDecl {
-                        name: "x".to_owned(),
-                        value_reference: 0,
-                        description: String::new(),
                         causality,
                         variability,
                         initial,
-                        ty: ScalarType::Real(RealAttributes::default()),
-                        dependencies: Dependencies::Unknown,
-                        initial_dependencies: Dependencies::Unknown,
-                        derivative_of: None,
+                        ..template.clone()
                     };
                     let settable = SettableStates::of(&decl);
-                    for state in State::EVERY {
+                    for state in State::ALL.iter().chain(State::MODEL_EXCHANGE.iter()) {
+                        let state = *state;
                         assert_eq!(
                             settable.contains(state),
                             may_set(&decl, state),

@@ -33,7 +33,7 @@ fn has_setter<M>(variable: &Variable<M>) -> bool {
 fn check_table<M>(table: &VariableTable<M>) {
     for variable in table.iter() {
         let decl = &variable.decl;
-        for state in State::EVERY {
+        for state in State::ALL.into_iter().chain(State::MODEL_EXCHANGE) {
             assert_eq!(
                 variable.checks.settable.contains(state),
                 has_setter(variable) && may_set(decl, state),

@@ -144,6 +144,16 @@ fn dynamics_at<T: Real>(
     )
 }
 
+/// Whether every acceleration and force of `response` is finite (not so where the mechanism is
+/// singular).
+fn is_finite<T: Real>(response: &CylinderResponse<T>) -> bool {
+    response
+        .accelerations
+        .iter()
+        .chain(response.forces.iter())
+        .all(|v| v.is_all_finite())
+}
+
 /// Whether the response to blocking `blocked` is consistent for cylinder `index` on `candidate`:
 /// a stop can only push its cylinder back into the stroke, and a free cylinder on its stop must
 /// not accelerate out of the stroke.
@@ -201,12 +211,7 @@ fn stop_response_with<T: Real>(
         candidates,
     ] {
         let response = dynamics.respond(loads.cylinder_forces, &blocked);
-        let finite = response
-            .accelerations
-            .iter()
-            .chain(response.forces.iter())
-            .all(|v| v.is_all_finite());
-        if !finite {
+        if !is_finite(&response) {
             return None;
         }
         let [lift_blocked, drop_blocked] = blocked;
@@ -513,12 +518,7 @@ pub fn stop_pushes(
     let kinematics = LegKinematics::new(geometry);
     let response =
         AngleSpace::at(&kinematics, inertia, motion, loads).respond(loads.cylinder_forces, blocked);
-    let finite = response
-        .accelerations
-        .iter()
-        .chain(response.forces.iter())
-        .all(|v| v.is_finite());
-    if !finite {
+    if !is_finite(&response) {
         return None;
     }
     let push = |index: usize| {
