@@ -9,11 +9,12 @@
 //! J_D·θ̈1 = Q1 + a·F1 + c·F2,   J_C·φ̈ = Q2 + d·F2,   L̈ = J·q̈ + κ,   J = [[a, 0], [c, d]]
 //! ```
 //!
-//! and a blocked cylinder (L̈_i = 0, its force unknown) is one of these rows solved for its
-//! force instead: four cheap cases, one per blocked set. The force-mode sub-steps evaluate this
-//! at every Runge–Kutta stage (issue 16: ≈ 40 % fewer instructions per stage than the
-//! length-space solve); the results agree with it to rounding (the unit tests compare both for
-//! every blocked set), not bit for bit.
+//! (MODEL.md §4.4's two equations of motion as written there, Q = Q_g + Q_w the gravity and
+//! wheel terms, a = dL1/dθ1, c = ∂L2/∂θ1, d = ∂L2/∂φ), and a blocked cylinder (L̈_i = 0, its
+//! force unknown) is one of these rows solved for its force instead: four cheap cases, one per
+//! blocked set. The force-mode sub-steps evaluate this at every Runge–Kutta stage (issue 16:
+//! ≈ 320 instructions per stage against ≈ 430 with the length-space solve); the results agree
+//! with it to rounding (the unit test compares both for every blocked set), not bit for bit.
 
 use nalgebra::Vector2;
 
