@@ -7,6 +7,7 @@
 //! `advance` is one RK4 sub-step of the chassis, `update_outputs` evaluates the outputs at the
 //! current state and inputs.
 
+use std::cell::OnceCell;
 use std::sync::OnceLock;
 
 mod ports;
@@ -62,9 +63,18 @@ pub struct ForestryChassis {
     /// `terrain.file` is found. Not serialized: a state carries the resolved path.
     #[serde(skip)]
     resources: Option<std::path::PathBuf>,
-    /// `scanner.*` (issue 18) and the last scan, computed with the outputs.
+    /// `scanner.*` (issue 18).
     scanner: ScannerParameters,
-    scan: Scan,
+    /// The scan at the pose of `outputs` and `outputs_time`, computed when a scanner output is
+    /// first read after the outputs (issue 16: 32 terrain samples, ≈ 2 k instructions, that a
+    /// master reading no scanner output does not pay). A restored state computes it again from
+    /// the restored outputs, the same function of the same values (see `lazy_scan`).
+    #[serde(with = "lazy_scan")]
+    scan: OnceCell<Scan>,
+    /// The simulation time of `outputs` (it keys the scanner's noise); set again from the state
+    /// after a restore (`after_deserialize`), where the outputs were computed.
+    #[serde(skip)]
+    outputs_time: f64,
     /// Model Exchange: the importer's quaternion (w, x, y, z) as set, when it is not the
     /// normalized one the configuration holds; dropped at the next event (renormalization).
     #[serde(default)]
@@ -72,6 +82,28 @@ pub struct ForestryChassis {
     /// `wheel[i].holdingTorque`: the drive torques that hold the start (ports.rs).
     #[serde(default)]
     holding_torques: [f64; WHEEL_COUNT],
+}
+
+/// The lazily computed scan in an FMU state: written as the `Scan` the state held before issue
+/// 16's change, so that the layout (and `FORMAT_VERSION`) stays, but always as zeros, so that a
+/// state's bytes do not depend on whether a scanner output was read; read back as not yet
+/// computed, since it is a function of the restored outputs.
+mod lazy_scan {
+    use std::cell::OnceCell;
+
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use crate::model::chassis::Scan;
+
+    pub fn serialize<S: Serializer>(_: &OnceCell<Scan>, serializer: S) -> Result<S::Ok, S::Error> {
+        Scan::default().serialize(serializer)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<OnceCell<Scan>, D::Error> {
+        Scan::deserialize(deserializer).map(|_| OnceCell::new())
+    }
 }
 
 /// `terrain.roughness.class`, `.seed`, `terrain.file` and its placement.
@@ -1106,7 +1138,7 @@ fn declare_scanner(table: &mut VariableTable<ForestryChassis>) {
                 &format!("Terrain scanner, {side} wheel track: world-z height of the surface (every terrain layer and the obstacle) {share:.4} x scanner.range ahead of the {wheel_name} wheel's centre along the front frame's horizontal heading, plus scanner.noise"),
                 real_unset().unit("m", "mm"),
                 depends.pose(),
-                move |m| get(&m.scan).get(point).copied().unwrap_or(0.0),
+                move |m| get(m.scan()).get(point).copied().unwrap_or(0.0),
             );
         }
     }
@@ -1207,6 +1239,26 @@ fn report_holding_forces(
 }
 
 impl ForestryChassis {
+    /// The scan at the pose of the last outputs, computed at its first read after them.
+    #[inline]
+    fn scan(&self) -> &Scan {
+        match self.scan.get() {
+            Some(scan) => scan,
+            None => self.first_scan(),
+        }
+    }
+
+    /// Out of line: inlined into each of the 32 getters it cost them 8 instructions a read.
+    #[cold]
+    #[inline(never)]
+    fn first_scan(&self) -> &Scan {
+        self.scan.get_or_init(|| {
+            self.chassis.as_ref().map_or_else(Scan::default, |chassis| {
+                chassis.scan(&self.outputs, self.outputs_time, &self.scanner)
+            })
+        })
+    }
+
     fn leg_inputs_nonzero(&self) -> bool {
         self.inputs
             .cylinder_velocities
@@ -1309,7 +1361,8 @@ impl FmuModel for ForestryChassis {
             terrain: TerrainLayerParameters::default(),
             resources: None,
             scanner: ScannerParameters::default(),
-            scan: Scan::default(),
+            scan: OnceCell::new(),
+            outputs_time: 0.0,
             raw_orientation: None,
             holding_torques: [0.0; WHEEL_COUNT],
         }
@@ -1325,6 +1378,9 @@ impl FmuModel for ForestryChassis {
     /// fingerprint (docs/chassis-model.md, "Limits").
     fn after_deserialize(&mut self, folder: Option<&std::path::Path>) -> Result<(), String> {
         self.resources = folder.map(std::path::Path::to_path_buf);
+        if let Some(state) = &self.state {
+            self.outputs_time = state.configuration.time;
+        }
         let Some(chassis) = self.chassis.as_mut() else {
             return Ok(());
         };
@@ -1496,9 +1552,13 @@ impl FmuModel for ForestryChassis {
 
     fn update_outputs(&mut self) {
         if let (Some(chassis), Some(state)) = (&self.chassis, &self.state) {
-            if let Ok(outputs) = chassis.outputs(state, &self.inputs) {
-                self.outputs = outputs;
-                self.scan = chassis.scan(&outputs, state.configuration.time, &self.scanner);
+            // In place: the outputs are ≈ 1 kB, moved twice through a `Result` before.
+            if chassis
+                .outputs_into(state, &self.inputs, &mut self.outputs)
+                .is_ok()
+            {
+                self.outputs_time = state.configuration.time;
+                self.scan = OnceCell::new();
             }
         }
     }

@@ -232,3 +232,34 @@ fn the_default_scanner_does_not_change_the_dynamics() {
     assert_eq!(default.outputs, long.outputs);
     assert_eq!(default.state, long.state);
 }
+
+#[test]
+fn the_scan_is_computed_at_its_first_read_and_again_after_a_restore() {
+    let configure = |m: &mut ForestryChassis| {
+        set(m, "scanner.noise", 0.01);
+        set_integer(m, "scanner.noiseSeed", 7);
+    };
+    let mut model = initialized(configure);
+    step(&mut model, 20);
+    // Issue 16: outputs that nobody reads cost nothing; the scan waits for its first reader.
+    assert!(model.scan.get().is_none(), "computed with the outputs");
+    let _ = get(&model, "drive.speed");
+    assert!(model.scan.get().is_none(), "computed by another getter");
+    let first = scan(&model);
+    assert!(model.scan.get().is_some());
+    // Written without the scan (zeros, whether read or not), restored, read before any step:
+    // the same heights and noise, from the restored outputs and time.
+    let bytes = encode("{guid}", &model).unwrap();
+    let unread = initialized(configure);
+    let mut unread_stepped = unread.clone();
+    step(&mut unread_stepped, 20);
+    assert_eq!(
+        encode("{guid}", &unread_stepped).unwrap(),
+        bytes,
+        "bytes depend on reads"
+    );
+    let mut restored: ForestryChassis = decode("{guid}", &bytes).unwrap();
+    restored.after_deserialize(None).unwrap();
+    let bits = |values: Vec<f64>| values.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+    assert_eq!(bits(scan(&restored)), bits(first));
+}

@@ -185,6 +185,19 @@ impl Chassis {
         })
     }
 
+    /// [`Self::outputs`] written into `outputs` (a caller that keeps them saves the moves of
+    /// ≈ 1 kB through the `Result`); on error `outputs` is unchanged.
+    pub fn outputs_into(
+        &self,
+        state: &ChassisState,
+        inputs: &ChassisInputs,
+        outputs: &mut ChassisOutputs,
+    ) -> Result<(), ChassisError> {
+        self.with_evaluation(state, inputs, |evaluation| {
+            *outputs = self.outputs_from(state, evaluation);
+        })
+    }
+
     /// Runs `use_it` on the evaluation at `state` with the steering joint at rest: the cached
     /// one when it matches, else a new one.
     pub(super) fn with_evaluation<T>(
@@ -196,7 +209,12 @@ impl Chassis {
         match &state.cache {
             Some(cache) if cache.matches(state, 0.0, inputs) => Ok(use_it(&cache.evaluation)),
             cached => {
-                let mut work = cached.map_or_else(|| Evaluation::blank(self), |c| c.evaluation);
+                // One copy of the cached evaluation (its leg poses seed this one), not of the
+                // whole cache first.
+                let mut work = match cached {
+                    Some(cache) => cache.evaluation,
+                    None => Evaluation::blank(self),
+                };
                 self.evaluate(&state.configuration, 0.0, inputs, &mut work)?;
                 Ok(use_it(&work))
             }

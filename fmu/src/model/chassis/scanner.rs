@@ -117,16 +117,29 @@ impl Chassis {
     /// simulation time `time` (which keys the noise).
     pub fn scan(&self, outputs: &ChassisOutputs, time: f64, scanner: &ScannerParameters) -> Scan {
         let (sin_yaw, cos_yaw) = outputs.front_frame.yaw.sin_cos();
+        // The same distances on both lines: computed once (a division each).
+        let offsets: [f64; SCANNER_POINTS] =
+            std::array::from_fn(|point| scanner_offset(scanner.range, point));
         let line = |wheel: usize, line_index: usize| -> [f64; SCANNER_POINTS] {
-            let start = outputs
+            let (start, below) = outputs
                 .wheels
                 .get(wheel)
-                .map_or_else(nalgebra::Vector3::zeros, |w| w.centre);
+                .map_or((nalgebra::Vector3::zeros(), None), |w| {
+                    (w.centre, Some(w.ground_height))
+                });
             std::array::from_fn(|point| {
-                let ahead = scanner_offset(scanner.range, point);
-                let x = start.x + ahead * cos_yaw;
-                let y = start.y + ahead * sin_yaw;
-                let height = self.terrain().height_on(self.ground(), x, y);
+                let ahead = offsets[point];
+                let height = match below {
+                    // Point 1 is the surface below the wheel centre, which the outputs sampled
+                    // at the same (x, y): x + 0·cos ψ is x (also for x = ±0, whose height is
+                    // the same).
+                    Some(height) if point == 0 => height,
+                    _ => self.terrain().height_on(
+                        self.ground(),
+                        start.x + ahead * cos_yaw,
+                        start.y + ahead * sin_yaw,
+                    ),
+                };
                 if scanner.noise > 0.0 {
                     height + scanner.noise * unit_noise(scanner.noise_seed, time, line_index, point)
                 } else {
