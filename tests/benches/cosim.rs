@@ -7,6 +7,8 @@
 //! * the same at 7.5 and 1 ms with one input (`drive.speed`) set to a new value before every
 //!   step, as a closed loop does (the values alternate by 10⁻⁹ m/s, far below anything the
 //!   peaks show, so the run is still P3);
+//! * P3 at 1 ms, inputs unchanged, every Real output but the terrain scanner's 32 read (a
+//!   master that does not use the scanner, whose scan is then never computed);
 //! * LuffingWheelLeg in force mode (the hydraulic coupling of tools/python/hydraulic_leg.py) at
 //!   0.1 ms for 1 s, both applied forces set before every step, the two cylinder lengths read
 //!   after it (what that master reads), per `fmi2DoStep`;
@@ -111,6 +113,10 @@ fn set_real(instance: &Instance, vrs: &[u32], values: &[f64]) -> i32 {
 enum Figure {
     /// P3 at this communication step; `changing`: `drive.speed` set anew before every step.
     P3 { step: f64, changing: bool },
+    /// P3 at this step, inputs unchanged, every Real output but the terrain scanner's read (a
+    /// master that does not use the scanner: issue 16's "an output costs nothing when nobody
+    /// reads it"; a build without the scanner reads all of its outputs).
+    P3WithoutScanner { step: f64 },
     /// The force-mode leg at 0.1 ms, forces set before every step, lengths read after it.
     LegForce,
 }
@@ -127,29 +133,37 @@ impl Figure {
                     "inputs_unchanged"
                 }
             ),
+            Figure::P3WithoutScanner { step } => {
+                format!("p3_{}ms_inputs_unchanged_scanner_not_read", step * 1e3)
+            }
             Figure::LegForce => "leg_force_mode_0.1ms_per_do_step".to_owned(),
         }
     }
 
     fn unit(&self) -> &'static str {
         match self {
-            Figure::P3 { .. } => "s per P3 run (15 s simulated)",
+            Figure::P3 { .. } | Figure::P3WithoutScanner { .. } => "s per P3 run (15 s simulated)",
             Figure::LegForce => "s per fmi2DoStep",
         }
     }
 
     fn run(&self, build: &Build) -> f64 {
         match *self {
-            Figure::P3 { step, changing } => p3(&build.chassis, step, changing),
+            Figure::P3 { step, changing } => p3(&build.chassis, step, changing, true),
+            Figure::P3WithoutScanner { step } => p3(&build.chassis, step, false, false),
             Figure::LegForce => leg_force(&build.leg),
         }
     }
 }
 
-/// P3 through the C API: instantiate … stepping with every Real output read after each step …
-/// free; wall time of the whole run (s).
-fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool) -> f64 {
-    let vrs = outputs_of_type(fmu, VariableType::Real);
+/// P3 through the C API: instantiate … stepping with every Real output (`scanner`: also the
+/// terrain scanner's) read after each step … free; wall time of the whole run (s).
+fn p3(fmu: &Arc<Fmu>, step: f64, changing: bool, scanner: bool) -> f64 {
+    let vrs: Vec<u32> = named_outputs_of_type(fmu, VariableType::Real)
+        .into_iter()
+        .filter(|(name, _)| scanner || !name.starts_with("scanner."))
+        .map(|(_, vr)| vr)
+        .collect();
     let mut values = vec![0.0; vrs.len()];
     let speed = [fmu.vr("drive.speed")];
     let steps = (P3_STOP / step).round() as usize;
@@ -611,6 +625,7 @@ fn main() {
             step: 0.001,
             changing: true,
         },
+        Figure::P3WithoutScanner { step: 0.001 },
         Figure::LegForce,
     ];
     // `--only <part of a name>` runs the matching figures alone (for a profiler).
@@ -664,8 +679,8 @@ fn main() {
             step: 0.0075,
             changing: false,
         };
-        let relative_to_coarse =
-            matches!(figure, Figure::P3 { step, changing } if step < 0.0075 || changing);
+        let relative_to_coarse = matches!(figure, Figure::P3 { step, changing } if step < 0.0075 || changing)
+            || matches!(figure, Figure::P3WithoutScanner { .. });
         let measure = |build: &Build| {
             let value = figure.run(build);
             let relative = relative_to_coarse.then(|| value / reference.run(build));
@@ -747,6 +762,8 @@ fn main() {
         ("p3_1ms_inputs_unchanged", 2.5),
         ("p3_0.1ms_inputs_unchanged", 12.0),
         ("p3_1ms_input_changed_every_step", 4.0),
+        // The same goal as the first, for a master that reads no scanner output.
+        ("p3_1ms_inputs_unchanged_scanner_not_read", 2.5),
     ];
     if goals
         .iter()

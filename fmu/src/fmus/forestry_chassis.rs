@@ -1128,17 +1128,17 @@ fn declare_scanner(table: &mut VariableTable<ForestryChassis>) {
         for point in 0..SCANNER_POINTS {
             let index = point + 1;
             let share = scanner_offset(1.0, point);
-            let get: fn(&Scan) -> &[f64; SCANNER_POINTS] = if side == "left" {
-                |scan| &scan.left
-            } else {
-                |scan| &scan.right
-            };
+            let right = side == "right";
             table.real_output(
                 &format!("scanner.{side}.height[{index}]"),
                 &format!("Terrain scanner, {side} wheel track: world-z height of the surface (every terrain layer and the obstacle) {share:.4} x scanner.range ahead of the {wheel_name} wheel's centre along the front frame's horizontal heading, plus scanner.noise"),
                 real_unset().unit("m", "mm"),
                 depends.pose(),
-                move |m| get(m.scan()).get(point).copied().unwrap_or(0.0),
+                move |m| {
+                    let scan = m.scan();
+                    let line = if right { &scan.right } else { &scan.left };
+                    line.get(point).copied().unwrap_or(0.0)
+                },
             );
         }
     }

@@ -127,8 +127,9 @@ impl Chassis {
                 .map_or((nalgebra::Vector3::zeros(), None), |w| {
                     (w.centre, Some(w.ground_height))
                 });
-            std::array::from_fn(|point| {
-                let ahead = offsets[point];
+            let mut heights = offsets;
+            for (point, slot) in heights.iter_mut().enumerate() {
+                let ahead = *slot;
                 let height = match below {
                     // Point 1 is the surface below the wheel centre, which the outputs sampled
                     // at the same (x, y): x + 0·cos ψ is x (also for x = ±0, whose height is
@@ -140,12 +141,13 @@ impl Chassis {
                         start.y + ahead * sin_yaw,
                     ),
                 };
-                if scanner.noise > 0.0 {
+                *slot = if scanner.noise > 0.0 {
                     height + scanner.noise * unit_noise(scanner.noise_seed, time, line_index, point)
                 } else {
                     height
-                }
-            })
+                };
+            }
+            heights
         };
         Scan {
             left: line(0, 0),
