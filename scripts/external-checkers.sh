@@ -25,6 +25,10 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 FMU_DIR="${1:-$ROOT/target/fmu}"
 OUT_DIR="${2:-$ROOT/target/external-checkers}"
 mkdir -p "$OUT_DIR"
+# Absolute paths: OMSimulator runs in its own temporary directory (below), where a relative
+# FMU path names nothing (it failed "to extract modelDescription.xml" from target/fmu/X.fmu).
+FMU_DIR="$(cd "$FMU_DIR" && pwd)" || { echo "external-checkers: no FMU directory ${1:-$ROOT/target/fmu}" >&2; exit 2; }
+OUT_DIR="$(cd "$OUT_DIR" && pwd)"
 
 tool() { # tool VARIABLE_VALUE NAME_ON_PATH
     if [ -n "$1" ]; then echo "$1"; else command -v "$2" 2>/dev/null || true; fi
