@@ -199,3 +199,16 @@ def test_the_scanner_heights_reach_the_controller():
     mismatched = closed_loop.run_closed_loop(dict(chassis_values, **{"scanner.range": 50.0}),
                                              controller_values, stop_time=7.5)
     assert np.max(np.abs(matched["joint.pitch"] - mismatched["joint.pitch"])) > 1e-3
+
+
+def test_a_stop_time_off_the_step_grid_runs_the_nearest_whole_steps():
+    """1.004 s in 7.5 ms steps is 134 steps to 1.005 s: past the stop time, so the experiment
+    must declare their end as its stopTime (the FMU refuses a step beyond it); 1.001 s is 133
+    steps to 0.9975 s."""
+    chassis_values, controller_values = closed_loop.scenario(0.42, False)
+    for stop, steps in ((1.004, 134), (1.001, 133)):
+        locked = closed_loop.run_locked(0.42, stop_time=stop)
+        closed = closed_loop.run_closed_loop(chassis_values, controller_values, stop_time=stop)
+        for result in (locked, closed):
+            assert len(result["time"]) == steps + 1
+            assert result["time"][-1] == pytest.approx(steps * closed_loop.STEP)

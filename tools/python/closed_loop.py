@@ -149,6 +149,15 @@ class Slave:
         shutil.rmtree(self.unzipped, ignore_errors=True)
 
 
+def whole_steps(stop_time: float, step: float) -> tuple:
+    """The number of communication steps of length `step` that come closest to `stop_time` (at
+    least one), and the experiment's stop time to declare for them: their end, a relative 1e-12
+    later, so that an end rounded past `stop_time` (1.004 s in 7.5 ms steps is 134 steps to
+    1.005 s) is not a step beyond the declared stopTime, which the FMU refuses."""
+    steps = max(1, int(round(stop_time / step)))
+    return steps, steps * step * (1.0 + 1e-12)
+
+
 def initialize(slaves: tuple, stop_time: float) -> None:
     """Set up, set the start values of and initialize each (slave, values) pair."""
     for slave, values in slaves:
@@ -218,9 +227,9 @@ def run_closed_loop(
         recorded_vr = chassis.references(recorded)
         lengths_vr = chassis.references(LENGTHS)
         held_vr = chassis.references(VELOCITIES)
+        steps, stop_time = whole_steps(stop_time, step)
         initialize(((chassis, chassis_values), (controller, controller_values)), stop_time)
         strokes = stroke_ends(controller)
-        steps = int(round(stop_time / step))
         rows = [chassis.fmu.getReal(recorded_vr)]
         lengths = [chassis.fmu.getReal(lengths_vr)]
         commands = [chassis.fmu.getReal(held_vr)]
@@ -277,13 +286,14 @@ def run_locked(speed: float, stop_time: float = STOP, step: float = STEP,
     directory = directory or fmu_dir()
     chassis = Slave(directory / "ForestryChassis.fmu", "locked")
     try:
+        steps, stop_time = whole_steps(stop_time, step)
         chassis.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
         chassis.set({"legs.mode": 0, "drive.speed": speed, "obstacle.x": obstacle_x(speed)})
         chassis.fmu.enterInitializationMode()
         chassis.fmu.exitInitializationMode()
         vr = chassis.references(RECORDED)
         rows = [chassis.fmu.getReal(vr)]
-        for k in range(int(round(stop_time / step))):
+        for k in range(steps):
             chassis.fmu.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
             rows.append(chassis.fmu.getReal(vr))
     finally:

@@ -316,9 +316,7 @@ def run(stop_time: float = STOP, step: float = STEP, speed: float = SPEED,
     substeps = int(round(CONTROL_PERIOD / step))
     if abs(substeps * step - CONTROL_PERIOD) > 1e-12 * CONTROL_PERIOD:
         raise ValueError(f"step {step} s does not divide the control period {CONTROL_PERIOD} s")
-    samples = int(round(stop_time / CONTROL_PERIOD))
-    # The last step ends at samples·T, which may differ from stop_time by a rounding.
-    stop_time = samples * CONTROL_PERIOD * (1.0 + 1e-12)
+    samples, stop_time = closed_loop.whole_steps(stop_time, CONTROL_PERIOD)
     directory = directory or closed_loop.fmu_dir()
     chassis_values, controller_values = closed_loop.scenario(speed, preview)
     chassis_values["legs.mode"] = FORCE_MODE
