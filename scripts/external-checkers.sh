@@ -9,7 +9,8 @@
 # for every FMU in target/fmu (Model Exchange where the modelDescription.xml has a
 # <ModelExchange> element). A run passes when the tool exits 0 and reports no warning and no
 # error (the Compliance Checker's summary: 0 FMU warnings/errors, 0 checker warnings, 0 errors;
-# fmusim and OMSimulator: no line of their log marked warning or error).
+# fmusim and OMSimulator: no line of their log marked warning or error), and ForestryChassis'
+# Model Exchange runs under CVODE give its Co-Simulation peak joint pitch within 0.05°.
 #
 # The tools are not built here: build them yourself from their public sources (the versions
 # this project ran are in docs/testing.md) and name the executables:
@@ -140,6 +141,34 @@ for fmu in "$FMU_DIR"/*.fmu; do
         [ -n "$OMSIMULATOR" ] && run_omsimulator "$id" "$interface"
     done
 done
+
+# The results, not only the statuses: a Model Exchange run with CVODE must give the chassis'
+# Co-Simulation peak joint pitch (P3, its DefaultExperiment) within 0.05° (issue 15), under the
+# same tool. fmusim once reported every call OK while its CVODE, not restarted after the events,
+# had stepped over the obstacle (0° instead of 7.148°). Not the Compliance Checker: its ME run
+# is explicit Euler at 7.5 ms and it records every 30 ms (stopTime/500), too coarse for a peak.
+peak_pitch() { # peak_pitch CSV -> max |joint.pitch(t) - joint.pitch(0)| in degrees
+    awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) { name = $i; gsub(/[" ]/, "", name);
+                           if (name ~ /(^|\.)joint\.pitch$/) column = i } next }
+             column && $column != "" { v = $column + 0; if (!started) { first = v; started = 1 }
+                                        d = v - first; if (d < 0) d = -d; if (d > peak) peak = d }
+             END { if (!column || !started) exit 1; printf "%.4f", peak * 180 / 3.141592653589793 }' "$1"
+}
+if grep -q '<ModelExchange' "$FMU_DIR/ForestryChassis/modelDescription.xml" 2>/dev/null; then
+    for tool in fmusim omsimulator; do
+        me="$OUT_DIR/ForestryChassis-$tool-me.csv" cs="$OUT_DIR/ForestryChassis-$tool-cs.csv"
+        [ -s "$me" ] && [ -s "$cs" ] || continue
+        me_peak=$(peak_pitch "$me") && cs_peak=$(peak_pitch "$cs") || {
+            record "$tool ForestryChassis peak joint pitch" FAIL 0 "no joint.pitch in $me or $cs"
+            continue
+        }
+        if awk -v a="$me_peak" -v b="$cs_peak" 'BEGIN { d = a - b; exit !(d <= 0.05 && d >= -0.05) }'; then
+            record "$tool ForestryChassis peak joint pitch" ok 0 "me ${me_peak}° vs cs ${cs_peak}°"
+        else
+            record "$tool ForestryChassis peak joint pitch" FAIL 0 "me ${me_peak}° vs cs ${cs_peak}° (bound 0.05°)"
+        fi
+    done
+fi
 
 echo "external checkers (logs and results in $OUT_DIR):"
 [ -n "$FMUSIM" ] && echo "  fmusim:      $("$FMUSIM" --version 2>&1 | head -1)"

@@ -132,7 +132,7 @@ def test_the_chassis_offers_both_interfaces():
     assert states[:3] == ["state.joint.x", "state.joint.y", "state.joint.z"]
     assert states[-1] == "state.joint.yaw"
     # Tyre segments 30, strokes 16, joint stops 2, schedule 12, quaternion drift, steering.
-    assert description.numberOfEventIndicators == 62
+    assert description.numberOfEventIndicators == 80
 
 
 COMFORT = ["comfort.seat.awz", "comfort.seat.vdvz", "comfort.seat.awx", "comfort.rearFrame.awz"]

@@ -436,7 +436,7 @@ fn the_tolerance_notice_names_the_importers_integrator() {
 /// 30 tyre segments, 16 stroke ends, 2 joint stops, 12 schedule boundaries, the quaternion's
 /// drift and the steering limit).
 const CHASSIS_NX: usize = 49;
-const CHASSIS_NZ: usize = 62;
+const CHASSIS_NZ: usize = 80;
 const TYRE_SEGMENTS: usize = 30;
 
 /// One classical RK4 step of `h` over the chassis' ODE, as an importer takes it.

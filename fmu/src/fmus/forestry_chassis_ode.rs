@@ -356,14 +356,12 @@ impl OdeModel for ForestryChassis {
             return Err(not_initialized());
         };
         state.configuration.time = time;
-        let before = state.configuration.cylinders;
         let new_stops = chassis
             .settle_ode_state(state, &self.inputs)
             .map_err(discard)?;
         // The quaternion is normalized in the configuration already: dropping the importer's
         // copy puts it on the unit sphere.
-        let renormalized = self.raw_orientation.take().is_some();
-        let clamped = state.configuration.cylinders != before;
+        self.raw_orientation = None;
         if new_stops.any() {
             report_stops(
                 diagnostics,
@@ -378,7 +376,15 @@ impl OdeModel for ForestryChassis {
             .feed_ode_meter(state, &self.inputs, MeterFeed::AfterEvent)
             .map_err(discard)?;
         Ok(EventUpdate {
-            values_of_continuous_states_changed: renormalized || clamped,
+            // Always: besides the quaternion and the cylinders put back on their constraints
+            // (often a change of a few ulps, sometimes none), every event of this model
+            // switches its right-hand side (a contact, a stop, the obstacle coming into a
+            // wheel's reach, a schedule segment, the steering limit), and an integrator must
+            // not carry its step history across that. fmusim restarts CVODE only on this flag:
+            // reported only for changed values, its BDF step, grown to seconds on the steady
+            // approach, ran on over the obstacle it had already stepped past (P3: 0° instead of
+            // 7.148° at tolerance 1e-5; docs/chassis-model.md, "Model Exchange").
+            values_of_continuous_states_changed: true,
             new_discrete_states_needed: false,
             next_event_time: chassis.next_schedule_event(time),
         })
@@ -544,7 +550,7 @@ mod tests {
     }
 
     #[test]
-    fn the_event_update_normalizes_the_quaternion_once_and_the_iteration_ends() {
+    fn the_event_update_normalizes_the_quaternion_once_and_the_iteration_ends_in_one_round() {
         let mut model = initialized(0.0075, |_| {});
         let mut x = states(&model);
         let before = indicators(&model);
@@ -567,15 +573,19 @@ mod tests {
         let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
         assert!((norm - 1.0).abs() < 1e-15, "{norm}");
         assert!(indicators(&model)[index] > 0.0);
+        // Idempotent: a second update changes no state. It still tells the importer to restart
+        // its integrator, as after every event (the right-hand side switched; see event_update).
+        let settled = states(&model);
         let again = model.event_update(0.0, &mut Notices::default());
         assert_eq!(
             again,
             Ok(EventUpdate {
-                values_of_continuous_states_changed: false,
+                values_of_continuous_states_changed: true,
                 new_discrete_states_needed: false,
                 next_event_time: None,
             })
         );
+        assert_eq!(states(&model), settled);
     }
 
     #[test]

@@ -16,7 +16,9 @@
 //!
 //! **Event indicators** ([`ODE_EVENT_INDICATORS`], in this order): the gap of every terrain
 //! segment of every tyre (a touchdown or lift-off on any segment, where the damped normal force
-//! jumps, as the Co-Simulation step locates them), each cylinder's distance to its two stroke
+//! jumps, as the Co-Simulation step locates them), every wheel's reach entering and leaving the
+//! obstacle and crossing its lateral edge (so that no importer's step, however long, jumps over
+//! the obstacle: `Terrain::reach_indicators`), each cylinder's distance to its two stroke
 //! ends (with LuffingWheelLeg's 1 nm hysteresis, so never identically 0 on a stroke end), each passive joint's distance to its end stop, the schedule clock's distance to every
 //! schedule boundary on the distance clock (on the time clock these are time events,
 //! [`Chassis::next_schedule_event`]), the quaternion's norm drift and the steering rate limit's
@@ -34,7 +36,7 @@ use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{LegClock, LegMode};
 use super::state::{ChassisInputs, ChassisState, Configuration, StopFlags, PACKED};
 use super::ChassisError;
-use crate::model::terrain::SEGMENTS;
+use crate::model::terrain::{REACH_INDICATORS, SEGMENTS};
 
 /// Number of continuous states: the packed vector and the yaw joint angle.
 pub const ODE_STATES: usize = PACKED + 1;
@@ -56,14 +58,20 @@ pub const ORIENTATION_DRIFT: f64 = 1e-4;
 const OUT_OF_REACH_GAP: f64 = 1.0;
 
 pub const TYRE_INDICATORS: usize = WHEEL_COUNT * SEGMENTS;
+/// Per wheel, its reach entering and leaving the obstacle and crossing its lateral edge.
+pub const WHEEL_REACH_INDICATORS: usize = WHEEL_COUNT * REACH_INDICATORS;
 /// Per leg: lift cylinder upper and lower end, drop cylinder upper and lower end.
 pub const STROKE_INDICATORS: usize = 4 * LEG_COUNT;
 /// Pitch and roll end stops.
 pub const JOINT_INDICATORS: usize = 2;
 /// The schedule's segment boundaries (three channels, two segments each, start and end).
 pub const SCHEDULE_INDICATORS: usize = 12;
-pub const ODE_EVENT_INDICATORS: usize =
-    TYRE_INDICATORS + STROKE_INDICATORS + JOINT_INDICATORS + SCHEDULE_INDICATORS + 2;
+pub const ODE_EVENT_INDICATORS: usize = TYRE_INDICATORS
+    + WHEEL_REACH_INDICATORS
+    + STROKE_INDICATORS
+    + JOINT_INDICATORS
+    + SCHEDULE_INDICATORS
+    + 2;
 
 /// When the vibration meter reads the ODE form's state ([`Chassis::feed_ode_meter`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -155,6 +163,13 @@ impl Chassis {
                 .iter()
                 .map(|gap| gap.min(OUT_OF_REACH_GAP)),
         );
+        let radius = p.tyre.radius;
+        for wheel in &work.wheels {
+            values.extend(
+                self.terrain
+                    .reach_indicators(&wheel.centre, &wheel.heading, radius),
+            );
+        }
         let geometry = &p.leg_geometry;
         for ((motion, &lift_held), &drop_held) in work.legs.iter().zip(&stops.lift).zip(&stops.drop)
         {

@@ -88,6 +88,8 @@ const MAX_VERTICES: usize = 6;
 pub const MAX_CONTACTS: usize = MAX_VERTICES;
 /// Most segments a profile has.
 pub const SEGMENTS: usize = MAX_VERTICES - 1;
+/// Switching functions per wheel of its reach meeting the obstacle ([`Terrain::reach_indicators`]).
+pub const REACH_INDICATORS: usize = 3;
 /// How far the flat ground extends on each side of the obstacle (m).
 const FAR: f64 = 1.0e6;
 
@@ -213,6 +215,39 @@ impl Terrain {
     /// Whether a wheel whose centre is at lateral position `y` sees the obstacle.
     pub fn obstacle_under(&self, y: f64) -> bool {
         self.obstacle.full_width || y >= 0.0
+    }
+
+    /// Switching functions of a wheel's reach meeting the obstacle, for an importer's
+    /// variable-step integrator (Model Exchange): the front of the section reach past the
+    /// obstacle's first vertex, x + r·|h_x| − x_begin; its back past the last one,
+    /// x − r·|h_x| − x_end; and, for an obstacle under half the width, the centre's lateral
+    /// position y (the obstacle is under it for y ≥ 0). Each changes sign exactly where
+    /// [`Terrain::for_each_contact_with_gaps`] starts or stops seeing the obstacle, and the
+    /// first two are monotone along a straight run, so a step however long that carries the
+    /// wheel onto, over or past the obstacle crosses one of them: on flat ground before the
+    /// obstacle the motion is steady, an implicit integrator's step grows to seconds, and the
+    /// segment gaps alone (positive before and after the obstacle) let such a step jump over
+    /// it. Constant 1 (never a root) where the terrain has no such boundary.
+    pub fn reach_indicators(
+        &self,
+        centre: &Vector3<f64>,
+        heading: &Vector2<f64>,
+        radius: f64,
+    ) -> [f64; REACH_INDICATORS] {
+        if self.count <= 2 {
+            return [1.0; REACH_INDICATORS];
+        }
+        let reach = radius * heading.x.abs();
+        let lateral = if self.obstacle.full_width {
+            1.0
+        } else {
+            centre.y
+        };
+        [
+            centre.x + reach - self.obstacle_begin,
+            centre.x - reach - self.obstacle_end,
+            lateral,
+        ]
     }
 
     /// Ground height at (x, y) (the obstacle's top for a point on a vertical face).
@@ -897,6 +932,62 @@ mod tests {
             assert_eq!(on, planar);
             assert_eq!(gaps_on, gaps);
         }
+    }
+
+    #[test]
+    fn a_step_carrying_a_lifted_wheel_over_the_obstacle_crosses_its_reach_indicators() {
+        // A wheel 0.5 m up (a raised leg) before and after the obstacle: every segment gap is
+        // positive at both ends of such a step, so only the reach indicators show that the
+        // wheel passed over it (where a lower wheel would have hit it).
+        let terrain = trapezoid_at(10.0);
+        let gaps_at = |x: f64| {
+            let mut gaps = [0.0; SEGMENTS];
+            terrain.for_each_contact_with_gaps(
+                &Vector3::new(x, 0.3, 0.5),
+                &Vector2::x(),
+                RADIUS,
+                &mut gaps,
+                |_| {},
+            );
+            gaps
+        };
+        let (before, after) = (9.0, 11.0);
+        assert!(gaps_at(before)
+            .iter()
+            .chain(&gaps_at(after))
+            .all(|g| *g > 0.0));
+        let reach =
+            |x: f64| terrain.reach_indicators(&Vector3::new(x, 0.3, 0.5), &Vector2::x(), RADIUS);
+        let [front, back, lateral] = reach(before);
+        assert!(
+            front < 0.0 && back < 0.0 && lateral == 1.0,
+            "{:?}",
+            reach(before)
+        );
+        let [front, back, _] = reach(after);
+        assert!(front > 0.0 && back > 0.0, "{:?}", reach(after));
+        // Each changes sign where the contact search starts or stops seeing the obstacle.
+        let begin = 10.0 - RADIUS;
+        assert!(reach(begin - 1e-9)[0] < 0.0 && reach(begin + 1e-9)[0] > 0.0);
+        // A half-width obstacle: the lateral one changes sign at y = 0, where it starts.
+        let half = Terrain::new(&Obstacle {
+            start_x: 10.0,
+            full_width: false,
+            ..Obstacle::default()
+        });
+        let lateral_at =
+            |y: f64| half.reach_indicators(&Vector3::new(10.5, y, 0.5), &Vector2::x(), RADIUS)[2];
+        assert!(lateral_at(-0.1) < 0.0 && lateral_at(0.1) > 0.0);
+        assert!(!half.obstacle_under(-0.1) && half.obstacle_under(0.1));
+        // No obstacle: never a root.
+        let flat = Terrain::new(&Obstacle {
+            height: 0.0,
+            ..Obstacle::default()
+        });
+        assert_eq!(
+            flat.reach_indicators(&Vector3::new(1.0, 0.0, 0.2), &Vector2::x(), RADIUS),
+            [1.0; 3]
+        );
     }
 
     #[test]
