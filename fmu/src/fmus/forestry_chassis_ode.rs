@@ -275,6 +275,25 @@ fn not_initialized() -> ModelError {
     ModelError::Invalid("the chassis was not initialized".to_owned())
 }
 
+/// The importer's quaternion must have a direction: a zero one (or one whose norm overflows)
+/// normalizes to NaN, which the evaluation would report as a wheel sunk below the terrain.
+fn orientation_has_direction(configuration: &Configuration) -> Result<(), ModelError> {
+    if configuration
+        .rear_orientation
+        .coords
+        .iter()
+        .all(|c| c.is_finite())
+    {
+        Ok(())
+    } else {
+        Err(ModelError::Discard(
+            "the rear frame's orientation quaternion (state.rearFrame.orientation.w, .x, .y, .z) \
+             has no direction: its norm is 0 or not finite"
+                .to_owned(),
+        ))
+    }
+}
+
 impl OdeModel for ForestryChassis {
     const STATES: &'static [ContinuousState] = &STATES;
     const EVENT_INDICATORS: usize = ODE_EVENT_INDICATORS;
@@ -330,6 +349,7 @@ impl OdeModel for ForestryChassis {
         let (Some(chassis), Some(state)) = (&self.chassis, &self.state) else {
             return Err(not_initialized());
         };
+        orientation_has_direction(&state.configuration)?;
         chassis
             .ode_derivatives(&state.configuration, &self.inputs, dx)
             .map_err(discard)
@@ -339,6 +359,7 @@ impl OdeModel for ForestryChassis {
         let (Some(chassis), Some(state)) = (&self.chassis, &self.state) else {
             return Err(not_initialized());
         };
+        orientation_has_direction(&state.configuration)?;
         let norm = self
             .raw_orientation
             .map_or(1.0, |q| q.iter().map(|c| c * c).sum::<f64>().sqrt());
@@ -586,6 +607,26 @@ mod tests {
             })
         );
         assert_eq!(states(&model), settled);
+    }
+
+    #[test]
+    fn a_zero_quaternion_is_refused_by_name() {
+        let mut model = initialized(0.0075, |_| {});
+        let mut x = states(&model);
+        for component in &mut x[ORIENTATION] {
+            *component = 0.0;
+        }
+        model.set_continuous_states(&x);
+        let mut dx = [0.0; ODE_STATES];
+        let mut z = [0.0; ODE_EVENT_INDICATORS];
+        for result in [model.derivatives(&mut dx), model.event_indicators(&mut z)] {
+            match result {
+                Err(ModelError::Discard(message)) => {
+                    assert!(message.contains("orientation quaternion"), "{message}")
+                }
+                other => panic!("{other:?}"),
+            }
+        }
     }
 
     #[test]

@@ -154,28 +154,48 @@ impl Chassis {
         inputs: &ChassisInputs,
         z: &mut [f64],
     ) -> Result<(), ChassisError> {
+        if z.len() != ODE_EVENT_INDICATORS {
+            return Err(ChassisError::invalid(
+                configuration.time,
+                "the event indicators do not match their count",
+            ));
+        }
         let (_, work) = self.ode_evaluation(configuration, inputs)?;
         let p = &self.parameters;
-        let mut values = Vec::with_capacity(ODE_EVENT_INDICATORS);
-        values.extend(
-            work.gaps
-                .as_flattened()
-                .iter()
-                .map(|gap| gap.min(OUT_OF_REACH_GAP)),
-        );
+        // Written straight into the importer's array (no allocation on this hot path); a
+        // value that is not finite (a gap out of reach is +∞) reads as out of reach.
+        let mut slots = z.iter_mut();
+        let mut written = 0;
+        let mut put = |value: f64| {
+            written += 1;
+            if let Some(slot) = slots.next() {
+                *slot = if value.is_finite() {
+                    value
+                } else {
+                    OUT_OF_REACH_GAP
+                };
+            }
+        };
+        for gap in work.gaps.as_flattened() {
+            put(gap.min(OUT_OF_REACH_GAP));
+        }
         let radius = p.tyre.radius;
         for wheel in &work.wheels {
-            values.extend(
-                self.terrain
-                    .reach_indicators(&wheel.centre, &wheel.heading, radius),
-            );
+            for value in self
+                .terrain
+                .reach_indicators(&wheel.centre, &wheel.heading, radius)
+            {
+                put(value);
+            }
         }
         let geometry = &p.leg_geometry;
         for ((motion, &lift_held), &drop_held) in work.legs.iter().zip(&stops.lift).zip(&stops.drop)
         {
             if p.leg_mode == LegMode::Locked {
                 // Constant lengths: nothing to locate.
-                values.extend([1.0; 4]);
+                for _ in 0..4 {
+                    put(1.0);
+                }
                 continue;
             }
             let (lift, drop) = (motion.lengths.lift, motion.lengths.drop);
@@ -189,13 +209,15 @@ impl Chassis {
                 drop - geometry.drop_stroke.min,
                 drop_held,
             );
-            values.extend([to_lift_max, to_lift_min, to_drop_max, to_drop_min]);
+            for value in [to_lift_max, to_lift_min, to_drop_max, to_drop_min] {
+                put(value);
+            }
         }
         for (stop, angle) in [
             (&p.pitch_stop, configuration.joint_pitch),
             (&p.roll_stop, configuration.joint_roll),
         ] {
-            values.push(if stop.enabled {
+            put(if stop.enabled {
                 stop.limit - angle.abs()
             } else {
                 1.0
@@ -206,26 +228,17 @@ impl Chassis {
             LegMode::ScheduleCylinder | LegMode::ScheduleWheel
         ) && p.leg_clock == LegClock::Distance;
         let (tau, _) = self.schedule_clock(configuration.time, configuration.distance, 0.0);
-        values.extend(
-            schedule_boundaries()
-                .take(SCHEDULE_INDICATORS)
-                .map(|boundary| if schedule { tau - boundary } else { 1.0 }),
-        );
-        values.push(ORIENTATION_DRIFT - (orientation_norm - 1.0).abs());
+        for boundary in schedule_boundaries().take(SCHEDULE_INDICATORS) {
+            put(if schedule { tau - boundary } else { 1.0 });
+        }
+        put(ORIENTATION_DRIFT - (orientation_norm - 1.0).abs());
         let saturation = p.steering_max_rate * STEERING_TIME_CONSTANT;
-        values.push(saturation - (inputs.steering_angle - configuration.joint_yaw).abs());
-        if values.len() != ODE_EVENT_INDICATORS || z.len() != values.len() {
+        put(saturation - (inputs.steering_angle - configuration.joint_yaw).abs());
+        if written != ODE_EVENT_INDICATORS {
             return Err(ChassisError::invalid(
                 configuration.time,
                 "the event indicators do not match their count",
             ));
-        }
-        for (slot, value) in z.iter_mut().zip(values) {
-            *slot = if value.is_finite() {
-                value
-            } else {
-                OUT_OF_REACH_GAP
-            };
         }
         Ok(())
     }
