@@ -212,3 +212,17 @@ def test_a_stop_time_off_the_step_grid_runs_the_nearest_whole_steps():
         for result in (locked, closed):
             assert len(result["time"]) == steps + 1
             assert result["time"][-1] == pytest.approx(steps * closed_loop.STEP)
+
+
+def test_closing_after_a_failed_call_keeps_the_first_error():
+    """A step past the declared stopTime fails; close() must free the instance without the
+    illegal fmi2Terminate's second exception (which hid the first)."""
+    chassis = closed_loop.Slave(fmu_path("ForestryChassis"), "failing")
+    chassis.fmu.setupExperiment(startTime=0.0, stopTime=0.01)
+    chassis.fmu.enterInitializationMode()
+    chassis.fmu.exitInitializationMode()
+    with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2DoStep"):
+        try:
+            chassis.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
+        finally:
+            chassis.close()

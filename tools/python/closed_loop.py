@@ -51,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 REPOSITORY = Path(__file__).resolve().parents[2]
@@ -144,9 +145,17 @@ class Slave:
         return [self.variables[n].valueReference for n in names]
 
     def close(self) -> None:
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self.unzipped, ignore_errors=True)
+        """Terminate, free and delete the extracted FMU. After a call that failed, the instance
+        is in the Error state, where fmi2Terminate is illegal (FMI 2.0 state table): its refusal
+        is ignored (raised from a `finally`, it would hide the exception that got there), and
+        the instance is freed all the same."""
+        try:
+            self.fmu.terminate()
+        except FMICallException:
+            pass
+        finally:
+            self.fmu.freeInstance()
+            shutil.rmtree(self.unzipped, ignore_errors=True)
 
 
 def whole_steps(stop_time: float, step: float) -> tuple:
