@@ -16,7 +16,9 @@
 //!
 //! **Event indicators** ([`ODE_EVENT_INDICATORS`], in this order): the gap of every terrain
 //! segment of every tyre (a touchdown or lift-off on any segment, where the damped normal force
-//! jumps, as the Co-Simulation step locates them), each cylinder's distance to its two stroke
+//! jumps, as the Co-Simulation step locates them), every wheel's reach entering and leaving the
+//! obstacle and crossing its lateral edge (so that no importer's step, however long, jumps over
+//! the obstacle: `Terrain::reach_indicators`), each cylinder's distance to its two stroke
 //! ends (with LuffingWheelLeg's 1 nm hysteresis, so never identically 0 on a stroke end), each passive joint's distance to its end stop, the schedule clock's distance to every
 //! schedule boundary on the distance clock (on the time clock these are time events,
 //! [`Chassis::next_schedule_event`]), the quaternion's norm drift and the steering rate limit's
@@ -34,7 +36,7 @@ use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{LegClock, LegMode};
 use super::state::{ChassisInputs, ChassisState, Configuration, StopFlags, PACKED};
 use super::ChassisError;
-use crate::model::terrain::SEGMENTS;
+use crate::model::terrain::{REACH_INDICATORS, SEGMENTS};
 
 /// Number of continuous states: the packed vector and the yaw joint angle.
 pub const ODE_STATES: usize = PACKED + 1;
@@ -56,14 +58,20 @@ pub const ORIENTATION_DRIFT: f64 = 1e-4;
 const OUT_OF_REACH_GAP: f64 = 1.0;
 
 pub const TYRE_INDICATORS: usize = WHEEL_COUNT * SEGMENTS;
+/// Per wheel, its reach entering and leaving the obstacle and crossing its lateral edge.
+pub const WHEEL_REACH_INDICATORS: usize = WHEEL_COUNT * REACH_INDICATORS;
 /// Per leg: lift cylinder upper and lower end, drop cylinder upper and lower end.
 pub const STROKE_INDICATORS: usize = 4 * LEG_COUNT;
 /// Pitch and roll end stops.
 pub const JOINT_INDICATORS: usize = 2;
 /// The schedule's segment boundaries (three channels, two segments each, start and end).
 pub const SCHEDULE_INDICATORS: usize = 12;
-pub const ODE_EVENT_INDICATORS: usize =
-    TYRE_INDICATORS + STROKE_INDICATORS + JOINT_INDICATORS + SCHEDULE_INDICATORS + 2;
+pub const ODE_EVENT_INDICATORS: usize = TYRE_INDICATORS
+    + WHEEL_REACH_INDICATORS
+    + STROKE_INDICATORS
+    + JOINT_INDICATORS
+    + SCHEDULE_INDICATORS
+    + 2;
 
 /// When the vibration meter reads the ODE form's state ([`Chassis::feed_ode_meter`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -146,21 +154,48 @@ impl Chassis {
         inputs: &ChassisInputs,
         z: &mut [f64],
     ) -> Result<(), ChassisError> {
+        if z.len() != ODE_EVENT_INDICATORS {
+            return Err(ChassisError::invalid(
+                configuration.time,
+                "the event indicators do not match their count",
+            ));
+        }
         let (_, work) = self.ode_evaluation(configuration, inputs)?;
         let p = &self.parameters;
-        let mut values = Vec::with_capacity(ODE_EVENT_INDICATORS);
-        values.extend(
-            work.gaps
-                .as_flattened()
-                .iter()
-                .map(|gap| gap.min(OUT_OF_REACH_GAP)),
-        );
+        // Written straight into the importer's array (no allocation on this hot path); a
+        // value that is not finite (a gap out of reach is +∞) reads as out of reach.
+        let mut slots = z.iter_mut();
+        let mut written = 0;
+        let mut put = |value: f64| {
+            written += 1;
+            if let Some(slot) = slots.next() {
+                *slot = if value.is_finite() {
+                    value
+                } else {
+                    OUT_OF_REACH_GAP
+                };
+            }
+        };
+        for gap in work.gaps.as_flattened() {
+            put(gap.min(OUT_OF_REACH_GAP));
+        }
+        let radius = p.tyre.radius;
+        for wheel in &work.wheels {
+            for value in self
+                .terrain
+                .reach_indicators(&wheel.centre, &wheel.heading, radius)
+            {
+                put(value);
+            }
+        }
         let geometry = &p.leg_geometry;
         for ((motion, &lift_held), &drop_held) in work.legs.iter().zip(&stops.lift).zip(&stops.drop)
         {
             if p.leg_mode == LegMode::Locked {
                 // Constant lengths: nothing to locate.
-                values.extend([1.0; 4]);
+                for _ in 0..4 {
+                    put(1.0);
+                }
                 continue;
             }
             let (lift, drop) = (motion.lengths.lift, motion.lengths.drop);
@@ -174,13 +209,15 @@ impl Chassis {
                 drop - geometry.drop_stroke.min,
                 drop_held,
             );
-            values.extend([to_lift_max, to_lift_min, to_drop_max, to_drop_min]);
+            for value in [to_lift_max, to_lift_min, to_drop_max, to_drop_min] {
+                put(value);
+            }
         }
         for (stop, angle) in [
             (&p.pitch_stop, configuration.joint_pitch),
             (&p.roll_stop, configuration.joint_roll),
         ] {
-            values.push(if stop.enabled {
+            put(if stop.enabled {
                 stop.limit - angle.abs()
             } else {
                 1.0
@@ -191,26 +228,17 @@ impl Chassis {
             LegMode::ScheduleCylinder | LegMode::ScheduleWheel
         ) && p.leg_clock == LegClock::Distance;
         let (tau, _) = self.schedule_clock(configuration.time, configuration.distance, 0.0);
-        values.extend(
-            schedule_boundaries()
-                .take(SCHEDULE_INDICATORS)
-                .map(|boundary| if schedule { tau - boundary } else { 1.0 }),
-        );
-        values.push(ORIENTATION_DRIFT - (orientation_norm - 1.0).abs());
+        for boundary in schedule_boundaries().take(SCHEDULE_INDICATORS) {
+            put(if schedule { tau - boundary } else { 1.0 });
+        }
+        put(ORIENTATION_DRIFT - (orientation_norm - 1.0).abs());
         let saturation = p.steering_max_rate * STEERING_TIME_CONSTANT;
-        values.push(saturation - (inputs.steering_angle - configuration.joint_yaw).abs());
-        if values.len() != ODE_EVENT_INDICATORS || z.len() != values.len() {
+        put(saturation - (inputs.steering_angle - configuration.joint_yaw).abs());
+        if written != ODE_EVENT_INDICATORS {
             return Err(ChassisError::invalid(
                 configuration.time,
                 "the event indicators do not match their count",
             ));
-        }
-        for (slot, value) in z.iter_mut().zip(values) {
-            *slot = if value.is_finite() {
-                value
-            } else {
-                OUT_OF_REACH_GAP
-            };
         }
         Ok(())
     }
