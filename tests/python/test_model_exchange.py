@@ -131,7 +131,8 @@ def test_the_chassis_offers_both_interfaces():
     assert len(states) == 49
     assert states[:3] == ["state.joint.x", "state.joint.y", "state.joint.z"]
     assert states[-1] == "state.joint.yaw"
-    # Tyre segments 30, strokes 16, joint stops 2, schedule 12, quaternion drift, steering.
+    # Tyre segments 30, wheels' reach of the obstacle 18, strokes 16, joint stops 2, schedule 12,
+    # quaternion drift, steering.
     assert description.numberOfEventIndicators == 80
 
 

@@ -433,8 +433,8 @@ fn the_tolerance_notice_names_the_importers_integrator() {
 }
 
 /// The chassis' state and event-indicator counts (the packed configuration and the yaw joint;
-/// 30 tyre segments, 16 stroke ends, 2 joint stops, 12 schedule boundaries, the quaternion's
-/// drift and the steering limit).
+/// 30 tyre segments, 18 of the wheels' reach of the obstacle, 16 stroke ends, 2 joint stops,
+/// 12 schedule boundaries, the quaternion's drift and the steering limit).
 const CHASSIS_NX: usize = 49;
 const CHASSIS_NZ: usize = 80;
 const TYRE_SEGMENTS: usize = 30;
