@@ -72,6 +72,8 @@ problems() {
 run_fmusim() { # run_fmusim ID INTERFACE
     local id=$1 interface=$2 log="$OUT_DIR/$1-fmusim-$2.log" extra=()
     [ "$interface" = me ] && extra=(--solver cvode)
+    # No result of an earlier run may stand in for this one's (the peak check below reads it).
+    rm -f "$OUT_DIR/$id-fmusim-$interface.csv"
     local start=$SECONDS
     "$FMUSIM" --interface-type "$interface" "${extra[@]}" --log-fmi-calls --logging-on \
         --output-file "$OUT_DIR/$id-fmusim-$interface.csv" "$FMU_DIR/$id.fmu" >"$log" 2>&1
@@ -115,6 +117,7 @@ run_omsimulator() { # run_omsimulator ID MODE
     local tmp stop
     tmp=$(mktemp -d)
     stop=$(stop_time "$FMU_DIR/$id")
+    rm -f "$OUT_DIR/$id-omsimulator-$mode.csv"
     local start=$SECONDS
     (cd "$tmp" && "$OMSIMULATOR" --mode="$mode" --solver=cvode --stopTime="${stop:-1}" \
         --tempDir="$tmp" --resultFile="$OUT_DIR/$id-omsimulator-$mode.csv" \
@@ -156,8 +159,14 @@ peak_pitch() { # peak_pitch CSV -> max |joint.pitch(t) - joint.pitch(0)| in degr
 }
 if grep -q '<ModelExchange' "$FMU_DIR/ForestryChassis/modelDescription.xml" 2>/dev/null; then
     for tool in fmusim omsimulator; do
+        # Only the tools run now: their results were written by this run (removed before it).
+        [ "$tool" = fmusim ] && [ -z "$FMUSIM" ] && continue
+        [ "$tool" = omsimulator ] && [ -z "$OMSIMULATOR" ] && continue
         me="$OUT_DIR/ForestryChassis-$tool-me.csv" cs="$OUT_DIR/ForestryChassis-$tool-cs.csv"
-        [ -s "$me" ] && [ -s "$cs" ] || continue
+        if ! [ -s "$me" ] || ! [ -s "$cs" ]; then
+            record "$tool ForestryChassis peak joint pitch" FAIL 0 "no result in $me or $cs"
+            continue
+        fi
         me_peak=$(peak_pitch "$me") && cs_peak=$(peak_pitch "$cs") || {
             record "$tool ForestryChassis peak joint pitch" FAIL 0 "no joint.pitch in $me or $cs"
             continue
