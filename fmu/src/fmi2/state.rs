@@ -322,8 +322,6 @@ pub const ME_LEGALITY: [(Call, [bool; 7]); 32] = [
     (Call::GetNominalsOfContinuousStates, [X, O, X, X, X, X, O]),
 ];
 
-/// Whether `call` may be made in `state` of an instance of `interface` (looked up in
-/// [`LEGALITY`] or [`ME_LEGALITY`]).
 /// One bit per column of a legality row (bit `c` set: legal in the state of column `c`).
 type Columns = u16;
 
@@ -358,7 +356,8 @@ const fn row_masks<const ROWS: usize, const STATES: usize>(
 const CO_SIMULATION_MASKS: [Columns; Call::COUNT] = row_masks(&LEGALITY);
 const MODEL_EXCHANGE_MASKS: [Columns; Call::COUNT] = row_masks(&ME_LEGALITY);
 
-/// Whether `call` is legal in `state` for an instance of `interface` (the table's answer).
+/// Whether `call` may be made in `state` of an instance of `interface`: the answer of
+/// [`LEGALITY`] or [`ME_LEGALITY`], read from their bit masks.
 #[inline]
 pub fn is_legal_for(interface: Interface, call: Call, state: State) -> bool {
     let Some(column) = state.column(interface) else {
@@ -373,6 +372,7 @@ pub fn is_legal_for(interface: Interface, call: Call, state: State) -> bool {
         .is_some_and(|mask| mask & (1 << column) != 0)
 }
 
+/// Whether `call` may be made in `state` of a Co-Simulation instance (its row of [`LEGALITY`]).
 pub fn is_legal(call: Call, state: State) -> bool {
     is_legal_for(Interface::CoSimulation, call, state)
 }
