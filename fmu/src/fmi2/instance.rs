@@ -302,24 +302,22 @@ impl<M: FmuModel> Instance<M> {
     #[cold]
     #[inline(never)]
     fn compute_provisional(&mut self) {
-        {
-            let mut model = self.simulation.model.clone();
-            model.use_resources(self.resource_folder.as_deref());
-            self.provisional = match model.initialize(&mut Silent) {
-                Ok(()) => {
-                    model.update_outputs();
-                    Provisional::Computed(Box::new(model))
-                }
-                Err(ModelError::Invalid(reason) | ModelError::Discard(reason)) => {
-                    self.logger.notice(&format!(
-                        "the initial unknowns cannot be computed from the values set so far \
-                         ({reason}); until a setter changes them, getters answer the values \
-                         before initialization"
-                    ));
-                    Provisional::Failed
-                }
-            };
-        }
+        let mut model = self.simulation.model.clone();
+        model.use_resources(self.resource_folder.as_deref());
+        self.provisional = match model.initialize(&mut Silent) {
+            Ok(()) => {
+                model.update_outputs();
+                Provisional::Computed(Box::new(model))
+            }
+            Err(ModelError::Invalid(reason) | ModelError::Discard(reason)) => {
+                self.logger.notice(&format!(
+                    "the initial unknowns cannot be computed from the values set so far \
+                     ({reason}); until a setter changes them, getters answer the values before \
+                     initialization"
+                ));
+                Provisional::Failed
+            }
+        };
     }
 
     /// The model getters read: in Initialization Mode the provisionally initialized copy.

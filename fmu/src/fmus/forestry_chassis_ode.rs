@@ -8,9 +8,9 @@
 //! joint angle: 49 states in every mode (a block a mode does not move has a zero derivative).
 //! The importer's quaternion is kept as given until the next event (`raw_orientation`), so that
 //! fmi2GetContinuousStates returns what was set; the model reads its direction. The event
-//! update puts it back on the unit sphere and the cylinders on their strokes
-//! (`valuesOfContinuousStatesChanged`), which the Co-Simulation integrator does after every
-//! sub-step.
+//! update puts it back on the unit sphere and the cylinders on their strokes, which the
+//! Co-Simulation integrator does after every sub-step, and reports
+//! `valuesOfContinuousStatesChanged` after every event, moved or not (`event_update`).
 //!
 //! The vibration meter (ISO 2631-1, `comfort.*`) reads every step the importer's integrator
 //! completes (fmi2CompletedIntegratorStep), linear in between, as it reads every accepted
