@@ -399,9 +399,10 @@ impl OdeModel for ForestryChassis {
         Ok(EventUpdate {
             // Always: besides the quaternion and the cylinders put back on their constraints
             // (often a change of a few ulps, sometimes none), every event of this model
-            // switches its right-hand side (a contact, a stop, the obstacle coming into a
-            // wheel's reach, a schedule segment, the steering limit), and an integrator must
-            // not carry its step history across that. fmusim restarts CVODE only on this flag:
+            // switches its right-hand side (a contact, a stop, a schedule segment, the steering
+            // limit) or marks where a long step must end (the obstacle coming into a wheel's
+            // reach, where the right-hand side is still smooth), and an integrator must not
+            // carry its step history across either. fmusim restarts CVODE only on this flag:
             // reported only for changed values, its BDF step, grown to seconds on the steady
             // approach, ran on over the obstacle it had already stepped past (P3: 0° instead of
             // 7.148° at tolerance 1e-5; docs/chassis-model.md, "Model Exchange").
