@@ -158,9 +158,10 @@ class Slave:
             shutil.rmtree(self.unzipped, ignore_errors=True)
 
 
-def whole_steps(stop_time: float, step: float) -> tuple:
+def nearest_whole_steps(stop_time: float, step: float) -> tuple:
     """The number of communication steps of length `step` that come closest to `stop_time` (at
-    least one), and the experiment's stop time to declare for them: their end, a relative 1e-12
+    least one; study_spec.whole_steps rounds up instead, the grid every study master shares),
+    and the experiment's stop time to declare for them: their end, a relative 1e-12
     later, so that an end rounded past `stop_time` (1.004 s in 7.5 ms steps is 134 steps to
     1.005 s) is not a step beyond the declared stopTime, which the FMU refuses."""
     steps = max(1, int(round(stop_time / step)))
@@ -236,7 +237,7 @@ def run_closed_loop(
         recorded_vr = chassis.references(recorded)
         lengths_vr = chassis.references(LENGTHS)
         held_vr = chassis.references(VELOCITIES)
-        steps, stop_time = whole_steps(stop_time, step)
+        steps, stop_time = nearest_whole_steps(stop_time, step)
         initialize(((chassis, chassis_values), (controller, controller_values)), stop_time)
         strokes = stroke_ends(controller)
         rows = [chassis.fmu.getReal(recorded_vr)]
@@ -295,7 +296,7 @@ def run_locked(speed: float, stop_time: float = STOP, step: float = STEP,
     directory = directory or fmu_dir()
     chassis = Slave(directory / "ForestryChassis.fmu", "locked")
     try:
-        steps, stop_time = whole_steps(stop_time, step)
+        steps, stop_time = nearest_whole_steps(stop_time, step)
         chassis.fmu.setupExperiment(startTime=0.0, stopTime=stop_time)
         chassis.set({"legs.mode": 0, "drive.speed": speed, "obstacle.x": obstacle_x(speed)})
         chassis.fmu.enterInitializationMode()

@@ -316,7 +316,7 @@ def run(stop_time: float = STOP, step: float = STEP, speed: float = SPEED,
     substeps = int(round(CONTROL_PERIOD / step))
     if abs(substeps * step - CONTROL_PERIOD) > 1e-12 * CONTROL_PERIOD:
         raise ValueError(f"step {step} s does not divide the control period {CONTROL_PERIOD} s")
-    samples, stop_time = closed_loop.whole_steps(stop_time, CONTROL_PERIOD)
+    samples, stop_time = closed_loop.nearest_whole_steps(stop_time, CONTROL_PERIOD)
     directory = directory or closed_loop.fmu_dir()
     chassis_values, controller_values = closed_loop.scenario(speed, preview)
     chassis_values["legs.mode"] = FORCE_MODE
