@@ -443,7 +443,7 @@ fn the_call_is_legal_in_the_states_of_the_tables() {
 fn the_flag_says_which_fmus_provide_it() {
     for (model, provides) in [
         (LUFFING_WHEEL_LEG, true),
-        ("ForestryChassis", false),
+        ("ForestryChassis", true),
         ("LevelingController", false),
     ] {
         let fmu = Fmu::open(model);

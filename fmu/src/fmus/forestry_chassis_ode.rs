@@ -263,6 +263,9 @@ pub(super) fn state_names() -> Vec<String> {
     ROWS.iter().map(|row| row.state.name.to_owned()).collect()
 }
 
+#[path = "forestry_chassis_partials.rs"]
+mod partials;
+
 fn discard(error: ChassisError) -> ModelError {
     match error {
         // The shell's message names the time already ("at t = … s: …").
@@ -324,6 +327,17 @@ impl OdeModel for ForestryChassis {
         if let Some(state) = self.state.as_mut() {
             state.configuration.time = time;
         }
+    }
+
+    const PROVIDES_DIRECTIONAL_DERIVATIVE: bool = true;
+
+    fn directional_derivative(
+        &self,
+        seed: &crate::fmi2::partials::Seed,
+        unknowns: &[crate::fmi2::partials::Unknown],
+        out: &mut [f64],
+    ) -> Result<(), ModelError> {
+        self.exact_directional_derivative(seed, unknowns, out)
     }
 
     fn derivatives(&self, dx: &mut [f64]) -> Result<(), ModelError> {

@@ -8,33 +8,50 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::scalar::{constant, Real};
+
 /// A spatial motion vector (angular part, linear part at the frame origin).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Motion {
-    pub angular: Vector3<f64>,
-    pub linear: Vector3<f64>,
+pub struct Motion<T: Real = f64> {
+    pub angular: Vector3<T>,
+    pub linear: Vector3<T>,
 }
 
 /// A spatial force vector (moment about the frame origin, resultant force).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Force {
-    pub moment: Vector3<f64>,
-    pub force: Vector3<f64>,
+pub struct Force<T: Real = f64> {
+    pub moment: Vector3<T>,
+    pub force: Vector3<T>,
 }
 
-impl Motion {
-    pub const fn new(angular: Vector3<f64>, linear: Vector3<f64>) -> Self {
+/// A constant 3-vector in `T` (the identity for `f64`).
+#[inline(always)]
+pub fn constant3<T: Real>(v: &Vector3<f64>) -> Vector3<T> {
+    Vector3::new(constant(v.x), constant(v.y), constant(v.z))
+}
+
+/// A constant 3×3 matrix in `T` (the identity for `f64`).
+#[inline(always)]
+pub fn constant33<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
+    m.map(constant)
+}
+
+impl<T: Real> Motion<T> {
+    pub const fn new(angular: Vector3<T>, linear: Vector3<T>) -> Self {
         Self { angular, linear }
     }
 
     /// A pure rotation about an axis through the frame origin.
-    pub fn rotation(axis: Vector3<f64>, rate: f64) -> Self {
-        Self::new(axis * rate, Vector3::zeros())
+    pub fn rotation(axis: Vector3<f64>, rate: T) -> Self {
+        Self::new(
+            constant3::<T>(&axis) * rate,
+            Vector3::from_element(T::zero()),
+        )
     }
 
     /// The same vector in a frame rotated by `rotation` relative to this one
     /// (new coordinates = rotationᵀ·old), with the same origin.
-    pub fn in_rotated_frame(&self, rotation: &Matrix3<f64>) -> Self {
+    pub fn in_rotated_frame(&self, rotation: &Matrix3<T>) -> Self {
         Self::new(
             rotation.tr_mul(&self.angular),
             rotation.tr_mul(&self.linear),
@@ -42,7 +59,7 @@ impl Motion {
     }
 
     /// Featherstone's v ×ₘ m.
-    pub fn cross_motion(&self, other: &Motion) -> Motion {
+    pub fn cross_motion(&self, other: &Motion<T>) -> Motion<T> {
         Motion::new(
             self.angular.cross(&other.angular),
             self.angular.cross(&other.linear) + self.linear.cross(&other.angular),
@@ -50,7 +67,7 @@ impl Motion {
     }
 
     /// Featherstone's v ×* f.
-    pub fn cross_force(&self, other: &Force) -> Force {
+    pub fn cross_force(&self, other: &Force<T>) -> Force<T> {
         Force::new(
             self.angular.cross(&other.moment) + self.linear.cross(&other.force),
             self.angular.cross(&other.force),
@@ -58,51 +75,59 @@ impl Motion {
     }
 
     /// The power f·v.
-    pub fn dot(&self, force: &Force) -> f64 {
+    pub fn dot(&self, force: &Force<T>) -> T {
         self.angular.dot(&force.moment) + self.linear.dot(&force.force)
     }
 }
 
-impl std::ops::Add for Motion {
-    type Output = Motion;
-    fn add(self, other: Motion) -> Motion {
+impl<T: Real> std::ops::Add for Motion<T> {
+    type Output = Motion<T>;
+    fn add(self, other: Motion<T>) -> Motion<T> {
         Motion::new(self.angular + other.angular, self.linear + other.linear)
     }
 }
 
-impl Force {
-    pub const fn new(moment: Vector3<f64>, force: Vector3<f64>) -> Self {
+impl<T: Real> Force<T> {
+    pub const fn new(moment: Vector3<T>, force: Vector3<T>) -> Self {
         Self { moment, force }
     }
 
+    /// The zero wrench.
+    pub fn zero() -> Self {
+        Self::new(
+            Vector3::from_element(T::zero()),
+            Vector3::from_element(T::zero()),
+        )
+    }
+
     /// A force `force` acting at `point` (both in this frame's coordinates).
-    pub fn at_point(point: &Vector3<f64>, force: &Vector3<f64>) -> Self {
+    pub fn at_point(point: &Vector3<T>, force: &Vector3<T>) -> Self {
         Self::new(point.cross(force), *force)
     }
 
     /// The same wrench in a frame rotated by `rotation` relative to this one (same origin).
-    pub fn in_rotated_frame(&self, rotation: &Matrix3<f64>) -> Self {
+    pub fn in_rotated_frame(&self, rotation: &Matrix3<T>) -> Self {
         Self::new(rotation.tr_mul(&self.moment), rotation.tr_mul(&self.force))
     }
 }
 
-impl std::ops::Add for Force {
-    type Output = Force;
-    fn add(self, other: Force) -> Force {
+impl<T: Real> std::ops::Add for Force<T> {
+    type Output = Force<T>;
+    fn add(self, other: Force<T>) -> Force<T> {
         Force::new(self.moment + other.moment, self.force + other.force)
     }
 }
 
-impl std::ops::AddAssign for Force {
-    fn add_assign(&mut self, other: Force) {
+impl<T: Real> std::ops::AddAssign for Force<T> {
+    fn add_assign(&mut self, other: Force<T>) {
         self.moment += other.moment;
         self.force += other.force;
     }
 }
 
-impl std::ops::Sub for Force {
-    type Output = Force;
-    fn sub(self, other: Force) -> Force {
+impl<T: Real> std::ops::Sub for Force<T> {
+    type Output = Force<T>;
+    fn sub(self, other: Force<T>) -> Force<T> {
         Force::new(self.moment - other.moment, self.force - other.force)
     }
 }
@@ -118,22 +143,27 @@ pub struct RigidBodyInertia {
 
 impl RigidBodyInertia {
     /// The spatial momentum I·v (Featherstone eq 2.63 written out).
-    pub fn momentum(&self, velocity: &Motion) -> Force {
-        let com_velocity = velocity.linear + velocity.angular.cross(&self.com);
-        let linear = com_velocity * self.mass;
-        let moment = self.inertia_at_com * velocity.angular + self.com.cross(&linear);
+    pub fn momentum<T: Real>(&self, velocity: &Motion<T>) -> Force<T> {
+        let com = constant3::<T>(&self.com);
+        let com_velocity = velocity.linear + velocity.angular.cross(&com);
+        let linear = com_velocity * constant::<T>(self.mass);
+        let moment = constant33::<T>(&self.inertia_at_com) * velocity.angular + com.cross(&linear);
         Force::new(moment, linear)
+    }
+
+    /// The net force I·a + v ×* I·v that produces spatial acceleration `acceleration` at velocity
+    /// `velocity` (Newton–Euler, Featherstone eq 2.72).
+    pub fn newton_euler<T: Real>(
+        &self,
+        acceleration: &Motion<T>,
+        velocity: &Motion<T>,
+    ) -> Force<T> {
+        self.momentum(acceleration) + velocity.cross_force(&self.momentum(velocity))
     }
 
     /// Kinetic energy ½·vᵀ·I·v.
     pub fn kinetic_energy(&self, velocity: &Motion) -> f64 {
         0.5 * velocity.dot(&self.momentum(velocity))
-    }
-
-    /// The net force I·a + v ×* I·v that produces spatial acceleration `acceleration` at velocity
-    /// `velocity` (Newton–Euler, Featherstone eq 2.72).
-    pub fn newton_euler(&self, acceleration: &Motion, velocity: &Motion) -> Force {
-        self.momentum(acceleration) + velocity.cross_force(&self.momentum(velocity))
     }
 
     /// The same body described in a frame rotated by `rotation` (new = rotationᵀ·old), same origin.

@@ -5,6 +5,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use super::scalar::{constant, Spatial};
 use super::terrain::Contact;
 
 /// How the wheels are driven.
@@ -61,50 +62,66 @@ impl Default for TyreParameters {
 
 /// The tyre's action on the vehicle at one contact.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TyreForce {
+pub struct TyreForce<T: Spatial = f64> {
     /// Force from the ground on the wheel, acting at the contact point (world).
-    pub force: Vector3<f64>,
+    pub force: Vector3<T>,
     /// Torque the drive applies to the wheel about its axle (N·m, + drives forward): traction
     /// F_x·(r − δ) plus the rolling-resistance moment arm·F_n (A17: with an imposed wheel speed
     /// the rolling resistance only changes this torque, not the motion). Zero when free rolling.
-    pub drive_torque: f64,
+    pub drive_torque: T,
     /// Normal force F_n ≥ 0 (N).
-    pub normal_force: f64,
+    pub normal_force: T,
+}
+
+impl<T: Spatial> TyreForce<T> {
+    /// No force (the contact does not push).
+    fn none() -> Self {
+        Self {
+            force: Vector3::zeros(),
+            drive_torque: T::zero(),
+            normal_force: T::zero(),
+        }
+    }
 }
 
 /// Fiala longitudinal force (MODEL.md §6.2, ADAMS form) for slip ratio `slip`.
-pub fn fiala_longitudinal(slip: f64, normal_force: f64, slip_stiffness: f64, friction: f64) -> f64 {
-    let limit = friction * normal_force;
+pub fn fiala_longitudinal<T: Spatial>(
+    slip: T,
+    normal_force: T,
+    slip_stiffness: f64,
+    friction: f64,
+) -> T {
+    let limit = normal_force * friction;
     if limit <= 0.0 || slip_stiffness <= 0.0 {
-        return 0.0;
+        return T::zero();
     }
     // |κ| ≤ κ_crit = μ·F_n/(2·CSLIP), without the division.
     if slip.abs() * (2.0 * slip_stiffness) <= limit {
-        slip_stiffness * slip
+        slip * slip_stiffness
     } else {
-        slip.signum() * (limit - limit * limit / (4.0 * slip_stiffness * slip.abs()))
+        slip.signum() * (limit - limit * limit / (slip.abs() * (4.0 * slip_stiffness)))
     }
 }
 
 /// A sign function that is linear within ±`floor` (avoids chattering at rest).
-pub(crate) fn soft_sign(value: f64, floor: f64) -> f64 {
-    (value / floor).clamp(-1.0, 1.0)
+pub(crate) fn soft_sign<T: Spatial>(value: T, floor: f64) -> T {
+    (value / floor).clamped(-1.0, 1.0)
 }
 
 /// atan(`x`): the slip angle from its tangent. Driving straight, the tangent is tiny, where
 /// the Taylor series to x¹³ is exact to rounding (truncation < 10⁻¹⁸ relative for |x| ≤ 1/16)
 /// and costs a quarter of a libm `atan` call (the series saved 3 % of P3's instructions).
 /// ±0 goes to `atan` too, which keeps its sign.
-fn slip_angle(x: f64) -> f64 {
+fn slip_angle<T: Spatial>(x: T) -> T {
     if x.abs() > 0.0625 || x == 0.0 {
         return x.atan();
     }
     let x2 = x * x;
-    let series = -1.0 / 11.0 + x2 / 13.0;
-    let series = 1.0 / 9.0 + x2 * series;
-    let series = -1.0 / 7.0 + x2 * series;
-    let series = 1.0 / 5.0 + x2 * series;
-    let series = -1.0 / 3.0 + x2 * series;
+    let series = x2 / 13.0 + (-1.0 / 11.0);
+    let series = x2 * series + 1.0 / 9.0;
+    let series = x2 * series + (-1.0 / 7.0);
+    let series = x2 * series + 1.0 / 5.0;
+    let series = x2 * series + (-1.0 / 3.0);
     x + x * x2 * series
 }
 
@@ -113,55 +130,56 @@ fn slip_angle(x: f64) -> f64 {
 /// visitor: called out of line, its arguments and result went through memory for every contact
 /// (2.7 % of P3's instructions).
 #[inline(always)]
-pub fn contact_force(
+pub fn contact_force<T: Spatial>(
     tyre: &TyreParameters,
     drive: Drive,
-    contact: &Contact,
-    wheel_velocity: &Vector3<f64>,
-    drive_speed: f64,
-) -> TyreForce {
+    contact: &Contact<T>,
+    wheel_velocity: &Vector3<T>,
+    drive_speed: T,
+) -> TyreForce<T> {
     let depth_rate = -wheel_velocity.dot(&contact.normal);
-    let normal_force =
-        (tyre.vertical_stiffness * contact.depth + tyre.vertical_damping * depth_rate).max(0.0);
+    let normal_force = (contact.depth * tyre.vertical_stiffness
+        + depth_rate * tyre.vertical_damping)
+        .maximum(T::zero());
     if normal_force <= 0.0 {
-        return TyreForce::default();
+        return TyreForce::none();
     }
     let floor = tyre.slip_velocity_floor;
     let forward_speed = wheel_velocity.dot(&contact.tangent);
     let lateral_speed = wheel_velocity.dot(&contact.lateral);
     // Both slips divide by the same speed.
-    let per_speed = 1.0 / forward_speed.abs().max(floor);
+    let per_speed = T::one() / forward_speed.abs().maximum(constant(floor));
     let (longitudinal, rolling_moment) = match drive {
         // With the torque drive, `drive_speed` is the wheel's own circumferential speed.
         Drive::SpeedControlled | Drive::Torque => {
             let slip = (drive_speed - forward_speed) * per_speed;
             let force = fiala_longitudinal(slip, normal_force, tyre.slip_stiffness, tyre.friction);
-            let arm = tyre.rolling_resistance * soft_sign(drive_speed, floor);
+            let arm = soft_sign(drive_speed, floor) * tyre.rolling_resistance;
             (force, Some(arm * normal_force))
         }
         Drive::FreeRolling => (
-            -tyre.free_rolling_resistance * normal_force * soft_sign(forward_speed, floor),
+            normal_force * -tyre.free_rolling_resistance * soft_sign(forward_speed, floor),
             None,
         ),
     };
     let slip_angle = slip_angle(lateral_speed * per_speed);
-    let lateral = -tyre.cornering_stiffness * slip_angle;
+    let lateral = slip_angle * -tyre.cornering_stiffness;
     // Friction circle: the pair (F_x, F_y) is scaled into μ·F_n.
-    let limit = tyre.friction * normal_force;
+    let limit = normal_force * tyre.friction;
     // No overflow to guard against at tyre-force magnitudes: a plain square root.
     let magnitude = (longitudinal * longitudinal + lateral * lateral).sqrt();
     let scale = if magnitude > limit && magnitude > 0.0 {
         limit / magnitude
     } else {
-        1.0
+        T::one()
     };
     let traction = longitudinal * scale;
     TyreForce {
         force: contact.normal * normal_force
             + contact.tangent * traction
             + contact.lateral * (lateral * scale),
-        drive_torque: rolling_moment.map_or(0.0, |moment| {
-            traction * (tyre.radius - contact.depth) + moment
+        drive_torque: rolling_moment.map_or(T::zero(), |moment| {
+            traction * (-contact.depth + tyre.radius) + moment
         }),
         normal_force,
     }

@@ -7,100 +7,294 @@
 //! (external − Newton–Euler bias, Featherstone's RNEA with ν̇ = 0). M is solved by a fixed-size
 //! Cholesky factorization.
 
-use nalgebra::{SVector, Vector3};
+use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 
 use super::force_legs::LegDynamics;
 use super::kinematics::{frames, Carrier, Frames, Wheel};
 use super::legs::LegMotion;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{EndStop, LegMode};
-use super::state::{assemble, ChassisInputs, ChassisState, Configuration, Packed};
+use super::state::{assemble, ChassisInputs, ChassisState, Configuration, Cylinders};
 use super::ChassisError;
-use crate::model::spatial::Force;
-use crate::model::terrain::SEGMENTS;
+use crate::model::leg::{LegJacobian, LegPose};
+use crate::model::scalar::Dual64;
+use crate::model::scalar::{constant, Spatial};
+use crate::model::spatial::{constant3, Force};
+use crate::model::terrain::{GroundScalar, SEGMENTS};
 use crate::model::tyre::contact_force;
 
-pub(crate) type Velocities = SVector<f64, 8>;
+pub(crate) type Velocities<T = f64> = SVector<T, 8>;
+
+/// The scalar the chassis evaluation runs on: `f64` for the simulation, `Dual64` for its exact
+/// partial derivatives. Its items are where the two differ: the `f64` evaluation keeps its pose
+/// cache and its nalgebra calls bit for bit; the dual one computes every pose, and refuses the
+/// blocks it does not differentiate (force-driven legs, terrain-following legs: the partial
+/// derivatives refuse those modes before they evaluate, `forestry_chassis_partials`).
+pub(crate) trait ChassisScalar: GroundScalar {
+    /// A leg at rest in the neutral pose.
+    fn neutral_leg_motion(chassis: &Chassis) -> LegMotion<Self>;
+    /// The leg's pose and Jacobian for cylinder lengths.
+    fn leg_pose(chassis: &Chassis, lengths: Cylinders<Self>) -> (LegPose<Self>, LegJacobian<Self>);
+    /// The terrain-following leg `leg` at distance `distance` and speed `speed`.
+    fn terrain_following(
+        chassis: &Chassis,
+        leg: usize,
+        distance: Self,
+        speed: Self,
+        motion: &mut LegMotion<Self>,
+        reuse: bool,
+    );
+    /// q̇ = q ⊗ (0, ω)/2 for the rear frame's body angular velocity ω.
+    fn quaternion_rate(q: &UnitQuaternion<Self>, omega: &Vector3<Self>) -> Quaternion<Self>;
+    /// `Chassis::force_leg_motions`: the force-driven legs' poses from their coordinates.
+    fn force_leg_motions(
+        chassis: &Chassis,
+        state: &Configuration<Self>,
+        legs: &mut [LegMotion<Self>; LEG_COUNT],
+    );
+    /// `Chassis::force_leg_dynamics`: ν̇ and the legs' accelerations (`None`: the mass matrix
+    /// is not positive definite, or the scalar does not provide force-driven legs).
+    #[allow(clippy::too_many_arguments)]
+    fn force_leg_dynamics(
+        chassis: &Chassis,
+        state: &Configuration<Self>,
+        frames: &Frames<Self>,
+        gravity_rear: &Vector3<Self>,
+        applied: &[Cylinders<Self>; LEG_COUNT],
+        leg_wrenches: &[Force<Self>; LEG_COUNT],
+        legs: &mut [LegMotion<Self>; LEG_COUNT],
+        dynamics: &mut [LegDynamics; LEG_COUNT],
+        vehicle: &mut Velocities<Self>,
+    ) -> Option<Velocities<Self>>;
+}
+
+impl ChassisScalar for f64 {
+    #[inline(always)]
+    fn neutral_leg_motion(chassis: &Chassis) -> LegMotion {
+        chassis.neutral_leg_motion()
+    }
+    #[inline(always)]
+    fn leg_pose(chassis: &Chassis, lengths: Cylinders) -> (LegPose, LegJacobian) {
+        chassis.leg_pose(lengths)
+    }
+    #[inline(always)]
+    fn terrain_following(
+        chassis: &Chassis,
+        leg: usize,
+        distance: f64,
+        speed: f64,
+        motion: &mut LegMotion,
+        reuse: bool,
+    ) {
+        chassis.terrain_following(leg, distance, speed, motion, reuse);
+    }
+    #[inline(always)]
+    fn quaternion_rate(q: &UnitQuaternion<f64>, omega: &Vector3<f64>) -> Quaternion<f64> {
+        (q.quaternion() * Quaternion::from_imag(*omega)) * 0.5
+    }
+    #[inline(always)]
+    fn force_leg_motions(
+        chassis: &Chassis,
+        state: &Configuration,
+        legs: &mut [LegMotion; LEG_COUNT],
+    ) {
+        chassis.force_leg_motions(state, legs);
+    }
+    #[inline(always)]
+    fn force_leg_dynamics(
+        chassis: &Chassis,
+        state: &Configuration,
+        frames: &Frames,
+        gravity_rear: &Vector3<f64>,
+        applied: &[Cylinders; LEG_COUNT],
+        leg_wrenches: &[Force; LEG_COUNT],
+        legs: &mut [LegMotion; LEG_COUNT],
+        dynamics: &mut [LegDynamics; LEG_COUNT],
+        vehicle: &mut Velocities,
+    ) -> Option<Velocities> {
+        chassis.force_leg_dynamics(
+            state,
+            frames,
+            gravity_rear,
+            applied,
+            leg_wrenches,
+            legs,
+            dynamics,
+            vehicle,
+        )
+    }
+}
+
+impl ChassisScalar for Dual64 {
+    fn neutral_leg_motion(chassis: &Chassis) -> LegMotion<Dual64> {
+        let p = &chassis.parameters;
+        let lengths = Cylinders {
+            lift: Dual64::from(p.neutral_lift_length),
+            drop: Dual64::from(p.neutral_drop_length),
+        };
+        let (pose, jacobian) = Self::leg_pose(chassis, lengths);
+        let zero = Dual64::from(0.0);
+        LegMotion {
+            lengths,
+            rates: Cylinders {
+                lift: zero,
+                drop: zero,
+            },
+            pose,
+            jacobian,
+            pushing_stop: (false, false),
+        }
+    }
+    fn leg_pose(
+        chassis: &Chassis,
+        lengths: Cylinders<Dual64>,
+    ) -> (LegPose<Dual64>, LegJacobian<Dual64>) {
+        chassis
+            .leg_kinematics
+            .pose_and_jacobian(lengths.lift, lengths.drop)
+    }
+    /// Not differentiated: the motion gets non-finite derivatives, so that an evaluation that
+    /// reaches it fails instead of answering a wrong derivative.
+    fn terrain_following(
+        _chassis: &Chassis,
+        _leg: usize,
+        _distance: Dual64,
+        _speed: Dual64,
+        motion: &mut LegMotion<Dual64>,
+        _reuse: bool,
+    ) {
+        let unknown = Dual64::new(0.0, f64::NAN);
+        motion.rates = Cylinders {
+            lift: unknown,
+            drop: unknown,
+        };
+    }
+    fn quaternion_rate(q: &UnitQuaternion<Dual64>, omega: &Vector3<Dual64>) -> Quaternion<Dual64> {
+        // (w, v) ⊗ (0, ω) = (−v·ω, w·ω + v × ω).
+        let c = &q.as_ref().coords;
+        let (w, v) = (c.w, Vector3::new(c.x, c.y, c.z));
+        let half = Dual64::from(0.5);
+        let imaginary = (omega * w + v.cross(omega)) * half;
+        Quaternion::new(-v.dot(omega) * half, imaginary.x, imaginary.y, imaginary.z)
+    }
+    fn force_leg_motions(
+        _chassis: &Chassis,
+        _state: &Configuration<Dual64>,
+        _legs: &mut [LegMotion<Dual64>; LEG_COUNT],
+    ) {
+    }
+    fn force_leg_dynamics(
+        _chassis: &Chassis,
+        _state: &Configuration<Dual64>,
+        _frames: &Frames<Dual64>,
+        _gravity_rear: &Vector3<Dual64>,
+        _applied: &[Cylinders<Dual64>; LEG_COUNT],
+        _leg_wrenches: &[Force<Dual64>; LEG_COUNT],
+        _legs: &mut [LegMotion<Dual64>; LEG_COUNT],
+        _dynamics: &mut [LegDynamics; LEG_COUNT],
+        _vehicle: &mut Velocities<Dual64>,
+    ) -> Option<Velocities<Dual64>> {
+        None
+    }
+}
 
 /// Everything computed at one instant: kinematics, contacts, forces and accelerations. It is
 /// a workspace written in place by [`Chassis::evaluate`]; its leg motions double as the pose cache
 /// of the next evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Evaluation {
-    pub frames: Frames,
-    pub legs: [LegMotion; LEG_COUNT],
+pub(crate) struct Evaluation<T: Spatial = f64> {
+    pub frames: Frames<T>,
+    pub legs: [LegMotion<T>; LEG_COUNT],
     /// Whether `legs[i].pose` and `.jacobian` belong to `legs[i].lengths`.
     pub poses_valid: bool,
-    pub wheels: [Wheel; WHEEL_COUNT],
+    pub wheels: [Wheel<T>; WHEEL_COUNT],
     /// Σ ½·k·δ² over every contact (J).
-    pub spring_energy: f64,
+    pub spring_energy: T,
     /// Per wheel, the gap of every terrain segment (m, negative while it penetrates): the
     /// switching functions of touchdown and lift-off (the step locates touchdowns, and
     /// lift-offs of an undamped tyre).
     pub gaps: [[f64; SEGMENTS]; WHEEL_COUNT],
     /// Sum of the contacts' normal forces per wheel (N).
-    pub normal_forces: [f64; WHEEL_COUNT],
+    pub normal_forces: [T; WHEEL_COUNT],
     /// Total ground force on each wheel (world, N).
-    pub ground_forces: [Vector3<f64>; WHEEL_COUNT],
+    pub ground_forces: [Vector3<T>; WHEEL_COUNT],
     /// Torque each wheel's drive applies (N·m).
-    pub drive_torques: [f64; WHEEL_COUNT],
+    pub drive_torques: [T; WHEEL_COUNT],
     /// Moment of each wheel's ground forces about its centre (world, N·m; `drive.mode` =
     /// torque only, zero otherwise): its axial part drives the wheel's spin.
-    pub tyre_moments: [Vector3<f64>; WHEEL_COUNT],
+    pub tyre_moments: [Vector3<T>; WHEEL_COUNT],
     /// ω̇ of each wheel's spin (rad/s², `drive.mode` = torque; 0 otherwise).
-    pub spin_accelerations: [f64; WHEEL_COUNT],
+    pub spin_accelerations: [T; WHEEL_COUNT],
     /// Q − C: the generalized forces (external, joint stops, minus velocity terms).
-    pub generalized_forces: Velocities,
+    pub generalized_forces: Velocities<T>,
     /// ν̇.
-    pub accelerations: Velocities,
-    /// The force-driven legs' dynamics (`legs.mode` = force; default otherwise).
+    pub accelerations: Velocities<T>,
+    /// The force-driven legs' dynamics (`legs.mode` = force; default otherwise; `f64` only:
+    /// the dual evaluation does not provide force-driven legs).
     pub leg_dynamics: [LegDynamics; LEG_COUNT],
     /// Forward speed of J along the rear frame's heading (m/s).
-    pub speed: f64,
+    pub speed: T,
 }
 
-impl Evaluation {
+impl<T: ChassisScalar> Evaluation<T> {
     /// A workspace before the first evaluation (legs in the neutral pose, no cached poses).
     pub(crate) fn blank(chassis: &Chassis) -> Self {
+        let zero = T::zero();
+        let zero3 = Vector3::from_element(zero);
+        let still = crate::model::spatial::Motion::new(zero3, zero3);
         Self {
-            frames: Frames::default(),
-            legs: [chassis.neutral_leg_motion(); LEG_COUNT],
+            frames: Frames {
+                rear_rotation: nalgebra::Matrix3::from_element(zero),
+                joint_rotation: nalgebra::Matrix3::from_element(zero),
+                front_rotation: nalgebra::Matrix3::from_element(zero),
+                rear_velocity: still,
+                front_velocity: still,
+                front_bias_acceleration: still,
+                pitch_axis: zero3,
+            },
+            legs: [T::neutral_leg_motion(chassis); LEG_COUNT],
             poses_valid: false,
-            wheels: [Wheel::default(); WHEEL_COUNT],
-            spring_energy: 0.0,
+            wheels: [Wheel {
+                carrier: Default::default(),
+                centre: zero3,
+                velocity: zero3,
+                heading: nalgebra::Vector2::from_element(zero),
+                axle: zero3,
+            }; WHEEL_COUNT],
+            spring_energy: zero,
             gaps: [[f64::INFINITY; SEGMENTS]; WHEEL_COUNT],
-            normal_forces: [0.0; WHEEL_COUNT],
-            ground_forces: [Vector3::zeros(); WHEEL_COUNT],
-            drive_torques: [0.0; WHEEL_COUNT],
-            tyre_moments: [Vector3::zeros(); WHEEL_COUNT],
-            spin_accelerations: [0.0; WHEEL_COUNT],
-            generalized_forces: Velocities::zeros(),
-            accelerations: Velocities::zeros(),
+            normal_forces: [zero; WHEEL_COUNT],
+            ground_forces: [zero3; WHEEL_COUNT],
+            drive_torques: [zero; WHEEL_COUNT],
+            tyre_moments: [zero3; WHEEL_COUNT],
+            spin_accelerations: [zero; WHEEL_COUNT],
+            generalized_forces: Velocities::from_element(zero),
+            accelerations: Velocities::from_element(zero),
             leg_dynamics: [LegDynamics::default(); LEG_COUNT],
-            speed: 0.0,
+            speed: zero,
         }
     }
 }
 
 /// Torque of an end stop at `angle`, `rate` (zero while inside the limits).
-fn end_stop_torque(stop: &EndStop, angle: f64, rate: f64) -> f64 {
+fn end_stop_torque<T: Spatial>(stop: &EndStop, angle: T, rate: T) -> T {
     if !stop.enabled || angle.abs() <= stop.limit {
-        return 0.0;
+        return T::zero();
     }
-    let excess = angle - stop.limit.copysign(angle);
-    -stop.stiffness * excess - stop.damping * rate
+    let excess = angle - stop.limit.copysign(angle.value());
+    excess * -stop.stiffness - rate * stop.damping
 }
 
 impl Chassis {
     /// Evaluates the model at `state` with the prescribed yaw rate `yaw_rate` into `work`. Fails
     /// when the state has left the model's validity (non-finite, flipped, a wheel deeper than its
     /// radius); `work` then holds a partial evaluation (its pose cache stays consistent).
-    pub(crate) fn evaluate(
+    pub(crate) fn evaluate<T: ChassisScalar>(
         &self,
-        state: &Configuration,
-        yaw_rate: f64,
-        inputs: &ChassisInputs,
-        work: &mut Evaluation,
+        state: &Configuration<T>,
+        yaw_rate: T,
+        inputs: &ChassisInputs<T>,
+        work: &mut Evaluation<T>,
     ) -> Result<(), ChassisError> {
         let p = &self.parameters;
         work.frames = frames(state, yaw_rate);
@@ -119,16 +313,16 @@ impl Chassis {
         self.update_leg_motions(state, speed, inputs, &mut work.legs, &mut work.poses_valid);
         self.wheels(state, frames, &rear_heading, &work.legs, &mut work.wheels);
 
-        let gravity = Vector3::new(0.0, 0.0, -p.gravity);
+        let gravity = constant3::<T>(&Vector3::new(0.0, 0.0, -p.gravity));
         let rear_world_to_body = frames.rear_rotation.transpose();
         let front_world_to_body = frames.front_rotation.transpose();
         // Tyre wrenches about J in world coordinates per carrier (front, rear), rotated into
         // body coordinates once.
-        let mut world_wrenches = [Force::default(); 2];
+        let mut world_wrenches = [Force::zero(); 2];
         // With force-driven legs, each leg wheel's wrench acts on its leg body instead.
         let force_legs = p.leg_mode == LegMode::Force;
-        let mut leg_world_wrenches = [Force::default(); LEG_COUNT];
-        let mut spring_energy = 0.0;
+        let mut leg_world_wrenches = [Force::zero(); LEG_COUNT];
+        let mut spring_energy = T::zero();
         let radius = p.tyre.radius;
         let mut too_deep = false;
         // Each wheel's circumferential speed: the drive speed, or its own spin (torque drive).
@@ -152,13 +346,13 @@ impl Chassis {
         {
             // On flat ground the obstacle's height alone, inlined as before issue 13 (through
             // `height_on`, called out of line, it cost 3.5 % of P3's instructions).
+            let (centre_x, centre_y) = (wheel.centre.x.value(), wheel.centre.y.value());
             let surface = if self.ground.is_flat() {
-                self.terrain.height(wheel.centre.x, wheel.centre.y)
+                self.terrain.height(centre_x, centre_y)
             } else {
-                self.terrain
-                    .height_on(&self.ground, wheel.centre.x, wheel.centre.y)
+                self.terrain.height_on(&self.ground, centre_x, centre_y)
             };
-            let clearance = wheel.centre.z - surface;
+            let clearance = wheel.centre.z.value() - surface;
             if clearance.is_nan() || clearance <= 0.0 {
                 return Err(ChassisError::invalid(
                     state.time,
@@ -178,9 +372,9 @@ impl Chassis {
                 (None, Carrier::Front) => front,
                 (None, Carrier::Rear) => rear,
             };
-            *normal_sum = 0.0;
+            *normal_sum = T::zero();
             *ground_sum = Vector3::zeros();
-            *torque_sum = 0.0;
+            *torque_sum = T::zero();
             *moment_sum = Vector3::zeros();
             self.terrain.for_each_contact_on(
                 &self.ground,
@@ -192,7 +386,7 @@ impl Chassis {
                 |contact| {
                     too_deep |= contact.depth >= radius;
                     spring_energy +=
-                        0.5 * p.tyre.vertical_stiffness * contact.depth * contact.depth;
+                        contact.depth * (0.5 * p.tyre.vertical_stiffness) * contact.depth;
                     let tyre =
                         contact_force(&p.tyre, p.drive, contact, &wheel.velocity, drive_speed);
                     *normal_sum += tyre.normal_force;
@@ -229,8 +423,8 @@ impl Chassis {
         // numbers as `rear_inertia` otherwise).
         let rear_inertia = &self.rear_body_inertia;
         let mut rear_wrench = Force::at_point(
-            &rear_inertia.com,
-            &(rear_world_to_body * gravity * rear_inertia.mass),
+            &constant3(&rear_inertia.com),
+            &(rear_world_to_body * gravity * constant::<T>(rear_inertia.mass)),
         ) + Force::new(
             rear_world_to_body * rear_tyres.moment,
             rear_world_to_body * rear_tyres.force,
@@ -239,8 +433,8 @@ impl Chassis {
             rear_wrench += crane;
         }
         let front_wrench = Force::at_point(
-            &self.front_inertia.com,
-            &(front_world_to_body * gravity * self.front_inertia.mass),
+            &constant3(&self.front_inertia.com),
+            &(front_world_to_body * gravity * constant::<T>(self.front_inertia.mass)),
         ) + Force::new(
             front_world_to_body * front_tyres.moment,
             front_world_to_body * front_tyres.force,
@@ -280,7 +474,8 @@ impl Chassis {
                     rear_world_to_body * wrench.force,
                 )
             });
-            self.force_leg_dynamics(
+            T::force_leg_dynamics(
+                self,
                 state,
                 frames,
                 &(rear_world_to_body * gravity),
@@ -296,7 +491,7 @@ impl Chassis {
         let accelerations = solved.ok_or_else(|| {
             ChassisError::invalid(state.time, "the mass matrix is not positive definite")
         })?;
-        if !accelerations.iter().all(|a| a.is_finite()) {
+        if !accelerations.iter().all(|a| a.is_all_finite()) {
             return Err(ChassisError::invalid(
                 state.time,
                 "non-finite accelerations",
@@ -325,22 +520,31 @@ impl Chassis {
     }
 
     /// dy/dt of the packed state, from an evaluation at that state.
-    pub(crate) fn packed_derivative(state: &Configuration, evaluation: &Evaluation) -> Packed {
-        let omega = nalgebra::Quaternion::from_imag(state.rear_angular_velocity);
-        let quaternion_rate = (state.rear_orientation.quaternion() * omega) * 0.5;
+    pub(crate) fn packed_derivative<T: ChassisScalar>(
+        state: &Configuration<T>,
+        evaluation: &Evaluation<T>,
+    ) -> [T; super::state::PACKED] {
+        let quaternion_rate =
+            T::quaternion_rate(&state.rear_orientation, &state.rear_angular_velocity);
         let rates = evaluation.legs.map(|motion| motion.rates);
+        let zero = T::zero();
         let leg_rates = std::array::from_fn(|leg| {
             let (Some(coordinates), Some(dynamics)) = (
                 state.leg_coordinates.get(leg),
                 evaluation.leg_dynamics.get(leg),
             ) else {
-                return Default::default();
+                return super::state::LegCoordinates {
+                    theta1: zero,
+                    phi: zero,
+                    theta1_rate: zero,
+                    phi_rate: zero,
+                };
             };
             super::state::LegCoordinates {
                 theta1: coordinates.theta1_rate,
                 phi: coordinates.phi_rate,
-                theta1_rate: dynamics.accelerations.x,
-                phi_rate: dynamics.accelerations.y,
+                theta1_rate: constant(dynamics.accelerations.x),
+                phi_rate: constant(dynamics.accelerations.y),
             }
         });
         assemble(
@@ -353,5 +557,59 @@ impl Chassis {
             &evaluation.spin_accelerations,
             &leg_rates,
         )
+    }
+}
+
+#[cfg(test)]
+mod trace_tests {
+    use super::super::parameters::{ChassisParameters, LegClock, LegMode};
+    use super::super::state::ChassisInputs;
+    use super::Chassis;
+    use crate::model::terrain::Obstacle;
+    use std::hash::{DefaultHasher, Hash, Hasher};
+
+    /// A measurement, not a check: the hash of every output (bit for bit, through their
+    /// shortest round-trip decimal form) at every 7.5 ms point of P3, and P3's pitch peak, to
+    /// compare a build before and after a refactor that must keep the results bit-identical.
+    /// Run: `cargo test --release -p fmu --lib p3_output_trace_hash -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "a measurement: prints P3's output trace hash"]
+    fn p3_output_trace_hash() {
+        let speed = 0.42;
+        let parameters = ChassisParameters {
+            obstacle: Obstacle {
+                height: 0.1,
+                start_x: speed * 3.8 + 0.0478,
+                ..Obstacle::default()
+            },
+            leg_mode: LegMode::ScheduleWheel,
+            leg_clock: LegClock::Distance,
+            ..ChassisParameters::default()
+        };
+        let chassis = Chassis::new(&parameters).unwrap_or_else(|e| panic!("{e}"));
+        let inputs = ChassisInputs::driving(speed);
+        let mut state = chassis
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut hasher = DefaultHasher::new();
+        let first = chassis
+            .outputs(&state, &inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut peak: f64 = 0.0;
+        for _ in 0..2000 {
+            chassis
+                .advance(&mut state, &inputs, 0.0075)
+                .unwrap_or_else(|e| panic!("{e}"));
+            let out = chassis
+                .outputs(&state, &inputs)
+                .unwrap_or_else(|e| panic!("{e}"));
+            format!("{out:?}").hash(&mut hasher);
+            peak = peak.max((out.joint_pitch - first.joint_pitch).abs());
+        }
+        println!(
+            "P3 trace hash {:016x}, peak pitch {:.6} deg",
+            hasher.finish(),
+            peak.to_degrees()
+        );
     }
 }

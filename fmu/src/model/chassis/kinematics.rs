@@ -9,26 +9,27 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use super::legs::LegMotion;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::state::Configuration;
-use crate::model::spatial::Motion;
+use crate::model::scalar::Spatial;
+use crate::model::spatial::{constant3, Motion};
 
 /// Poses and velocities of the two frames.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct Frames {
+pub(crate) struct Frames<T: Spatial = f64> {
     /// Rear-frame → world.
-    pub rear_rotation: Matrix3<f64>,
+    pub rear_rotation: Matrix3<T>,
     /// Front-frame → rear-frame: Rz(yaw)·Ry(pitch)·Rx(roll).
-    pub joint_rotation: Matrix3<f64>,
+    pub joint_rotation: Matrix3<T>,
     /// Front-frame → world.
-    pub front_rotation: Matrix3<f64>,
+    pub front_rotation: Matrix3<T>,
     /// Spatial velocity of the rear frame, rear coordinates.
-    pub rear_velocity: Motion,
+    pub rear_velocity: Motion<T>,
     /// Spatial velocity of the front frame, front coordinates.
-    pub front_velocity: Motion,
+    pub front_velocity: Motion<T>,
     /// Spatial acceleration of the front frame when ν̇ = 0 (velocity-product terms and the
     /// prescribed yaw rate), front coordinates.
-    pub front_bias_acceleration: Motion,
+    pub front_bias_acceleration: Motion<T>,
     /// The pitch joint's axis in front coordinates (the roll axis is x).
-    pub pitch_axis: Vector3<f64>,
+    pub pitch_axis: Vector3<T>,
 }
 
 /// Which frame carries a wheel.
@@ -41,43 +42,44 @@ pub(crate) enum Carrier {
 
 /// Position and velocity of one wheel centre.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct Wheel {
+pub(crate) struct Wheel<T: Spatial = f64> {
     pub carrier: Carrier,
     /// World position of the wheel centre.
-    pub centre: Vector3<f64>,
+    pub centre: Vector3<T>,
     /// World velocity of the wheel centre.
-    pub velocity: Vector3<f64>,
+    pub velocity: Vector3<T>,
     /// Horizontal unit heading of the wheel plane (the carrier's x axis projected).
-    pub heading: Vector2<f64>,
+    pub heading: Vector2<T>,
     /// The wheel's axle (the carrier's y axis, world): the normal of the wheel plane, for the
     /// 3-D contact on sloped or rough ground (issue 13).
-    pub axle: Vector3<f64>,
+    pub axle: Vector3<T>,
 }
 
 /// Horizontal unit projection of a world direction ((1, 0) when vertical).
-pub(crate) fn horizontal_heading(direction: &Vector3<f64>) -> Vector2<f64> {
+pub(crate) fn horizontal_heading<T: Spatial>(direction: &Vector3<T>) -> Vector2<T> {
     let planar = Vector2::new(direction.x, direction.y);
-    let norm = planar.norm();
+    let norm = T::norm2(&planar);
     if norm > 1e-12 {
         planar / norm
     } else {
-        Vector2::x()
+        Vector2::new(T::one(), T::zero())
     }
 }
 
 /// A rotation about one coordinate axis, by its sine and cosine.
 #[derive(Clone, Copy)]
-struct AxisRotation {
+struct AxisRotation<T: Spatial> {
     axis: usize,
-    sin: f64,
-    cos: f64,
+    sin: T,
+    cos: T,
 }
 
-impl AxisRotation {
-    /// Axis 0 = x, 1 = y, 2 = z (right hand); an angle of exactly 0 costs no trigonometry.
-    fn new(axis: usize, angle: f64) -> Self {
-        let (sin, cos) = if angle == 0.0 {
-            (0.0, 1.0)
+impl<T: Spatial> AxisRotation<T> {
+    /// Axis 0 = x, 1 = y, 2 = z (right hand); an angle of exactly 0 costs no trigonometry (a
+    /// dual angle of value 0 still has its derivative: sin_cos then).
+    fn new(axis: usize, angle: T) -> Self {
+        let (sin, cos) = if angle.is_exact_zero() {
+            (T::zero(), T::one())
         } else {
             angle.sin_cos()
         };
@@ -85,7 +87,7 @@ impl AxisRotation {
     }
 
     /// Rᵀ·v: the coordinates of `v` in the rotated frame.
-    fn transpose_mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+    fn transpose_mul(&self, v: &Vector3<T>) -> Vector3<T> {
         let (s, c) = (self.sin, self.cos);
         match self.axis {
             0 => Vector3::new(v.x, c * v.y + s * v.z, c * v.z - s * v.y),
@@ -94,7 +96,7 @@ impl AxisRotation {
         }
     }
 
-    fn motion(&self, motion: &Motion) -> Motion {
+    fn motion(&self, motion: &Motion<T>) -> Motion<T> {
         Motion::new(
             self.transpose_mul(&motion.angular),
             self.transpose_mul(&motion.linear),
@@ -103,11 +105,11 @@ impl AxisRotation {
 }
 
 /// Rz(yaw)·Ry(pitch)·Rx(roll) written out.
-fn yaw_pitch_roll_matrix(
-    yaw: &AxisRotation,
-    pitch: &AxisRotation,
-    roll: &AxisRotation,
-) -> Matrix3<f64> {
+fn yaw_pitch_roll_matrix<T: Spatial>(
+    yaw: &AxisRotation<T>,
+    pitch: &AxisRotation<T>,
+    roll: &AxisRotation<T>,
+) -> Matrix3<T> {
     let (sz, cz) = (yaw.sin, yaw.cos);
     let (sy, cy) = (pitch.sin, pitch.cos);
     let (sx, cx) = (roll.sin, roll.cos);
@@ -124,8 +126,8 @@ fn yaw_pitch_roll_matrix(
     )
 }
 
-pub(crate) fn frames(state: &Configuration, yaw_rate: f64) -> Frames {
-    let rear_rotation = state.rear_orientation.to_rotation_matrix().into_inner();
+pub(crate) fn frames<T: Spatial>(state: &Configuration<T>, yaw_rate: T) -> Frames<T> {
+    let rear_rotation = T::rotation_matrix(&state.rear_orientation);
     let yaw = AxisRotation::new(2, state.joint_yaw);
     let pitch = AxisRotation::new(1, state.joint_pitch);
     let roll = AxisRotation::new(0, state.joint_roll);
@@ -149,20 +151,20 @@ pub(crate) fn frames(state: &Configuration, yaw_rate: f64) -> Frames {
         rear_velocity,
         front_velocity,
         front_bias_acceleration,
-        pitch_axis: roll.transpose_mul(&Vector3::y()),
+        pitch_axis: roll.transpose_mul(&constant3(&Vector3::y())),
     }
 }
 
 impl Chassis {
     /// The six wheel centres (wheel order: front-left, front-right, legs 1–4), written into
     /// `wheels`; `rear_heading` is the rear frame's [`horizontal_heading`].
-    pub(crate) fn wheels(
+    pub(crate) fn wheels<T: Spatial>(
         &self,
-        state: &Configuration,
-        frames: &Frames,
-        rear_heading: &Vector2<f64>,
-        legs: &[LegMotion; LEG_COUNT],
-        wheels: &mut [Wheel; WHEEL_COUNT],
+        state: &Configuration<T>,
+        frames: &Frames<T>,
+        rear_heading: &Vector2<T>,
+        legs: &[LegMotion<T>; LEG_COUNT],
+        wheels: &mut [Wheel<T>; WHEEL_COUNT],
     ) {
         let front_heading = horizontal_heading(&frames.front_rotation.column(0).into_owned());
         let front_axle = frames.front_rotation.column(1).into_owned();
@@ -172,6 +174,7 @@ impl Chassis {
         let v_rear = &frames.rear_velocity;
         let (front, rear) = wheels.split_at_mut(self.front_wheels.len());
         for (wheel, local) in front.iter_mut().zip(&self.front_wheels) {
+            let local = &constant3::<T>(local);
             *wheel = Wheel {
                 carrier: Carrier::Front,
                 centre: state.joint_position + frames.front_rotation * local,
@@ -191,7 +194,7 @@ impl Chassis {
             // F moves on its circle about C: Ḟ = L_CF·(−sin φ, cos φ)·φ̇ with force-driven legs
             // (MODEL.md §4.4), J_W·L̇ with the length-driven ones (§3.4).
             let leg_velocity = if force_legs {
-                motion.pose.leg_normal() * (leg_cf * coordinates.phi_rate)
+                motion.pose.leg_normal() * (coordinates.phi_rate * leg_cf)
             } else {
                 motion
                     .jacobian

@@ -1,10 +1,12 @@
 //! Leg actuation (MODEL.md §7.2–7.4): locked, external cylinder velocities, the paper schedule in
 //! its two readings on the time or distance clock, and terrain following; hard stroke stops (A19).
 
+use super::dynamics::ChassisScalar;
 use super::model::{Chassis, LEG_COUNT};
 use super::parameters::{LegClock, LegMode};
 use super::state::{ChassisInputs, Configuration, Cylinders, StopFlags};
 use crate::model::leg::{LegJacobian, LegPose};
+use crate::model::scalar::{constant, Real};
 
 /// Schedule time at which the front wheel first touches the obstacle (MODEL.md §7.4).
 pub const FIRST_CONTACT_TIME: f64 = 3.8;
@@ -69,11 +71,11 @@ pub(crate) fn first_schedule_boundary(from: f64, to: f64, after: f64) -> Option<
 
 /// One leg's cylinders, their rates and the resulting pose at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct LegMotion {
-    pub lengths: Cylinders,
-    pub rates: Cylinders,
-    pub pose: LegPose,
-    pub jacobian: LegJacobian,
+pub(crate) struct LegMotion<T: Real = f64> {
+    pub lengths: Cylinders<T>,
+    pub rates: Cylinders<T>,
+    pub pose: LegPose<T>,
+    pub jacobian: LegJacobian<T>,
     /// The commanded rates push into a stroke stop (for stop events); with force-driven legs:
     /// the cylinder is on its end-stop spring.
     pub pushing_stop: (bool, bool),
@@ -81,13 +83,13 @@ pub(crate) struct LegMotion {
 
 impl Chassis {
     /// Schedule time τ for time `time` and distance `distance`, and dτ/dt for speed `speed`.
-    pub fn schedule_clock(&self, time: f64, distance: f64, speed: f64) -> (f64, f64) {
+    pub fn schedule_clock<T: Real>(&self, time: f64, distance: T, speed: T) -> (T, T) {
         let p = &self.parameters;
         match p.leg_clock {
-            LegClock::Time => (time, 1.0),
+            LegClock::Time => (constant(time), T::one()),
             LegClock::Distance => (
-                FIRST_CONTACT_TIME
-                    + (distance - self.first_contact_distance) / p.leg_reference_speed,
+                (distance - self.first_contact_distance) / p.leg_reference_speed
+                    + FIRST_CONTACT_TIME,
                 speed / p.leg_reference_speed,
             ),
         }
@@ -99,16 +101,16 @@ impl Chassis {
     /// `legs` holds the previous instant's motions: a leg whose lengths did not change keeps its
     /// pose and Jacobian (locked legs, legs at rest between schedule segments, every stage of a
     /// step in which they rest), when `poses_valid` says they belong to those lengths.
-    pub(crate) fn update_leg_motions(
+    pub(crate) fn update_leg_motions<T: ChassisScalar>(
         &self,
-        state: &Configuration,
-        speed: f64,
-        inputs: &ChassisInputs,
-        legs: &mut [LegMotion; LEG_COUNT],
+        state: &Configuration<T>,
+        speed: T,
+        inputs: &ChassisInputs<T>,
+        legs: &mut [LegMotion<T>; LEG_COUNT],
         poses_valid: &mut bool,
     ) {
         if self.parameters.leg_mode == LegMode::Force {
-            self.force_leg_motions(state, legs);
+            T::force_leg_motions(self, state, legs);
             *poses_valid = true;
             return;
         }
@@ -117,39 +119,44 @@ impl Chassis {
         let geometry = &p.leg_geometry;
         let (tau, clock_rate) = self.schedule_clock(time, distance, speed);
         let v = p.leg_schedule_speed;
-        let drop_command = schedule_velocity(Channel::Drop, tau, v) * clock_rate;
+        // The schedule's velocities are piecewise constant in τ: only the clock rate moves.
+        let tau = tau.value();
+        let drop_command = clock_rate * schedule_velocity(Channel::Drop, tau, v);
         let lift_commands = [
-            schedule_velocity(Channel::FrontLift, tau, v) * clock_rate,
-            schedule_velocity(Channel::RearLift, tau, v) * clock_rate,
+            clock_rate * schedule_velocity(Channel::FrontLift, tau, v),
+            clock_rate * schedule_velocity(Channel::RearLift, tau, v),
         ];
         let reuse = *poses_valid;
+        let zero = T::zero();
+        let at_rest = Cylinders {
+            lift: zero,
+            drop: zero,
+        };
         for (leg, (motion, state_lengths)) in legs.iter_mut().zip(lengths).enumerate() {
             if p.leg_mode == LegMode::TerrainFollowing {
-                self.terrain_following(leg, distance, speed, motion, reuse);
+                T::terrain_following(self, leg, distance, speed, motion, reuse);
                 continue;
             }
             let current = match p.leg_mode {
                 LegMode::Locked => Cylinders {
-                    lift: p.neutral_lift_length,
-                    drop: p.neutral_drop_length,
+                    lift: constant(p.neutral_lift_length),
+                    drop: constant(p.neutral_drop_length),
                 },
                 _ => *state_lengths,
             };
             if !(reuse && motion.lengths == current) {
-                (motion.pose, motion.jacobian) = self.leg_pose(current);
+                (motion.pose, motion.jacobian) = T::leg_pose(self, current);
             }
             let jacobian = &motion.jacobian;
-            let lift_command = lift_commands.get(leg / 2).copied().unwrap_or(0.0);
+            let lift_command = lift_commands.get(leg / 2).copied().unwrap_or(zero);
             let command = match p.leg_mode {
                 // (Force mode does not come here: `force_leg_motions`.)
-                LegMode::Locked | LegMode::TerrainFollowing | LegMode::Force => {
-                    Cylinders::default()
-                }
+                LegMode::Locked | LegMode::TerrainFollowing | LegMode::Force => at_rest,
                 LegMode::External => inputs
                     .cylinder_velocities
                     .get(leg)
                     .copied()
-                    .unwrap_or_default(),
+                    .unwrap_or(at_rest),
                 LegMode::ScheduleCylinder => Cylinders {
                     lift: lift_command,
                     drop: drop_command,
@@ -157,13 +164,13 @@ impl Chassis {
                 // 200 mm/s is the wheel centre's vertical speed: L̇ = v/(∂Y/∂L) (§7.4 b); no
                 // division while the schedule rests.
                 LegMode::ScheduleWheel => Cylinders {
-                    lift: if lift_command == 0.0 {
-                        0.0
+                    lift: if lift_command.is_exact_zero() {
+                        zero
                     } else {
                         lift_command / jacobian.wheel_per_lift.y
                     },
-                    drop: if drop_command == 0.0 {
-                        0.0
+                    drop: if drop_command.is_exact_zero() {
+                        zero
                     } else {
                         drop_command / jacobian.wheel_per_drop.y
                     },
@@ -172,10 +179,10 @@ impl Chassis {
             // A cylinder on its stop and pushing into it is flagged; it is held (L̇ = 0) only
             // beyond the stop, so that a stage landing exactly on the stop keeps its rate (the
             // step's result is clamped to the stroke afterwards).
-            let pushing = |length: f64, rate: f64, stroke: &crate::model::leg::Stroke| {
+            let pushing = |length: T, rate: T, stroke: &crate::model::leg::Stroke| {
                 (length >= stroke.max && rate > 0.0) || (length <= stroke.min && rate < 0.0)
             };
-            let beyond = |length: f64, rate: f64, stroke: &crate::model::leg::Stroke| {
+            let beyond = |length: T, rate: T, stroke: &crate::model::leg::Stroke| {
                 (length > stroke.max + STOP_TOLERANCE && rate > 0.0)
                     || (length < stroke.min - STOP_TOLERANCE && rate < 0.0)
             };
@@ -183,12 +190,12 @@ impl Chassis {
             motion.lengths = current;
             motion.rates = Cylinders {
                 lift: if beyond(current.lift, command.lift, lift_stroke) {
-                    0.0
+                    zero
                 } else {
                     command.lift
                 },
                 drop: if beyond(current.drop, command.drop, drop_stroke) {
-                    0.0
+                    zero
                 } else {
                     command.drop
                 },
@@ -248,7 +255,7 @@ impl Chassis {
     }
 
     /// Pose and Jacobian for cylinder lengths (cached at the neutral lengths).
-    fn leg_pose(&self, lengths: Cylinders) -> (LegPose, LegJacobian) {
+    pub(crate) fn leg_pose(&self, lengths: Cylinders) -> (LegPose, LegJacobian) {
         let p = &self.parameters;
         if lengths.lift == p.neutral_lift_length && lengths.drop == p.neutral_drop_length {
             return (self.neutral_pose, self.neutral_jacobian);
@@ -261,7 +268,7 @@ impl Chassis {
     /// to the same side's front wheel, previewed on the design pose translated by s.
     // Not inlined: its geometry constants would otherwise be hoisted into every mode's loop.
     #[inline(never)]
-    fn terrain_following(
+    pub(crate) fn terrain_following(
         &self,
         leg: usize,
         distance: f64,

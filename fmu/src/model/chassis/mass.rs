@@ -14,16 +14,18 @@ use serde::{Deserialize, Serialize};
 use super::dynamics::Velocities;
 use super::kinematics::Frames;
 use super::model::Chassis;
-use crate::model::spatial::{Force, Motion, RigidBodyInertia};
+use crate::model::scalar::{constant, Real, Spatial};
+use crate::model::spatial::{constant3, constant33, Force, Motion, RigidBodyInertia};
 
 /// [c]×·[c]×ᵀ = |c|²·1 − c·cᵀ (the parallel-axis term per unit mass).
-fn parallel_axis(c: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::from_diagonal_element(c.norm_squared()) - c * c.transpose()
+fn parallel_axis<T: Real>(c: &Vector3<T>) -> Matrix3<T> {
+    // c·c is nalgebra's norm_squared (0 + x² + y² + z²) bit for bit.
+    Matrix3::from_diagonal_element(c.dot(c)) - c * c.transpose()
 }
 
 /// The lower Cholesky factor of a symmetric 3×3 matrix, or `None` when it is not positive
 /// definite.
-fn cholesky3(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+fn cholesky3<T: Real>(m: &Matrix3<T>) -> Option<Matrix3<T>> {
     let l11 = m.m11;
     if l11 <= 0.0 {
         return None;
@@ -43,11 +45,11 @@ fn cholesky3(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     }
     Some(Matrix3::new(
         l11,
-        0.0,
-        0.0,
+        T::zero(),
+        T::zero(),
         l21,
         l22,
-        0.0,
+        T::zero(),
         l31,
         l32,
         d33.sqrt(),
@@ -55,11 +57,11 @@ fn cholesky3(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
 }
 
 /// Solves L·Lᵀ·x = r for the lower factor L given with the reciprocals of its diagonal.
-fn cholesky3_solve(
-    l: &Matrix3<f64>,
-    inverse_diagonal: &Vector3<f64>,
-    r: &Vector3<f64>,
-) -> Vector3<f64> {
+fn cholesky3_solve<T: Real>(
+    l: &Matrix3<T>,
+    inverse_diagonal: &Vector3<T>,
+    r: &Vector3<T>,
+) -> Vector3<T> {
     let y1 = r.x * inverse_diagonal.x;
     let y2 = (r.y - l.m21 * y1) * inverse_diagonal.y;
     let y3 = (r.z - l.m31 * y1 - l.m32 * y2) * inverse_diagonal.z;
@@ -93,17 +95,17 @@ impl MassConstants {
 }
 
 /// A factored composite rigid-body inertia about J.
-struct CompositeInertia {
+struct CompositeInertia<T: Real> {
     mass: f64,
-    centre: Vector3<f64>,
+    centre: Vector3<T>,
     /// Cholesky factor of the rotational inertia about the centre, and its inverse diagonal.
-    factor: Matrix3<f64>,
-    inverse_diagonal: Vector3<f64>,
+    factor: Matrix3<T>,
+    inverse_diagonal: Vector3<T>,
 }
 
-impl CompositeInertia {
+impl<T: Real> CompositeInertia<T> {
     /// The spatial acceleration (α, a) with A·(α, a) = (τ, F).
-    fn solve(&self, wrench: &Force) -> Motion {
+    fn solve(&self, wrench: &Force<T>) -> Motion<T> {
         let angular = cholesky3_solve(
             &self.factor,
             &self.inverse_diagonal,
@@ -111,45 +113,52 @@ impl CompositeInertia {
         );
         Motion::new(
             angular,
-            wrench.force / self.mass + self.centre.cross(&angular),
+            wrench.force / constant::<T>(self.mass) + self.centre.cross(&angular),
         )
     }
 }
 
 /// The pairing f·v of a force and a motion vector (the rows of Bᵀ times a base vector).
-fn dot(force: &Force, motion: &Motion) -> f64 {
+fn dot<T: Real>(force: &Force<T>, motion: &Motion<T>) -> T {
     force.moment.dot(&motion.angular) + force.force.dot(&motion.linear)
 }
 
 impl Chassis {
     /// ν̇ = M⁻¹·(Q − C) for the generalized forces `generalized`; `None` when M is not
     /// positive definite.
-    pub(crate) fn solve_accelerations(
+    pub(crate) fn solve_accelerations<T: Spatial>(
         &self,
-        frames: &Frames,
-        generalized: &Velocities,
-    ) -> Option<Velocities> {
+        frames: &Frames<T>,
+        generalized: &Velocities<T>,
+    ) -> Option<Velocities<T>> {
         let joint = &frames.joint_rotation;
         let rear = &self.rear_inertia;
         let front = &self.front_inertia;
-        let front_centre = joint * front.com;
+        let front_centre = joint * constant3::<T>(&front.com);
         let mass = rear.mass + front.mass;
-        let centre = (rear.com * rear.mass + front_centre * front.mass) / mass;
+        let centre = (constant3::<T>(&(rear.com * rear.mass))
+            + front_centre * constant::<T>(front.mass))
+            / constant::<T>(mass);
         // The front frame's inertia about J turns with the joint: R·A_F·Rᵀ.
         let constants = &self.mass_constants;
-        let about_joint =
-            constants.rear_about_joint + joint * constants.front_about_joint * joint.transpose();
-        let factor = cholesky3(&(about_joint - parallel_axis(&centre) * mass))?;
+        let about_joint = constant33::<T>(&constants.rear_about_joint)
+            + joint * constant33::<T>(&constants.front_about_joint) * joint.transpose();
+        let factor = cholesky3(&(about_joint - parallel_axis(&centre) * constant::<T>(mass)))?;
+        let one = T::one();
         let composite = CompositeInertia {
             mass,
             centre,
-            inverse_diagonal: Vector3::new(1.0 / factor.m11, 1.0 / factor.m22, 1.0 / factor.m33),
+            inverse_diagonal: Vector3::new(one / factor.m11, one / factor.m22, one / factor.m33),
             factor,
         };
         // Columns of B: front momenta of unit joint rates, rotated into rear coordinates.
-        let axes = [frames.pitch_axis, Vector3::x()];
+        let axes = [frames.pitch_axis, constant3(&Vector3::x())];
         let pitch = front.momentum(&Motion::new(frames.pitch_axis, Vector3::zeros()));
-        let columns = [pitch, constants.roll_momentum].map(|momentum| {
+        let roll_momentum = Force::new(
+            constant3(&constants.roll_momentum.moment),
+            constant3(&constants.roll_momentum.force),
+        );
+        let columns = [pitch, roll_momentum].map(|momentum| {
             (
                 Force::new(joint * momentum.moment, joint * momentum.force),
                 momentum.moment,
@@ -161,7 +170,7 @@ impl Chassis {
             generalized.fixed_rows::<3>(0).into_owned(),
             generalized.fixed_rows::<3>(3).into_owned(),
         );
-        let [_, _, _, _, _, _, pitch_force, roll_force]: [f64; 8] = (*generalized).into();
+        let [_, _, _, _, _, _, pitch_force, roll_force]: [T; 8] = (*generalized).into();
         let pitch_response = composite.solve(&pitch_column);
         let roll_response = composite.solve(&roll_column);
         let base_response = composite.solve(&base_force);

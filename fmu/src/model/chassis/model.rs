@@ -4,6 +4,9 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::model::scalar::Real;
+use crate::model::spatial::constant3;
+
 use super::mass::MassConstants;
 use super::parameters::{ChassisParameters, FrameParameters, ParameterError};
 use crate::model::leg::{LegJacobian, LegKinematics, LegPose};
@@ -25,18 +28,18 @@ pub struct LegMount {
 
 impl LegMount {
     /// A leg-frame point (X, Y; +Y down) in rear-frame coordinates relative to J.
-    pub fn to_frame(&self, leg_point: &nalgebra::Vector2<f64>) -> Vector3<f64> {
-        self.origin + self.to_frame_vector(leg_point)
+    pub fn to_frame<T: Real>(&self, leg_point: &nalgebra::Vector2<T>) -> Vector3<T> {
+        constant3::<T>(&self.origin) + self.to_frame_vector(leg_point)
     }
 
     /// A leg-frame vector in rear-frame coordinates.
-    pub fn to_frame_vector(&self, leg_vector: &nalgebra::Vector2<f64>) -> Vector3<f64> {
-        Vector3::new(self.direction * leg_vector.x, 0.0, -leg_vector.y)
+    pub fn to_frame_vector<T: Real>(&self, leg_vector: &nalgebra::Vector2<T>) -> Vector3<T> {
+        Vector3::new(leg_vector.x * self.direction, T::zero(), -leg_vector.y)
     }
 
     /// A rear-frame vector in leg-frame coordinates (its out-of-plane part is dropped).
-    pub fn to_leg_vector(&self, frame_vector: &Vector3<f64>) -> nalgebra::Vector2<f64> {
-        nalgebra::Vector2::new(self.direction * frame_vector.x, -frame_vector.z)
+    pub fn to_leg_vector<T: Real>(&self, frame_vector: &Vector3<T>) -> nalgebra::Vector2<T> {
+        nalgebra::Vector2::new(frame_vector.x * self.direction, -frame_vector.z)
     }
 }
 

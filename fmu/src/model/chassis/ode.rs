@@ -28,13 +28,18 @@
 //! iteration; no indicator is moved across zero by it except onto the stop it marks, so a held
 //! stop does not chatter.
 
-use super::dynamics::Evaluation;
+use super::dynamics::{ChassisScalar, Evaluation};
 use super::legs::schedule_boundaries;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{LegClock, LegMode};
-use super::state::{ChassisInputs, ChassisState, Configuration, StopFlags, PACKED};
+use super::state::{
+    ChassisInputs, ChassisState, Configuration, Cylinders, LegCoordinates, StopFlags, BASE_PACKED,
+    LEG_STRIDE, PACKED,
+};
 use super::ChassisError;
+use crate::model::scalar::{Dual64, Spatial};
 use crate::model::terrain::SEGMENTS;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// Number of continuous states: the packed vector and the yaw joint angle.
 pub const ODE_STATES: usize = PACKED + 1;
@@ -99,12 +104,52 @@ impl Configuration {
     }
 }
 
+impl<T: Spatial> Configuration<T> {
+    /// The configuration at time `time` the state vector `x` describes, its quaternion
+    /// normalized (q/|q|, as [`Configuration::from_ode_states`] reads it), in the scalar `T`:
+    /// the dual evaluation's reading of the importer's states.
+    pub fn from_ode_states_of(x: &[T; ODE_STATES], time: f64) -> Self {
+        let at = |index: usize| x.get(index).copied().unwrap_or(T::zero());
+        let vector = |start: usize| Vector3::new(at(start), at(start + 1), at(start + 2));
+        let (w, i, j, k) = (at(3), at(4), at(5), at(6));
+        let norm = (w * w + i * i + j * j + k * k).sqrt();
+        let quaternion = Quaternion::new(w / norm, i / norm, j / norm, k / norm);
+        let cylinder = |leg: usize| Cylinders {
+            lift: at(17 + 2 * leg),
+            drop: at(18 + 2 * leg),
+        };
+        let leg_base = BASE_PACKED + WHEEL_COUNT;
+        let coordinates = |leg: usize| LegCoordinates {
+            theta1: at(leg_base + LEG_STRIDE * leg),
+            phi: at(leg_base + LEG_STRIDE * leg + 1),
+            theta1_rate: at(leg_base + LEG_STRIDE * leg + 2),
+            phi_rate: at(leg_base + LEG_STRIDE * leg + 3),
+        };
+        Self {
+            time,
+            joint_position: vector(0),
+            rear_orientation: UnitQuaternion::new_unchecked(quaternion),
+            joint_yaw: at(YAW_STATE),
+            joint_pitch: at(7),
+            joint_roll: at(8),
+            rear_angular_velocity: vector(9),
+            joint_velocity: vector(12),
+            joint_pitch_rate: at(15),
+            joint_roll_rate: at(16),
+            cylinders: std::array::from_fn(cylinder),
+            distance: at(25),
+            wheel_spins: std::array::from_fn(|wheel| at(BASE_PACKED + wheel)),
+            leg_coordinates: std::array::from_fn(coordinates),
+        }
+    }
+}
+
 impl Chassis {
     /// The yaw joint's rate toward the steering input in continuous time: (target − yaw) /
     /// [`STEERING_TIME_CONSTANT`], limited to `steering.maxRate`.
-    pub fn steering_rate(&self, yaw: f64, inputs: &ChassisInputs) -> f64 {
+    pub fn steering_rate<T: Spatial>(&self, yaw: T, inputs: &ChassisInputs<T>) -> T {
         let limit = self.parameters.steering_max_rate;
-        ((inputs.steering_angle - yaw) / STEERING_TIME_CONSTANT).clamp(-limit, limit)
+        ((inputs.steering_angle - yaw) / STEERING_TIME_CONSTANT).clamped(-limit, limit)
     }
 
     /// The model evaluated at `configuration` with the yaw rate of [`Self::steering_rate`].
@@ -117,6 +162,67 @@ impl Chassis {
         let mut work = Evaluation::blank(self);
         self.evaluate(configuration, yaw_rate, inputs, &mut work)?;
         Ok((yaw_rate, work))
+    }
+
+    /// dx/dt at `configuration` and the evaluation there, in the scalar `T` (for `Dual64`: the
+    /// directional derivative of dx/dt along the seeds of the configuration and inputs).
+    pub(crate) fn ode_derivatives_of<T: ChassisScalar>(
+        &self,
+        configuration: &Configuration<T>,
+        inputs: &ChassisInputs<T>,
+    ) -> Result<([T; ODE_STATES], Evaluation<T>), ChassisError> {
+        let yaw_rate = self.steering_rate(configuration.joint_yaw, inputs);
+        let mut work = Evaluation::blank(self);
+        self.evaluate(configuration, yaw_rate, inputs, &mut work)?;
+        let packed = Self::packed_derivative(configuration, &work);
+        let mut dx = [yaw_rate; ODE_STATES];
+        for (slot, value) in dx.iter_mut().zip(packed) {
+            *slot = value;
+        }
+        Ok((dx, work))
+    }
+
+    /// Why the exact partial derivatives ([`Chassis::ode_directional_derivative`]) are not
+    /// provided for this chassis, if they are not: the blocks the dual evaluation does not
+    /// differentiate.
+    pub fn partials_refusal(&self) -> Option<&'static str> {
+        match self.parameters.leg_mode {
+            LegMode::Force => {
+                return Some(
+                    "with force-driven legs (legs.mode = 5): their articulated-body dynamics \
+                     is not differentiated",
+                )
+            }
+            LegMode::TerrainFollowing => {
+                return Some(
+                    "with terrain-following legs (legs.mode = 4): their previewed profile \
+                     envelope is not differentiated",
+                )
+            }
+            _ => {}
+        }
+        if !self.ground.provides_curvature() {
+            return Some(
+                "on a measured terrain grid (terrain.file): the grid gives no second \
+                 derivatives, which the contact normals' derivatives need",
+            );
+        }
+        None
+    }
+
+    /// dx/dt at `configuration` with `inputs`, in dual numbers: with the derivative parts of
+    /// the configuration and the inputs set to a direction (the seed), the derivative parts of
+    /// the result are the directional derivative of dx/dt, exactly (forward-mode automatic
+    /// differentiation of the same evaluation `ode_derivatives` runs in `f64`).
+    pub fn ode_directional_derivative(
+        &self,
+        configuration: &Configuration<Dual64>,
+        inputs: &ChassisInputs<Dual64>,
+    ) -> Result<[Dual64; ODE_STATES], ChassisError> {
+        if let Some(reason) = self.partials_refusal() {
+            return Err(ChassisError::invalid(configuration.time, reason));
+        }
+        Ok(self.ode_derivatives_of(configuration, inputs)?.0)
     }
 
     /// dx/dt at `configuration` (`dx.len() == ODE_STATES`): the packed derivative every
@@ -299,5 +405,250 @@ fn stroke_indicators(to_max: f64, to_min: f64, held: bool) -> [f64; 2] {
         [to_max - STROKE_HYSTERESIS, to_min]
     } else {
         [to_max, to_min - STROKE_HYSTERESIS]
+    }
+}
+
+#[cfg(test)]
+mod partials_tests {
+    use super::*;
+    use crate::model::chassis::parameters::ChassisParameters;
+    use crate::model::scalar::seeded;
+    use crate::model::terrain::{LayerSpec, RoughnessClass};
+    use crate::model::tyre::Drive;
+
+    /// A deterministic generator (xorshift64*).
+    struct Random(u64);
+    impl Random {
+        fn between(&mut self, low: f64, high: f64) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            let bits = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11;
+            low + (high - low) * (bits as f64 / (1u64 << 53) as f64)
+        }
+    }
+
+    fn dual_inputs(inputs: &ChassisInputs, seed: Option<usize>) -> ChassisInputs<Dual64> {
+        // Inputs in a fixed order: drive speed, steering, 8 cylinder velocities, crane force
+        // and torque, 6 drive torques.
+        let mut index = 0;
+        let mut next = |value: f64| {
+            let dual = seeded(value, if seed == Some(index) { 1.0 } else { 0.0 });
+            index += 1;
+            dual
+        };
+        let drive_speed = next(inputs.drive_speed);
+        let steering_angle = next(inputs.steering_angle);
+        let cylinder_velocities = inputs.cylinder_velocities.map(|c| Cylinders {
+            lift: next(c.lift),
+            drop: next(c.drop),
+        });
+        let crane_force = inputs.crane_force.map(&mut next);
+        let crane_torque = inputs.crane_torque.map(&mut next);
+        let drive_torques = inputs.drive_torques.map(&mut next);
+        let cylinder_forces = inputs.cylinder_forces.map(|c| Cylinders {
+            lift: Dual64::from(c.lift),
+            drop: Dual64::from(c.drop),
+        });
+        ChassisInputs {
+            drive_speed,
+            steering_angle,
+            cylinder_velocities,
+            crane_force,
+            crane_torque,
+            drive_torques,
+            cylinder_forces,
+        }
+    }
+
+    fn set_input(inputs: &mut ChassisInputs, index: usize, delta: f64) {
+        let mut slots: Vec<&mut f64> = vec![&mut inputs.drive_speed, &mut inputs.steering_angle];
+        for c in inputs.cylinder_velocities.iter_mut() {
+            slots.push(&mut c.lift);
+            slots.push(&mut c.drop);
+        }
+        slots.extend(inputs.crane_force.iter_mut());
+        slots.extend(inputs.crane_torque.iter_mut());
+        slots.extend(inputs.drive_torques.iter_mut());
+        if let Some(slot) = slots.into_iter().nth(index) {
+            *slot += delta;
+        }
+    }
+
+    const INPUT_COUNT: usize = 2 + 8 + 6 + 6;
+
+    /// Compares every column of dx/dt's Jacobian (states and inputs) with central differences.
+    fn check(
+        chassis: &Chassis,
+        x: &OdeStates,
+        inputs: &ChassisInputs,
+        context: &str,
+        entry_wise: bool,
+        straddled: &mut usize,
+    ) -> f64 {
+        let f = |x: &OdeStates, inputs: &ChassisInputs| {
+            let configuration =
+                Configuration::from_ode_states(x, 0.0).unwrap_or_else(|| panic!("states"));
+            let mut dx = [0.0; ODE_STATES];
+            chassis
+                .ode_derivatives(&configuration, inputs, &mut dx)
+                .unwrap_or_else(|e| panic!("{context}: {e}"));
+            dx
+        };
+        let mut worst: f64 = 0.0;
+        for column in 0..ODE_STATES + INPUT_COUNT {
+            let seed = |index: usize| if index == column { 1.0 } else { 0.0 };
+            let xd: [Dual64; ODE_STATES] = std::array::from_fn(|i| seeded(x[i], seed(i)));
+            let configuration = Configuration::from_ode_states_of(&xd, 0.0);
+            let input_seed = column.checked_sub(ODE_STATES);
+            let exact = chassis
+                .ode_directional_derivative(&configuration, &dual_inputs(inputs, input_seed))
+                .unwrap_or_else(|e| panic!("{context}: {e}"));
+            // Fourth-order central differences (−f(2h) + 8f(h) − 8f(−h) + f(−2h))/(12h) with steps
+            // h and h/2: the dynamics is stiff (the second-order difference's h² error reaches
+            // 10⁻⁵ of an entry at h = 10⁻⁶). Where the two disagree, the stencil straddles a
+            // switch of the f64 model (a contact's onset, the curved-ground search's branch,
+            // whose root moves by ~1e-8 m between branches) and the column is not compared.
+            let shifted = |offset: f64| {
+                if let Some(input) = input_seed {
+                    let mut moved = *inputs;
+                    set_input(&mut moved, input, offset);
+                    f(x, &moved)
+                } else {
+                    let mut moved = *x;
+                    moved[column] += offset;
+                    f(&moved, inputs)
+                }
+            };
+            let stencil = |h: f64| [shifted(2.0 * h), shifted(h), shifted(-h), shifted(-2.0 * h)];
+            let h = 1e-6 * x.get(column).map_or(1.0, |value| value.abs().max(1.0));
+            let coarse = stencil(h);
+            let fine = stencil(h / 2.0);
+            let value = f(x, inputs);
+            let mut columns_compared = true;
+            // The column's largest entry (issue 15's bound: 10⁻⁶·max(1, ‖FD column‖∞)), used
+            // on curved ground (`entry_wise` false): there the f64 model's closest point is
+            // converged to ~10⁻⁸ m, not to rounding, and its differences deviate from the exact
+            // derivative by up to a few 10⁻⁶ of the smaller entries.
+            let column_norm = (0..ODE_STATES)
+                .map(|row| {
+                    let [a, b, c, d] = coarse.map(|v| v[row]);
+                    ((-a + 8.0 * b - 8.0 * c + d) / (12.0 * h)).abs()
+                })
+                .fold(0.0, f64::max);
+            for row in 0..ODE_STATES {
+                let quotient = |values: &[OdeStates; 4], h: f64| {
+                    let [a, b, c, d] = values.map(|v| v[row]);
+                    let largest = a.abs().max(b.abs()).max(c.abs()).max(d.abs());
+                    (
+                        (-a + 8.0 * b - 8.0 * c + d) / (12.0 * h),
+                        64.0 * f64::EPSILON * largest * 18.0 / (12.0 * h),
+                    )
+                };
+                let (d, rounding) = quotient(&coarse, h);
+                let (finer, fine_rounding) = quotient(&fine, h / 2.0);
+                let scale = if entry_wise { d.abs() } else { column_norm };
+                let bound = 1e-6 * scale.max(1.0) + rounding;
+                if (d - finer).abs() > 0.25 * 1e-6 * d.abs().max(1.0) + rounding + fine_rounding {
+                    columns_compared = false;
+                    continue;
+                }
+                let error = (exact[row].eps - d).abs() / bound;
+                assert!(
+                    error <= 1.0,
+                    "{context}: d(dx[{row}])/d(known {column}): exact {:e}, FD {d:e}",
+                    exact[row].eps
+                );
+                assert!(
+                    (exact[row].re - value[row]).abs() <= 1e-7 * value[row].abs().max(1.0),
+                    "{context}: value of dx[{row}] {} vs {}",
+                    exact[row].re,
+                    value[row]
+                );
+                worst = worst.max(error);
+            }
+            if !columns_compared {
+                *straddled += 1;
+            }
+        }
+        worst
+    }
+
+    fn perturbed(chassis: &Chassis, inputs: &ChassisInputs, random: &mut Random) -> OdeStates {
+        let state = chassis
+            .equilibrium(inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut x = state.configuration.ode_states();
+        // Velocities and rates of a driving chassis; the pose a little off the equilibrium.
+        for (index, scale) in [(2, 0.001), (7, 0.005), (8, 0.005)] {
+            x[index] += random.between(-scale, scale);
+        }
+        for velocity in x.iter_mut().skip(9).take(8) {
+            *velocity += random.between(-0.03, 0.03);
+        }
+        x
+    }
+
+    #[test]
+    fn dual_state_derivatives_match_central_differences() {
+        let mut random = Random(0x9E37_79B9_7F4A_7C15);
+        let rough = |class| {
+            Chassis::new(&ChassisParameters {
+                obstacle: crate::model::terrain::Obstacle {
+                    start_x: 1000.0,
+                    ..Default::default()
+                },
+                ..ChassisParameters::default()
+            })
+            .map(|c| c.with_layers(&[LayerSpec::Rough { class, seed: 7 }]))
+        };
+        let cases: Vec<(&str, Chassis, ChassisInputs)> = vec![
+            (
+                "default",
+                Chassis::new(&ChassisParameters::default()).unwrap_or_else(|e| panic!("{e}")),
+                ChassisInputs::driving(0.42),
+            ),
+            (
+                "external legs, torque drive, crane",
+                Chassis::new(&ChassisParameters {
+                    leg_mode: crate::model::chassis::parameters::LegMode::External,
+                    drive: Drive::Torque,
+                    ..ChassisParameters::default()
+                })
+                .unwrap_or_else(|e| panic!("{e}")),
+                ChassisInputs {
+                    cylinder_velocities: [Cylinders {
+                        lift: -0.01,
+                        drop: 0.02,
+                    }; 4],
+                    crane_force: nalgebra::Vector3::new(100.0, -50.0, -2000.0),
+                    drive_torques: [5.0; 6],
+                    steering_angle: 0.1,
+                    ..ChassisInputs::driving(0.3)
+                },
+            ),
+            (
+                "rough class C",
+                rough(RoughnessClass::C)
+                    .unwrap_or_else(|e| panic!("{e}"))
+                    .unwrap_or_else(|e| panic!("{e}")),
+                ChassisInputs::driving(0.42),
+            ),
+        ];
+        for (name, chassis, inputs) in &cases {
+            let mut straddled = 0;
+            let mut worst: f64 = 0.0;
+            for _ in 0..3 {
+                let x = perturbed(chassis, inputs, &mut random);
+                let entry_wise = !name.starts_with("rough");
+                worst = worst.max(check(chassis, &x, inputs, name, entry_wise, &mut straddled));
+            }
+            // 3 × 71 columns: a switch within 1 µm is rare.
+            assert!(
+                straddled <= 6,
+                "{name}: {straddled} columns straddle a switch"
+            );
+            println!("{name}: worst {worst:.3} of the tolerance, {straddled} columns skipped");
+        }
     }
 }

@@ -26,7 +26,8 @@ use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{EndStop, LegMode};
 use super::state::{ChassisInputs, ChassisState, Configuration};
 use super::ChassisError;
-use crate::model::spatial::Force;
+use crate::model::scalar::Spatial;
+use crate::model::spatial::{constant3, Force};
 use crate::model::terrain::SEGMENTS;
 use crate::model::tyre::{contact_force, soft_sign, Drive};
 
@@ -50,7 +51,10 @@ pub struct PowerFlows {
 }
 
 /// The axle a (world) and angular velocity (world) of a wheel's carrier.
-fn carrier_axis_and_rate(frames: &Frames, carrier: Carrier) -> (Vector3<f64>, Vector3<f64>) {
+fn carrier_axis_and_rate<T: Spatial>(
+    frames: &Frames<T>,
+    carrier: Carrier,
+) -> (Vector3<T>, Vector3<T>) {
     match carrier {
         Carrier::Front => (
             frames.front_rotation.column(1).into_owned(),
@@ -110,11 +114,11 @@ impl Chassis {
 
     /// Each wheel's circumferential speed ω·r for the Fiala slip: the `drive.speed` input, or,
     /// with the torque drive, the wheel's own spin times the unloaded radius.
-    pub(crate) fn drive_speeds(
+    pub(crate) fn drive_speeds<T: Spatial>(
         &self,
-        state: &Configuration,
-        inputs: &ChassisInputs,
-    ) -> [f64; WHEEL_COUNT] {
+        state: &Configuration<T>,
+        inputs: &ChassisInputs<T>,
+    ) -> [T; WHEEL_COUNT] {
         match self.parameters.drive {
             Drive::Torque => state
                 .wheel_spins
@@ -134,10 +138,10 @@ impl Chassis {
 
     /// The rolling-resistance moment on a spinning wheel (N·m about its axle, A17): the arm
     /// times the normal force against the spin (linear within the slip velocity floor).
-    fn rolling_moment(&self, spin: f64, normal_force: f64) -> f64 {
+    fn rolling_moment<T: Spatial>(&self, spin: T, normal_force: T) -> T {
         let tyre = &self.parameters.tyre;
-        -tyre.rolling_resistance
-            * normal_force
+        normal_force
+            * -tyre.rolling_resistance
             * soft_sign(spin * tyre.radius, tyre.slip_velocity_floor)
     }
 
@@ -145,21 +149,21 @@ impl Chassis {
     /// [front, rear]) the reaction −T·a and the removal of the ground moment's axial part, which
     /// the rotor takes (module docs); returns every wheel's spin acceleration and drive torque.
     /// `None` (and nothing changed) in the other drive modes.
-    pub(crate) fn wheel_drives(
+    pub(crate) fn wheel_drives<T: Spatial>(
         &self,
-        state: &Configuration,
-        inputs: &ChassisInputs,
-        work: &Evaluation,
-        carrier_wrenches: &mut [Force; 2],
-        mut leg_wrenches: Option<&mut [Force; LEG_COUNT]>,
-    ) -> Option<([f64; WHEEL_COUNT], [f64; WHEEL_COUNT])> {
+        state: &Configuration<T>,
+        inputs: &ChassisInputs<T>,
+        work: &Evaluation<T>,
+        carrier_wrenches: &mut [Force<T>; 2],
+        mut leg_wrenches: Option<&mut [Force<T>; LEG_COUNT]>,
+    ) -> Option<([T; WHEEL_COUNT], [T; WHEEL_COUNT])> {
         if self.parameters.drive != Drive::Torque {
             return None;
         }
         let frames = &work.frames;
         let inertia = self.parameters.wheel_spin_inertia;
-        let mut accelerations = [0.0; WHEEL_COUNT];
-        let mut torques = [0.0; WHEEL_COUNT];
+        let mut accelerations = [T::zero(); WHEEL_COUNT];
+        let mut torques = [T::zero(); WHEEL_COUNT];
         for index in 0..WHEEL_COUNT {
             let (Some(wheel), Some(moment), Some(torque), Some(spin), Some(normal)) = (
                 work.wheels.get(index),
@@ -172,7 +176,7 @@ impl Chassis {
             };
             let (axle, carrier_rate) = carrier_axis_and_rate(frames, wheel.carrier);
             let axial = moment.dot(&axle);
-            let acceleration = (torque + axial + self.rolling_moment(*spin, *normal)) / inertia;
+            let acceleration = (*torque + axial + self.rolling_moment(*spin, *normal)) / inertia;
             let [front, rear] = &mut *carrier_wrenches;
             // A force-driven leg's wheel turns on the leg body: the reaction acts there.
             let leg_slot = leg_wrenches
@@ -183,7 +187,8 @@ impl Chassis {
                 (None, Carrier::Front) => front,
                 (None, Carrier::Rear) => rear,
             };
-            wrench.moment -= axle * (axial + torque) + carrier_rate.cross(&axle) * (inertia * spin);
+            wrench.moment -=
+                axle * (axial + *torque) + carrier_rate.cross(&axle) * (*spin * inertia);
             if let (Some(a), Some(t)) = (accelerations.get_mut(index), torques.get_mut(index)) {
                 *a = acceleration;
                 *t = *torque;
@@ -194,14 +199,22 @@ impl Chassis {
 
     /// The crane's wrench on the rear frame about J in rear-frame coordinates, or `None` while
     /// both inputs are zero (so the default adds nothing, not even a zero).
-    pub(crate) fn crane_wrench(&self, frames: &Frames, inputs: &ChassisInputs) -> Option<Force> {
-        if inputs.crane_force == Vector3::zeros() && inputs.crane_torque == Vector3::zeros() {
+    pub(crate) fn crane_wrench<T: Spatial>(
+        &self,
+        frames: &Frames<T>,
+        inputs: &ChassisInputs<T>,
+    ) -> Option<Force<T>> {
+        // A dual input of value 0 still has its derivative: only an exact zero (value and
+        // derivative) adds nothing.
+        let zero = |v: &Vector3<T>| v.iter().all(|c| c.is_exact_zero());
+        if zero(&inputs.crane_force) && zero(&inputs.crane_torque) {
             return None;
         }
         let to_body = frames.rear_rotation.transpose();
         let force = to_body * inputs.crane_force;
         Some(Force::new(
-            self.parameters.crane.position.cross(&force) + to_body * inputs.crane_torque,
+            constant3::<T>(&self.parameters.crane.position).cross(&force)
+                + to_body * inputs.crane_torque,
             force,
         ))
     }

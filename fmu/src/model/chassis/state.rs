@@ -7,14 +7,15 @@ use super::continuation::Straddle;
 use super::dynamics::Evaluation;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use crate::model::comfort::VibrationMeter;
+use crate::model::scalar::Real;
 
 /// Lengths (m) or rates (m/s) of one leg's two cylinders.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Cylinders {
+pub struct Cylinders<T: Real = f64> {
     /// Lifting cylinder 3, O–E (L1).
-    pub lift: f64,
+    pub lift: T,
     /// Dropping cylinder 6, B–A (L2).
-    pub drop: f64,
+    pub drop: T,
 }
 
 /// The degrees of freedom of one force-driven leg (`legs.mode` = force, MODEL.md §4.4): the
@@ -22,11 +23,11 @@ pub struct Cylinders {
 /// (leg frame, rad), and their rates relative to the rear frame (rad/s). Constant (and unused)
 /// in the other leg modes.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct LegCoordinates {
-    pub theta1: f64,
-    pub phi: f64,
-    pub theta1_rate: f64,
-    pub phi_rate: f64,
+pub struct LegCoordinates<T: Real = f64> {
+    pub theta1: T,
+    pub phi: T,
+    pub theta1_rate: T,
+    pub phi_rate: T,
 }
 
 /// Which cylinders sit on a stroke stop, per leg.
@@ -120,38 +121,38 @@ impl DerivativeCache {
 /// ν = (ω_R, v_J, θ̇_pitch, θ̇_roll): the rear frame's angular velocity and the velocity of J, both
 /// in rear-frame coordinates (Featherstone's body-fixed spatial velocity of the floating base).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Configuration {
+pub struct Configuration<T: Real = f64> {
     /// Time since the start (s): the paper clock.
     pub time: f64,
     /// World position of the articulation joint J (m).
-    pub joint_position: Vector3<f64>,
+    pub joint_position: Vector3<T>,
     /// Orientation of the rear frame (rear-frame → world).
-    pub rear_orientation: UnitQuaternion<f64>,
+    pub rear_orientation: UnitQuaternion<T>,
     /// Prescribed steering (yaw) joint angle (rad).
-    pub joint_yaw: f64,
+    pub joint_yaw: T,
     /// Passive pitch joint angle (rad; positive = front frame nose down relative to the rear).
-    pub joint_pitch: f64,
+    pub joint_pitch: T,
     /// Passive roll joint angle (rad; positive = front frame left side up).
-    pub joint_roll: f64,
+    pub joint_roll: T,
     /// ω_R, rear-frame coordinates (rad/s).
-    pub rear_angular_velocity: Vector3<f64>,
+    pub rear_angular_velocity: Vector3<T>,
     /// v_J, rear-frame coordinates (m/s).
-    pub joint_velocity: Vector3<f64>,
-    pub joint_pitch_rate: f64,
-    pub joint_roll_rate: f64,
+    pub joint_velocity: Vector3<T>,
+    pub joint_pitch_rate: T,
+    pub joint_roll_rate: T,
     /// Cylinder lengths per leg (m).
-    pub cylinders: [Cylinders; LEG_COUNT],
+    pub cylinders: [Cylinders<T>; LEG_COUNT],
     /// Distance s travelled by J along the rear frame's heading since t = 0 (m).
-    pub distance: f64,
+    pub distance: T,
     /// Spin rate of each wheel about its axle (the carrier's y axis), absolute (rad/s, + rolls
     /// forward): the degrees of freedom of `drive.mode` = torque, constant (and unused) in the
     /// other drive modes.
     #[serde(default)]
-    pub wheel_spins: [f64; WHEEL_COUNT],
+    pub wheel_spins: [T; WHEEL_COUNT],
     /// The force-driven legs' degrees of freedom (`legs.mode` = force): a separate block of
     /// the state, packed after the wheel spins.
     #[serde(default)]
-    pub leg_coordinates: [LegCoordinates; LEG_COUNT],
+    pub leg_coordinates: [LegCoordinates<T>; LEG_COUNT],
 }
 
 impl Configuration {
@@ -230,26 +231,26 @@ impl Configuration {
 
 /// Inputs held constant over a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct ChassisInputs {
+pub struct ChassisInputs<T: Real = f64> {
     /// Imposed circumferential wheel speed ω·r of all six wheels (m/s).
-    pub drive_speed: f64,
+    pub drive_speed: T,
     /// Target steering (yaw joint) angle (rad).
-    pub steering_angle: f64,
+    pub steering_angle: T,
     /// Cylinder velocities per leg (m/s), used in `LegMode::External`.
-    pub cylinder_velocities: [Cylinders; LEG_COUNT],
+    pub cylinder_velocities: [Cylinders<T>; LEG_COUNT],
     /// Force on the rear frame at the crane mount (world axes, N).
     #[serde(default)]
-    pub crane_force: Vector3<f64>,
+    pub crane_force: Vector3<T>,
     /// Torque on the rear frame from the crane (world axes, N·m).
     #[serde(default)]
-    pub crane_torque: Vector3<f64>,
+    pub crane_torque: Vector3<T>,
     /// Drive torque on each wheel about its axle (N·m, + drives forward), reacting on its
     /// carrier frame; used in `drive.mode` = torque.
     #[serde(default)]
-    pub drive_torques: [f64; WHEEL_COUNT],
+    pub drive_torques: [T; WHEEL_COUNT],
     /// Forces the cylinders apply per leg (N, push > 0), used in `legs.mode` = force.
     #[serde(default)]
-    pub cylinder_forces: [Cylinders; LEG_COUNT],
+    pub cylinder_forces: [Cylinders<T>; LEG_COUNT],
 }
 
 impl ChassisInputs {
@@ -303,16 +304,16 @@ pub(crate) mod packed_serde {
 
 /// Lays out the integrated quantities (or their rates) in the packed order.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn assemble(
-    position: &Vector3<f64>,
-    quaternion: &Quaternion<f64>,
-    joint_angles: [f64; 2],
-    velocities: [f64; 8],
-    cylinders: &[Cylinders; LEG_COUNT],
-    distance: f64,
-    spins: &[f64; WHEEL_COUNT],
-    legs: &[LegCoordinates; LEG_COUNT],
-) -> Packed {
+pub(crate) fn assemble<T: Real>(
+    position: &Vector3<T>,
+    quaternion: &Quaternion<T>,
+    joint_angles: [T; 2],
+    velocities: [T; 8],
+    cylinders: &[Cylinders<T>; LEG_COUNT],
+    distance: T,
+    spins: &[T; WHEEL_COUNT],
+    legs: &[LegCoordinates<T>; LEG_COUNT],
+) -> [T; PACKED] {
     let [pitch, roll] = joint_angles;
     let [w0, w1, w2, v0, v1, v2, pitch_rate, roll_rate] = velocities;
     let [c1, c2, c3, c4] = cylinders;
@@ -322,10 +323,11 @@ pub(crate) fn assemble(
         position.x,
         position.y,
         position.z,
-        quaternion.w,
-        quaternion.i,
-        quaternion.j,
-        quaternion.k,
+        // (w, i, j, k); `coords` stores them as (i, j, k, w).
+        quaternion.coords.w,
+        quaternion.coords.x,
+        quaternion.coords.y,
+        quaternion.coords.z,
         pitch,
         roll,
         w0,

@@ -10,8 +10,11 @@ mod bicubic;
 mod field;
 mod fingerprint;
 mod grid;
+mod ground_scalar;
 mod roughness;
 mod surface;
+
+pub use ground_scalar::{GroundPoint, GroundScalar};
 
 pub use field::{HeightField, SurfaceSample};
 pub use grid::{
@@ -28,6 +31,9 @@ pub use surface::{surface_normal, BasePlane, Ground, LayerSpec, MAX_SLOPE};
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
+
+use crate::model::scalar::{constant, Spatial};
+use crate::model::spatial::constant3;
 
 /// The obstacle's cross-section.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -93,17 +99,17 @@ const FAR: f64 = 1.0e6;
 
 /// One disk-versus-terrain contact.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Contact {
+pub struct Contact<T: Spatial = f64> {
     /// Closest terrain point (world).
-    pub point: Vector3<f64>,
+    pub point: Vector3<T>,
     /// Unit normal from the terrain toward the wheel centre (world).
-    pub normal: Vector3<f64>,
+    pub normal: Vector3<T>,
     /// Unit tangent along the surface, forward along the wheel's heading (world).
-    pub tangent: Vector3<f64>,
+    pub tangent: Vector3<T>,
     /// Unit lateral direction normal × tangent (to the wheel's left).
-    pub lateral: Vector3<f64>,
+    pub lateral: Vector3<T>,
     /// Penetration r − |W − P| (> 0).
-    pub depth: f64,
+    pub depth: T,
 }
 
 /// A fixed-capacity list of contacts (no heap).
@@ -276,57 +282,60 @@ impl Terrain {
     /// the switching functions of touchdown and lift-off (the integrator's events): each is
     /// continuous in the wheel centre, and the ones out of reach stay positive when they come
     /// within reach.
-    pub fn for_each_contact_with_gaps(
+    pub fn for_each_contact_with_gaps<T: Spatial>(
         &self,
-        centre: &Vector3<f64>,
-        heading: &Vector2<f64>,
+        centre: &Vector3<T>,
+        heading: &Vector2<T>,
         radius: f64,
         gaps: &mut [f64; SEGMENTS],
-        mut visit: impl FnMut(&Contact),
+        mut visit: impl FnMut(&Contact<T>),
     ) {
         *gaps = [f64::INFINITY; SEGMENTS];
-        let heading3 = Vector3::new(heading.x, heading.y, 0.0);
-        let reach = radius * heading.x.abs();
-        let clear_of_obstacle = !self.obstacle_under(centre.y)
-            || centre.x + reach < self.obstacle_begin
-            || centre.x - reach > self.obstacle_end;
+        let zero = T::zero();
+        let heading3 = Vector3::new(heading.x, heading.y, zero);
+        let reach = radius * heading.x.value().abs();
+        let (centre_x, centre_y) = (centre.x.value(), centre.y.value());
+        let clear_of_obstacle = !self.obstacle_under(centre_y)
+            || centre_x + reach < self.obstacle_begin
+            || centre_x - reach > self.obstacle_end;
         if clear_of_obstacle {
             // Flat ground at z = 0: one contact straight below (or above) the centre.
             let distance = centre.z.abs();
-            let depth = radius - distance;
+            let depth = -distance + radius;
             // Section order is world x: the ground before the obstacle is the first segment.
-            let below = if !self.obstacle_under(centre.y) || centre.x < self.obstacle_begin {
+            let below = if !self.obstacle_under(centre_y) || centre_x < self.obstacle_begin {
                 0
             } else {
                 self.count.saturating_sub(2)
             };
             if let Some(gap) = gaps.get_mut(below) {
-                *gap = -depth;
+                *gap = -depth.value();
             }
             if depth > 0.0 && distance > 0.0 {
-                let up = centre.z.signum();
+                let up = constant::<T>(centre.z.value().signum());
                 visit(&Contact {
-                    point: Vector3::new(centre.x, centre.y, 0.0),
-                    normal: Vector3::new(0.0, 0.0, up),
+                    point: Vector3::new(centre.x, centre.y, zero),
+                    normal: Vector3::new(zero, zero, up),
                     tangent: heading3 * up,
-                    lateral: Vector3::new(-heading.y, heading.x, 0.0),
+                    lateral: Vector3::new(-heading.y, heading.x, zero),
                     depth,
                 });
             }
             return;
         }
-        let add = |point: Vector2<f64>, wheel: &Vector2<f64>| {
+        let up = constant3::<T>(&Vector3::z());
+        let add = |point: Vector2<T>, wheel: &Vector2<T>| {
             let offset = wheel - point;
-            let distance = offset.norm();
-            let depth = radius - distance;
+            let distance = T::norm2(&offset);
+            let depth = -distance + radius;
             if depth > 0.0 && distance > 0.0 {
                 let n = offset / distance;
-                let normal = heading3 * n.x + Vector3::z() * n.y;
-                let tangent = heading3 * n.y - Vector3::z() * n.x;
+                let normal = heading3 * n.x + up * n.y;
+                let tangent = heading3 * n.y - up * n.x;
                 visit(&Contact {
-                    point: Vector3::new(centre.x, centre.y, 0.0)
+                    point: Vector3::new(centre.x, centre.y, zero)
                         + heading3 * point.x
-                        + Vector3::z() * point.y,
+                        + up * point.y,
                     normal,
                     tangent,
                     lateral: normal.cross(&tangent),
@@ -335,10 +344,10 @@ impl Terrain {
             }
         };
         // Section coordinates (s along the heading from the centre, z); vertex x → s.
-        let mut section = [Vector2::zeros(); MAX_VERTICES];
-        let count = if self.obstacle_under(centre.y) && heading.x.abs() > 1e-9 {
+        let mut section = [Vector2::new(zero, zero); MAX_VERTICES];
+        let count = if self.obstacle_under(centre_y) && heading.x.value().abs() > 1e-9 {
             for (slot, vertex) in section.iter_mut().zip(self.profile()) {
-                *slot = Vector2::new((vertex.x - centre.x) / heading.x, vertex.y);
+                *slot = Vector2::new((-centre.x + vertex.x) / heading.x, constant(vertex.y));
             }
             if heading.x < 0.0 {
                 if let Some(used) = section.get_mut(..self.count) {
@@ -347,22 +356,23 @@ impl Terrain {
             }
             self.count
         } else {
-            // Flat section at the local height (no obstacle on this side, or driving along it).
-            let z = self.height(centre.x, centre.y);
+            // Flat section at the local height (no obstacle on this side, or driving along it:
+            // the plateau, a constant).
+            let z = constant(self.height(centre_x, centre_y));
             let [first, second, ..] = &mut section;
-            *first = Vector2::new(-FAR, z);
-            *second = Vector2::new(FAR, z);
+            *first = Vector2::new(constant(-FAR), z);
+            *second = Vector2::new(constant(FAR), z);
             2
         };
         let section = section.get(..count).unwrap_or(&[]);
-        let wheel = Vector2::new(0.0, centre.z);
+        let wheel = Vector2::new(zero, centre.z);
         let reversed = count > 2 && heading.x < 0.0;
         self.visit_section_features(
             section,
             &wheel,
             reversed,
             gaps,
-            |point, wheel| (wheel - point).norm() - radius,
+            |point, wheel| (T::norm2(&(wheel - point)) - radius).value(),
             add,
         );
     }
@@ -389,33 +399,33 @@ impl Terrain {
     /// plane. For the base plane this is exact; on a curved layer the ground next to the
     /// obstacle is its chords over about 3 tyre radii.
     #[allow(clippy::too_many_arguments)]
-    pub fn for_each_contact_on(
+    pub fn for_each_contact_on<T: GroundScalar>(
         &self,
         ground: &Ground,
-        centre: &Vector3<f64>,
-        heading: &Vector2<f64>,
-        axle: &Vector3<f64>,
+        centre: &Vector3<T>,
+        heading: &Vector2<T>,
+        axle: &Vector3<T>,
         radius: f64,
         gaps: &mut [f64; SEGMENTS],
-        mut visit: impl FnMut(&Contact),
+        mut visit: impl FnMut(&Contact<T>),
     ) {
         if ground.is_flat() {
             self.for_each_contact_with_gaps(centre, heading, radius, gaps, visit);
             return;
         }
         *gaps = [f64::INFINITY; SEGMENTS];
-        let reach = radius * heading.x.abs();
-        let under = self.obstacle_under(centre.y);
+        let reach = radius * heading.x.value().abs();
+        let (centre_x, centre_y) = (centre.x.value(), centre.y.value());
+        let under = self.obstacle_under(centre_y);
         let clear_of_obstacle = !under
-            || centre.x + reach < self.obstacle_begin
-            || centre.x - reach > self.obstacle_end
-            || heading.x.abs() <= 1e-9;
+            || centre_x + reach < self.obstacle_begin
+            || centre_x - reach > self.obstacle_end
+            || heading.x.value().abs() <= 1e-9;
         if clear_of_obstacle {
-            // The plateau's height when driving along the obstacle, else 0.
-            let extra = self.height(centre.x, centre.y);
-            let gap =
-                surface::disk_on_ground(ground, extra, centre, heading, axle, radius, &mut visit);
-            let below = if !under || centre.x < self.obstacle_begin {
+            // The plateau's height when driving along the obstacle, else 0 (a constant).
+            let extra = self.height(centre_x, centre_y);
+            let gap = T::disk_on_ground(ground, extra, centre, heading, axle, radius, &mut visit);
+            let below = if !under || centre_x < self.obstacle_begin {
                 0
             } else {
                 self.count.saturating_sub(2)
@@ -425,14 +435,15 @@ impl Terrain {
             }
             return;
         }
-        let heading3 = Vector3::new(heading.x, heading.y, 0.0);
-        let across = Vector3::new(-heading.y, heading.x, 0.0);
-        let at_centre = ground.sample(centre.x, centre.y);
+        let zero = T::zero();
+        let heading3 = Vector3::new(heading.x, heading.y, zero);
+        let across = Vector3::new(-heading.y, heading.x, zero);
+        let at_centre = T::ground_at(ground, centre.x, centre.y);
         // The ground's slope across the section (along `across`), at the wheel.
         let cross_slope = across.x * at_centre.slope_x + across.y * at_centre.slope_y;
-        let mut section = [Vector2::zeros(); MAX_VERTICES];
+        let mut section = [Vector2::new(zero, zero); MAX_VERTICES];
         for (slot, vertex) in section.iter_mut().zip(self.profile()) {
-            *slot = Vector2::new((vertex.x - centre.x) / heading.x, vertex.y);
+            *slot = Vector2::new((-centre.x + vertex.x) / heading.x, constant(vertex.y));
         }
         let count = self.count;
         if heading.x < 0.0 {
@@ -443,33 +454,33 @@ impl Terrain {
         let reversed = count > 2 && heading.x < 0.0;
         let section = section.get_mut(..count).unwrap_or(&mut []);
         // Trim the far ground to a little beyond the wheel's reach on either side.
-        let trim = 2.0 * radius;
+        let trim = constant::<T>(2.0 * radius);
         if let [first, second, ..] = section {
-            first.x = second.x.min(-trim) - radius;
+            first.x = second.x.minimum(-trim) - radius;
         }
         if let [.., before_last, last] = section {
-            last.x = before_last.x.max(trim) + radius;
+            last.x = before_last.x.maximum(trim) + radius;
         }
         for vertex in section.iter_mut() {
             let world = centre + heading3 * vertex.x;
-            vertex.y += ground.height(world.x, world.y);
+            vertex.y += T::ground_height(ground, world.x, world.y);
         }
-        let to_world = |point: &Vector2<f64>, wheel: &Vector2<f64>| {
+        let up = constant3::<T>(&Vector3::z());
+        let to_world = |point: &Vector2<T>, wheel: &Vector2<T>| {
             let offset = wheel - point;
-            let distance = offset.norm();
-            let point3 =
-                Vector3::new(centre.x, centre.y, 0.0) + heading3 * point.x + Vector3::z() * point.y;
+            let distance = T::norm2(&offset);
+            let point3 = Vector3::new(centre.x, centre.y, zero) + heading3 * point.x + up * point.y;
             let section_normal = if distance > 0.0 {
                 offset / distance
             } else {
-                Vector2::new(0.0, 1.0)
+                Vector2::new(zero, T::one())
             };
-            let normal = (heading3 * section_normal.x - across * (cross_slope * section_normal.y)
-                + Vector3::z() * section_normal.y)
-                .normalize();
+            let normal = heading3 * section_normal.x - across * (cross_slope * section_normal.y)
+                + up * section_normal.y;
+            let normal = normal / T::norm3(&normal);
             surface::disk_on_plane(centre, axle, radius, &point3, &normal)
         };
-        let wheel = Vector2::new(0.0, centre.z);
+        let wheel = Vector2::new(zero, centre.z);
         self.visit_section_features(
             section,
             &wheel,
@@ -488,21 +499,21 @@ impl Terrain {
     /// it): writes each segment's gap (`gap_of(closest point, wheel)`, indexed in world order,
     /// `reversed` when the section runs against world x) and calls `add(point, wheel)` for every
     /// feature point the rule counts (closest points of segments, convex vertices).
-    fn visit_section_features(
+    fn visit_section_features<T: Spatial>(
         &self,
-        section: &[Vector2<f64>],
-        wheel: &Vector2<f64>,
+        section: &[Vector2<T>],
+        wheel: &Vector2<T>,
         reversed: bool,
         gaps: &mut [f64; SEGMENTS],
-        gap_of: impl Fn(Vector2<f64>, &Vector2<f64>) -> f64,
-        mut add: impl FnMut(Vector2<f64>, &Vector2<f64>),
+        gap_of: impl Fn(Vector2<T>, &Vector2<T>) -> f64,
+        mut add: impl FnMut(Vector2<T>, &Vector2<T>),
     ) {
         let count = section.len();
         let wheel = *wheel;
         for (k, pair) in section.windows(2).enumerate() {
             if let [a, b] = pair {
                 let d = b - a;
-                let length_squared = d.norm_squared();
+                let length_squared = d.dot(&d);
                 let along = (wheel - a).dot(&d);
                 let point = if length_squared <= 0.0 || along <= 0.0 {
                     *a
@@ -522,7 +533,7 @@ impl Terrain {
             for (k, pair) in section.windows(2).enumerate() {
                 if let [a, b] = pair {
                     let d = b - a;
-                    let length_squared = d.norm_squared();
+                    let length_squared = d.dot(&d);
                     let along = (wheel - a).dot(&d);
                     let (point, vertex) = if length_squared <= 0.0 || along <= 0.0 {
                         (*a, Some(k))
@@ -542,7 +553,7 @@ impl Terrain {
         for pair in section.windows(2) {
             if let [a, b] = pair {
                 let d = b - a;
-                let length_squared = d.norm_squared();
+                let length_squared = d.dot(&d);
                 let along = (wheel - a).dot(&d);
                 if length_squared > 0.0 && along > 0.0 && along < length_squared {
                     add(a + d * (along / length_squared), &wheel);

@@ -15,6 +15,7 @@ use super::field::CurvedSample;
 use super::{
     Contact, GridPlacement, HeightField, MeasuredGrid, RoughGround, RoughnessClass, SurfaceSample,
 };
+use crate::model::scalar::{constant, Spatial};
 
 /// The steepest base plane accepted (rad): 45°, where the tyres of any friction coefficient
 /// below 1 slide and the disk contact's small-slope assumptions are long gone.
@@ -318,6 +319,19 @@ impl Ground {
         self.plane.is_level() && self.layers.is_empty()
     }
 
+    /// Whether layers lie on the base plane (a curved ground).
+    pub(crate) fn has_layers(&self) -> bool {
+        !self.layers.is_empty()
+    }
+
+    /// Whether every layer gives its second derivatives ([`Ground::curved_sample`]), which
+    /// the exact partial derivatives of a contact on it need.
+    pub fn provides_curvature(&self) -> bool {
+        self.layers
+            .iter()
+            .all(|layer| layer.field.curved_sample(0.0, 0.0).is_some())
+    }
+
     /// Height and slopes of the plane plus every layer at (x, y).
     pub fn sample(&self, x: f64, y: f64) -> SurfaceSample {
         let plane = SurfaceSample {
@@ -384,37 +398,43 @@ pub fn surface_normal(slope_x: f64, slope_y: f64) -> Vector3<f64> {
 /// Returns the gap (−penetration) and, while it penetrates with the centre above the plane, the
 /// contact: the surface point under the deepest disk point, the normal, the tangent a × n
 /// (forward along the wheel's heading, in the tangent plane) and the lateral n × t.
-pub(crate) fn disk_on_plane(
-    centre: &Vector3<f64>,
-    axle: &Vector3<f64>,
+pub(crate) fn disk_on_plane<T: Spatial>(
+    centre: &Vector3<T>,
+    axle: &Vector3<T>,
     radius: f64,
-    point: &Vector3<f64>,
-    normal: &Vector3<f64>,
-) -> (f64, Option<Contact>) {
+    point: &Vector3<T>,
+    normal: &Vector3<T>,
+) -> (f64, Option<Contact<T>>) {
     let in_wheel_plane = normal - axle * normal.dot(axle);
-    let reach = in_wheel_plane.norm();
+    let reach = T::norm3(&in_wheel_plane);
     let distance = normal.dot(&(centre - point));
-    let depth = radius * reach - distance;
+    let depth = reach * radius - distance;
     if !(depth > 0.0 && distance > 0.0 && reach > 0.0) {
-        return (-depth, None);
+        return (-depth.value(), None);
     }
     let towards_ground = in_wheel_plane / reach;
     let tangent = axle.cross(normal);
-    let tangent_norm = tangent.norm();
+    let tangent_norm = T::norm3(&tangent);
     if tangent_norm <= 0.0 {
-        return (-depth, None);
+        return (-depth.value(), None);
     }
     let tangent = tangent / tangent_norm;
     (
-        -depth,
+        -depth.value(),
         Some(Contact {
-            point: centre - towards_ground * radius + normal * depth,
+            point: centre - towards_ground * constant::<T>(radius) + normal * depth,
             normal: *normal,
             tangent,
             lateral: normal.cross(&tangent),
             depth,
         }),
     )
+}
+
+/// [`surface_normal`] in the scalar `T`.
+pub(crate) fn surface_normal_of<T: Spatial>(slope_x: T, slope_y: T) -> Vector3<T> {
+    let normal = Vector3::new(-slope_x, -slope_y, T::one());
+    normal / T::norm3(&normal)
 }
 
 /// Samples of the wheel's section searched for the closest points of a curved ground: 16
