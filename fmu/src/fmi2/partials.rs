@@ -34,13 +34,32 @@ use super::variables::Variable;
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Seed {
     entries: Vec<(&'static str, f64)>,
+    /// Whether the call comes in Initialization Mode (the model is the provisional start).
+    initializing: bool,
 }
 
 impl Seed {
     /// A seed from `(known name, seed value)` pairs (a name given twice counts twice: the
     /// directional derivative is linear in the seed).
     pub fn new(entries: Vec<(&'static str, f64)>) -> Self {
-        Self { entries }
+        Self {
+            entries,
+            initializing: false,
+        }
+    }
+
+    /// The same seed, asked for in Initialization Mode (`initializing`) or not.
+    pub fn in_initialization_mode(self, initializing: bool) -> Self {
+        Self {
+            initializing,
+            ..self
+        }
+    }
+
+    /// Whether the call comes in Initialization Mode: the unknowns are then those of the
+    /// provisionally initialized model, whose start may itself depend on the inputs.
+    pub fn initializing(&self) -> bool {
+        self.initializing
     }
 
     /// The seed of the known `name` (0 where it is not listed).
@@ -176,7 +195,7 @@ impl<M: FmuModel> Instance<M> {
         self.refresh_outputs();
         let answer = partials(
             self.readable_model(),
-            &Seed::new(seeds),
+            &Seed::new(seeds).in_initialization_mode(initializing),
             &unknowns,
             dv_unknown,
         );

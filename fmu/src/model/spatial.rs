@@ -8,7 +8,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::scalar::{constant, Real};
+use super::scalar::{constant, Real, Spatial};
 
 /// A spatial motion vector (angular part, linear part at the frame origin).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -215,8 +215,8 @@ pub fn rotation_z(angle: f64) -> Matrix3<f64> {
 }
 
 /// z-y-x Euler angles (yaw, pitch, roll) of a rotation matrix R = Rz(yaw)·Ry(pitch)·Rx(roll).
-pub fn yaw_pitch_roll(rotation: &Matrix3<f64>) -> (f64, f64, f64) {
-    let sin_pitch = (-rotation.m31).clamp(-1.0, 1.0);
+pub fn yaw_pitch_roll<T: Spatial>(rotation: &Matrix3<T>) -> (T, T, T) {
+    let sin_pitch = (-rotation.m31).clamped(-1.0, 1.0);
     let yaw = rotation.m21.atan2(rotation.m11);
     let roll = rotation.m32.atan2(rotation.m33);
     (yaw, sin_pitch.asin(), roll)

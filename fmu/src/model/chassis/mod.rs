@@ -38,9 +38,9 @@ pub use equilibrium::Start;
 pub use legs::{schedule_velocity, Channel, FIRST_CONTACT_TIME};
 pub use model::{Chassis, LegMount, LEG_COUNT, WHEEL_COUNT};
 pub use ode::{
-    MeterFeed, OdeStates, JOINT_INDICATORS, ODE_EVENT_INDICATORS, ODE_STATES, ORIENTATION_DRIFT,
-    ORIENTATION_STATE, SCHEDULE_INDICATORS, STEERING_TIME_CONSTANT, STROKE_INDICATORS,
-    TYRE_INDICATORS, YAW_STATE,
+    DualLegOutputs, DualOutputs, DualWheelOutputs, MeterFeed, OdeStates, JOINT_INDICATORS,
+    ODE_EVENT_INDICATORS, ODE_STATES, ORIENTATION_DRIFT, ORIENTATION_STATE, SCHEDULE_INDICATORS,
+    STEERING_TIME_CONSTANT, STROKE_INDICATORS, TYRE_INDICATORS, YAW_STATE,
 };
 pub use outputs::{ChassisOutputs, FrameOutputs, LegOutputs, WheelOutputs};
 pub use parameters::{

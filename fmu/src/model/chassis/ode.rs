@@ -41,6 +41,10 @@ use crate::model::scalar::{Dual64, Spatial};
 use crate::model::terrain::SEGMENTS;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+#[path = "dual_outputs.rs"]
+mod dual_outputs;
+pub use dual_outputs::{DualLegOutputs, DualOutputs, DualWheelOutputs};
+
 /// Number of continuous states: the packed vector and the yaw joint angle.
 pub const ODE_STATES: usize = PACKED + 1;
 /// Index of the yaw joint angle in the state vector (after the packed vector).

@@ -9,23 +9,24 @@ use super::state::{ChassisInputs, ChassisState};
 use super::ChassisError;
 use crate::model::comfort::MeterValues;
 use crate::model::leg::cylinder_forces;
-use crate::model::spatial::{yaw_pitch_roll, Motion, RigidBodyInertia};
+use crate::model::scalar::Spatial;
+use crate::model::spatial::{constant3, yaw_pitch_roll, Motion, RigidBodyInertia};
 
 /// Barycentre and attitude of one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct FrameOutputs {
+pub struct FrameOutputs<T: Spatial = f64> {
     /// World position of the centre of mass (m).
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
+    pub x: T,
+    pub y: T,
+    pub z: T,
     /// z̈ of the centre of mass, gravity not included (m/s²).
-    pub az: f64,
+    pub az: T,
     /// ż of the centre of mass (m/s).
-    pub vz: f64,
+    pub vz: T,
     /// z-y-x Euler angles (rad): roll positive left side up, pitch positive nose down.
-    pub roll: f64,
-    pub pitch: f64,
-    pub yaw: f64,
+    pub roll: T,
+    pub pitch: T,
+    pub yaw: T,
 }
 
 /// One wheel-leg's cylinders.
@@ -96,30 +97,30 @@ pub struct ChassisOutputs {
 }
 
 /// (ΣN_left − ΣN_right)/ΣN, the left wheels being the even indices (front-left, legs 1 and 3).
-fn lateral_load_transfer(normal_forces: &[f64; WHEEL_COUNT]) -> f64 {
-    let (mut left, mut right) = (0.0, 0.0);
+pub(crate) fn lateral_load_transfer<T: Spatial>(normal_forces: &[T; WHEEL_COUNT]) -> T {
+    let (mut left, mut right) = (T::zero(), T::zero());
     for pair in normal_forces.chunks_exact(2) {
         if let [l, r] = pair {
-            left += l;
-            right += r;
+            left += *l;
+            right += *r;
         }
     }
     let total = left + right;
     if total > 0.0 {
         (left - right) / total
     } else {
-        0.0
+        T::zero()
     }
 }
 
 /// The acceleration of the body point `point` (body axes, from the body origin J) in body axes,
 /// gravity not included: v̇ + ω×v + α×r + ω×(ω×r) from the body's spatial velocity (ω, v) and
 /// acceleration (α, v̇) in body coordinates.
-pub(crate) fn point_acceleration(
-    velocity: &Motion,
-    acceleration: &Motion,
-    point: &Vector3<f64>,
-) -> Vector3<f64> {
+pub(crate) fn point_acceleration<T: Spatial>(
+    velocity: &Motion<T>,
+    acceleration: &Motion<T>,
+    point: &Vector3<T>,
+) -> Vector3<T> {
     let omega = &velocity.angular;
     acceleration.linear
         + omega.cross(&velocity.linear)
@@ -129,16 +130,18 @@ pub(crate) fn point_acceleration(
 
 /// The spatial accelerations of the rear and the front frame (each in its own coordinates)
 /// from an evaluation's ν̇.
-pub(crate) fn frame_accelerations(evaluation: &Evaluation) -> (Motion, Motion) {
+pub(crate) fn frame_accelerations<T: Spatial>(
+    evaluation: &Evaluation<T>,
+) -> (Motion<T>, Motion<T>) {
     let frames = &evaluation.frames;
     let nu_dot = &evaluation.accelerations;
     let rear_acceleration = Motion::new(
         nu_dot.fixed_rows::<3>(0).into_owned(),
         nu_dot.fixed_rows::<3>(3).into_owned(),
     );
-    let [_, _, _, _, _, _, pitch_acceleration, roll_acceleration]: [f64; 8] = (*nu_dot).into();
+    let [_, _, _, _, _, _, pitch_acceleration, roll_acceleration]: [T; 8] = (*nu_dot).into();
     let joint_acceleration = Motion::new(
-        frames.pitch_axis * pitch_acceleration + Vector3::x() * roll_acceleration,
+        frames.pitch_axis * pitch_acceleration + constant3::<T>(&Vector3::x()) * roll_acceleration,
         Vector3::zeros(),
     );
     let front_acceleration = rear_acceleration.in_rotated_frame(&frames.joint_rotation)
@@ -147,14 +150,14 @@ pub(crate) fn frame_accelerations(evaluation: &Evaluation) -> (Motion, Motion) {
     (rear_acceleration, front_acceleration)
 }
 
-fn frame_outputs(
-    position: &Vector3<f64>,
-    rotation: &Matrix3<f64>,
+pub(crate) fn frame_outputs<T: Spatial>(
+    position: &Vector3<T>,
+    rotation: &Matrix3<T>,
     inertia: &RigidBodyInertia,
-    velocity: &Motion,
-    acceleration: &Motion,
-) -> FrameOutputs {
-    let c = &inertia.com;
+    velocity: &Motion<T>,
+    acceleration: &Motion<T>,
+) -> FrameOutputs<T> {
+    let c = &constant3::<T>(&inertia.com);
     let centre = position + rotation * c;
     let omega = &velocity.angular;
     let local = point_acceleration(velocity, acceleration, c);

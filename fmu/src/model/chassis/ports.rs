@@ -83,13 +83,13 @@ impl Chassis {
     /// The axle and the carrier's angular velocity (world) of wheel `index`: its frame's, and
     /// with force-driven legs a leg wheel's leg body, which turns by φ̇ about the rear frame's
     /// lateral axis on top of it.
-    fn wheel_carrier(
+    fn wheel_carrier<T: Spatial>(
         &self,
-        configuration: &Configuration,
-        frames: &Frames,
+        configuration: &Configuration<T>,
+        frames: &Frames<T>,
         index: usize,
         carrier: Carrier,
-    ) -> (Vector3<f64>, Vector3<f64>) {
+    ) -> (Vector3<T>, Vector3<T>) {
         let (axle, rate) = carrier_axis_and_rate(frames, carrier);
         if self.parameters.leg_mode != LegMode::Force {
             return (axle, rate);
@@ -101,8 +101,8 @@ impl Chassis {
         ) {
             (Some(mount), Some(coordinates)) => {
                 let axis = mount
-                    .to_frame_vector(&nalgebra::Vector2::x())
-                    .cross(&mount.to_frame_vector(&nalgebra::Vector2::y()));
+                    .to_frame_vector(&nalgebra::Vector2::new(T::one(), T::zero()))
+                    .cross(&mount.to_frame_vector(&nalgebra::Vector2::new(T::zero(), T::one())));
                 (
                     axle,
                     rate + frames.rear_rotation * axis * coordinates.phi_rate,
@@ -220,12 +220,12 @@ impl Chassis {
     }
 
     /// World position and velocity of the crane mount.
-    pub(crate) fn crane_mount_motion(
+    pub(crate) fn crane_mount_motion<T: Spatial>(
         &self,
-        configuration: &Configuration,
-        frames: &Frames,
-    ) -> (Vector3<f64>, Vector3<f64>) {
-        let mount = &self.parameters.crane.position;
+        configuration: &Configuration<T>,
+        frames: &Frames<T>,
+    ) -> (Vector3<T>, Vector3<T>) {
+        let mount = &constant3::<T>(&self.parameters.crane.position);
         let velocity = &frames.rear_velocity;
         (
             configuration.joint_position + frames.rear_rotation * mount,
@@ -235,23 +235,23 @@ impl Chassis {
 
     /// Each wheel's spin relative to its carrier (rad/s): what a hub motor or driveline
     /// measures, the rate conjugate to `wheel[i].driveTorque` (zero unless the torque drive).
-    pub(crate) fn relative_wheel_spins(
+    pub(crate) fn relative_wheel_spins<T: Spatial>(
         &self,
-        configuration: &Configuration,
-        frames: &Frames,
-        wheels: &[Wheel; WHEEL_COUNT],
-    ) -> [f64; WHEEL_COUNT] {
+        configuration: &Configuration<T>,
+        frames: &Frames<T>,
+        wheels: &[Wheel<T>; WHEEL_COUNT],
+    ) -> [T; WHEEL_COUNT] {
         if self.parameters.drive != Drive::Torque {
-            return [0.0; WHEEL_COUNT];
+            return [T::zero(); WHEEL_COUNT];
         }
         std::array::from_fn(|index| {
             let (Some(wheel), Some(spin)) =
                 (wheels.get(index), configuration.wheel_spins.get(index))
             else {
-                return 0.0;
+                return T::zero();
             };
             let (axle, rate) = self.wheel_carrier(configuration, frames, index, wheel.carrier);
-            spin - axle.dot(&rate)
+            *spin - axle.dot(&rate)
         })
     }
 

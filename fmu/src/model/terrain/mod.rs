@@ -222,20 +222,20 @@ impl Terrain {
     }
 
     /// Ground height at (x, y) (the obstacle's top for a point on a vertical face).
-    pub fn height(&self, x: f64, y: f64) -> f64 {
-        if !self.obstacle_under(y) || x < self.obstacle_begin || x > self.obstacle_end {
-            return 0.0;
+    pub fn height<T: Spatial>(&self, x: T, y: T) -> T {
+        if !self.obstacle_under(y.value()) || x < self.obstacle_begin || x > self.obstacle_end {
+            return T::zero();
         }
-        let mut height: f64 = 0.0;
+        let mut height = T::zero();
         for pair in self.profile().windows(2) {
             if let [a, b] = pair {
                 if x >= a.x && x <= b.x {
                     let z = if b.x > a.x {
-                        a.y + (b.y - a.y) * (x - a.x) / (b.x - a.x)
+                        (x - a.x) * (b.y - a.y) / (b.x - a.x) + a.y
                     } else {
-                        a.y.max(b.y)
+                        constant(a.y.max(b.y))
                     };
-                    height = height.max(z);
+                    height = height.maximum(z);
                 }
             }
         }
@@ -378,11 +378,11 @@ impl Terrain {
     }
 
     /// Ground height (all layers) plus the obstacle's height at (x, y).
-    pub fn height_on(&self, ground: &Ground, x: f64, y: f64) -> f64 {
+    pub fn height_on<T: GroundScalar>(&self, ground: &Ground, x: T, y: T) -> T {
         if ground.is_flat() {
             return self.height(x, y);
         }
-        ground.height(x, y) + self.height(x, y)
+        T::ground_height(ground, x, y) + self.height(x, y)
     }
 
     /// [`Terrain::for_each_contact_with_gaps`] on the obstacle standing on `ground`, for a disk in
