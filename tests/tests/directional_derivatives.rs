@@ -471,3 +471,371 @@ fn the_flag_says_which_fmus_provide_it() {
         }
     }
 }
+
+// ----- ForestryChassis ---------------------------------------------------------------------
+
+const CHASSIS: &str = "ForestryChassis";
+/// The chassis' continuous states (model/chassis/ode.rs).
+const CHASSIS_STATES: usize = 49;
+/// Random states per chassis configuration and interface.
+const CHASSIS_SAMPLES: usize = 20;
+
+/// A chassis configuration: its name and the integer parameters it sets before initializing.
+type Setup = (&'static str, &'static [(&'static str, i32)]);
+
+/// Flat ground with the paper's obstacle ahead (default P3: wheel-schedule legs), external
+/// cylinder velocities with the wheel-torque drive, and ISO 8608 class C rough ground.
+const CHASSIS_SETUPS: [Setup; 3] = [
+    ("flat, scheduled legs", &[]),
+    (
+        "flat, external legs, torque drive",
+        &[("legs.mode", 1), ("drive.mode", 2)],
+    ),
+    (
+        "rough class C",
+        &[
+            ("terrain.roughness.class", 3),
+            ("terrain.roughness.seed", 7),
+        ],
+    ),
+];
+
+fn configure(instance: &mut Instance, setup: &Setup) {
+    for (name, value) in setup.1 {
+        let vr = instance.vr(name);
+        ok!(instance, instance.set_integer(&[vr], &[*value]));
+    }
+}
+
+/// The chassis' Real inputs (names) and every Real output (refs, names), from the model
+/// description.
+fn chassis_variables(fmu: &Fmu) -> (Vec<String>, Vec<u32>, Vec<String>) {
+    let inputs = fmu
+        .description
+        .of_causality("input")
+        .filter(|v| v.ty == VariableType::Real)
+        .map(|v| v.name.clone())
+        .collect();
+    let outputs: Vec<_> = fmu
+        .description
+        .of_causality("output")
+        .filter(|v| v.ty == VariableType::Real)
+        .collect();
+    let refs = outputs.iter().map(|v| v.value_reference).collect();
+    let names = outputs.iter().map(|v| v.name.clone()).collect();
+    (inputs, refs, names)
+}
+
+/// Inputs of a working chassis: the drive speed, a small steering angle, cylinder velocities
+/// and drive torques of a few per cent of their ranges, a crane load.
+fn chassis_input(random: &mut Random, name: &str) -> f64 {
+    match name {
+        "drive.speed" => random.between(0.2, 0.6),
+        "steering.angle" => random.between(-0.05, 0.05),
+        _ if name.ends_with("Cylinder.velocity") => random.between(-0.02, 0.02),
+        _ if name.ends_with("driveTorque") => random.between(0.0, 10.0),
+        _ if name.starts_with("crane.force") => random.between(-500.0, 500.0),
+        _ if name.starts_with("crane.torque") => random.between(-200.0, 200.0),
+        _ => 0.0,
+    }
+}
+
+/// The values compared: dx/dt (Model Exchange) then every Real output, and the wheels' contact
+/// flags (a switch the stencil must not cross).
+fn chassis_values(
+    instance: &mut Instance,
+    output_refs: &[u32],
+    contact_refs: &[u32],
+    with_derivatives: bool,
+) -> (Vec<f64>, Vec<i32>) {
+    let mut values = Vec::new();
+    if with_derivatives {
+        let (status, dx) = instance.get_derivatives(CHASSIS_STATES);
+        ok!(instance, status);
+        values.extend(dx);
+    }
+    let (status, outputs) = instance.get_real(output_refs);
+    ok!(instance, status);
+    values.extend(outputs);
+    let (status, contacts) = instance.get_boolean(contact_refs);
+    ok!(instance, status);
+    (values, contacts)
+}
+
+/// What one column comparison found.
+#[derive(Default)]
+struct Columns {
+    /// The worst |exact − FD| as a fraction of its bound.
+    worst: f64,
+    compared: usize,
+    /// Columns whose stencil crosses a switch (contact flags change, or the differences with
+    /// steps h and h/2 disagree): not compared.
+    straddling: usize,
+}
+
+/// Compare fmi2GetDirectionalDerivative's column for each known with the fourth-order central
+/// difference (−f(2h) + 8f(h) − 8f(−h) + f(−2h))/(12h), h = 10⁻⁶·max(1, |known|): the chassis'
+/// dynamics is stiff (tyres of 3·10⁵ N/m), where the second-order difference's h² error alone
+/// reaches 10⁻⁵ of an entry. A column is compared only away from the switching surfaces: the
+/// contact flags the same over the stencil and the differences with h and h/2 agreeing to a
+/// quarter of the bound (a contact's onset, a stop, a curved-ground search changing branch in
+/// between would part them). Bound per entry: 10⁻⁶·max(1, |FD|) plus the stencil's rounding
+/// (64 ulps of its largest value, times 18/(12h)); on curved ground (`entry_wise` false) the
+/// issue's bound 10⁻⁶·max(1, ‖FD column‖∞): the f64 model's closest points there are converged
+/// to ~10⁻⁸ m, not to rounding, so its differences deviate from the exact derivative by a few
+/// 10⁻⁶ of the smaller entries (docs/chassis-model.md, "Partial derivatives").
+#[allow(clippy::too_many_arguments)]
+fn compare_chassis_columns(
+    instance: &mut Instance,
+    unknown_refs: &[u32],
+    unknown_names: &[String],
+    output_refs: &[u32],
+    contact_refs: &[u32],
+    knowns: &[(Option<usize>, u32, f64)],
+    states: &[f64],
+    with_derivatives: bool,
+    entry_wise: bool,
+    context: &str,
+    found: &mut Columns,
+) {
+    let set = |instance: &mut Instance, known: &(Option<usize>, u32, f64), value: f64| match known.0
+    {
+        Some(index) => {
+            let mut x = states.to_vec();
+            x[index] = value;
+            ok!(instance, instance.set_continuous_states(&x));
+        }
+        None => ok!(instance, instance.set_real(&[known.1], &[value])),
+    };
+    let (_, base_contacts) = chassis_values(instance, output_refs, contact_refs, with_derivatives);
+    for known in knowns {
+        let (_, vr, value) = *known;
+        let (status, exact) = instance.get_directional_derivative(unknown_refs, &[vr], &[1.0]);
+        ok!(instance, status);
+        let h = 1e-6 * value.abs().max(1.0);
+        let mut stencil = |step: f64, crossed: &mut bool| -> [Vec<f64>; 4] {
+            [2.0, 1.0, -1.0, -2.0].map(|k| {
+                set(instance, known, value + k * step);
+                let (values, contacts) =
+                    chassis_values(instance, output_refs, contact_refs, with_derivatives);
+                *crossed |= contacts != base_contacts;
+                values
+            })
+        };
+        let mut crossed = false;
+        let coarse = stencil(h, &mut crossed);
+        let fine = stencil(h / 2.0, &mut crossed);
+        set(instance, known, value);
+        let quotient = |values: &[Vec<f64>; 4], row: usize, h: f64| {
+            let [a, b, c, d] = [0, 1, 2, 3].map(|k| values[k][row]);
+            let largest = a.abs().max(b.abs()).max(c.abs()).max(d.abs());
+            (
+                (-a + 8.0 * b - 8.0 * c + d) / (12.0 * h),
+                64.0 * f64::EPSILON * largest * 18.0 / (12.0 * h),
+            )
+        };
+        let rows = unknown_refs.len();
+        let differences: Vec<(f64, f64)> = (0..rows).map(|row| quotient(&coarse, row, h)).collect();
+        let column_norm = differences.iter().map(|(d, _)| d.abs()).fold(0.0, f64::max);
+        let straddles = crossed
+            || (0..rows).any(|row| {
+                let (d, rounding) = differences[row];
+                let (finer, fine_rounding) = quotient(&fine, row, h / 2.0);
+                (d - finer).abs() > 0.25e-6 * d.abs().max(1.0) + rounding + fine_rounding
+            });
+        if straddles {
+            found.straddling += 1;
+            continue;
+        }
+        for (row, (e, name)) in exact.iter().zip(unknown_names).enumerate() {
+            let (d, rounding) = differences[row];
+            let scale = if entry_wise { d.abs() } else { column_norm };
+            let bound = 1e-6 * scale.max(1.0) + rounding;
+            let error = (e - d).abs() / bound;
+            assert!(
+                error <= 1.0,
+                "{context}: ∂{name}/∂(vr {vr}) exact {e:e}, central difference {d:e} (bound {bound:e})"
+            );
+            found.worst = found.worst.max(error);
+        }
+        found.compared += 1;
+    }
+}
+
+/// At most this share of the columns may straddle a switch (else the states are too close to
+/// one and the test would compare little).
+const STRADDLING_SHARE: f64 = 0.05;
+
+#[test]
+fn chassis_model_exchange_derivatives_match_central_differences() {
+    let fmu = Fmu::open(CHASSIS);
+    let (input_names, output_refs, output_names) = chassis_variables(&fmu);
+    let mut random = Random(0x5851_F42D_4C95_7F2D);
+    for setup in &CHASSIS_SETUPS {
+        let mut instance = fmu.instantiate_model_exchange("chassis derivatives");
+        configure(&mut instance, setup);
+        instance.initialize(None);
+        let (status, _) = instance.new_discrete_states();
+        ok!(instance, status);
+        ok!(instance, instance.enter_continuous_time_mode());
+        let (status, start) = instance.get_continuous_states(CHASSIS_STATES);
+        ok!(instance, status);
+        // The states in the order of their derivatives' declarations (the state vector's),
+        // checked against fmi2GetContinuousStates.
+        let state_names: Vec<String> = fmu
+            .description
+            .variables
+            .iter()
+            .filter_map(|v| v.name.strip_prefix("der(")?.strip_suffix(')'))
+            .map(str::to_owned)
+            .collect();
+        assert_eq!(state_names.len(), CHASSIS_STATES);
+        let state_refs: Vec<u32> = state_names.iter().map(|n| instance.vr(n)).collect();
+        let (status, by_name) = instance.get_real(&state_refs);
+        ok!(instance, status);
+        assert_eq!(by_name, start, "the state vector's order");
+        let mut unknown_names: Vec<String> =
+            state_names.iter().map(|s| format!("der({s})")).collect();
+        unknown_names.extend(output_names.iter().cloned());
+        let unknown_refs: Vec<u32> = unknown_names.iter().map(|n| instance.vr(n)).collect();
+        let contact_refs: Vec<u32> = (1..=6)
+            .map(|i| instance.vr(&format!("wheel[{i}].contact")))
+            .collect();
+        let mut found = Columns::default();
+        for sample in 0..CHASSIS_SAMPLES {
+            // Off the start: the pose a little moved, the velocities of a driving chassis.
+            let mut x = start.clone();
+            x[2] += random.between(-0.001, 0.001);
+            for angle in &mut x[7..9] {
+                *angle += random.between(-0.005, 0.005);
+            }
+            for velocity in &mut x[9..17] {
+                *velocity += random.between(-0.03, 0.03);
+            }
+            ok!(instance, instance.set_continuous_states(&x));
+            let inputs: Vec<f64> = input_names
+                .iter()
+                .map(|name| chassis_input(&mut random, name))
+                .collect();
+            let input_refs: Vec<u32> = input_names.iter().map(|n| instance.vr(n)).collect();
+            ok!(instance, instance.set_real(&input_refs, &inputs));
+            let mut knowns: Vec<(Option<usize>, u32, f64)> = state_names
+                .iter()
+                .enumerate()
+                .map(|(index, name)| (Some(index), instance.vr(name), x[index]))
+                .collect();
+            knowns.extend(
+                input_refs
+                    .iter()
+                    .zip(&inputs)
+                    .map(|(vr, v)| (None, *vr, *v)),
+            );
+            let context = format!("ME, {}, sample {sample}", setup.0);
+            compare_chassis_columns(
+                &mut instance,
+                &unknown_refs,
+                &unknown_names,
+                &output_refs,
+                &contact_refs,
+                &knowns,
+                &x,
+                true,
+                !setup.0.starts_with("rough"),
+                &context,
+                &mut found,
+            );
+        }
+        let total = found.compared + found.straddling;
+        assert!(
+            found.straddling as f64 <= STRADDLING_SHARE * total as f64,
+            "ME, {}: {} of {total} columns straddle a switch",
+            setup.0,
+            found.straddling
+        );
+        println!(
+            "ForestryChassis ME, {}: {} columns compared, {} straddling, worst {:.3} of the bound",
+            setup.0, found.compared, found.straddling, found.worst
+        );
+    }
+}
+
+#[test]
+fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
+    let fmu = Fmu::open(CHASSIS);
+    let (input_names, output_refs, output_names) = chassis_variables(&fmu);
+    let mut random = Random(0xA076_1D64_78BD_642F);
+    for setup in &CHASSIS_SETUPS {
+        let mut instance = fmu.instantiate("chassis derivatives");
+        configure(&mut instance, setup);
+        instance.initialize(None);
+        let input_refs: Vec<u32> = input_names.iter().map(|n| instance.vr(n)).collect();
+        let contact_refs: Vec<u32> = (1..=6)
+            .map(|i| instance.vr(&format!("wheel[{i}].contact")))
+            .collect();
+        let mut found = Columns::default();
+        let mut time = 0.0;
+        for sample in 0..CHASSIS_SAMPLES {
+            // Each sample at another communication point: 10 steps of 7.5 ms with its inputs.
+            let inputs: Vec<f64> = input_names
+                .iter()
+                .map(|name| chassis_input(&mut random, name))
+                .collect();
+            ok!(instance, instance.set_real(&input_refs, &inputs));
+            for _ in 0..10 {
+                ok!(instance, instance.do_step(time, 0.0075));
+                time += 0.0075;
+            }
+            let knowns: Vec<(Option<usize>, u32, f64)> = input_refs
+                .iter()
+                .zip(&inputs)
+                .map(|(vr, v)| (None, *vr, *v))
+                .collect();
+            let context = format!("CS, {}, sample {sample}", setup.0);
+            compare_chassis_columns(
+                &mut instance,
+                &output_refs,
+                &output_names,
+                &output_refs,
+                &contact_refs,
+                &knowns,
+                &[],
+                false,
+                !setup.0.starts_with("rough"),
+                &context,
+                &mut found,
+            );
+        }
+        let total = found.compared + found.straddling;
+        assert!(
+            found.straddling as f64 <= STRADDLING_SHARE * total as f64,
+            "CS, {}: {} of {total} columns straddle a switch",
+            setup.0,
+            found.straddling
+        );
+        println!(
+            "ForestryChassis CS, {}: {} columns compared, {} straddling, worst {:.3} of the bound",
+            setup.0, found.compared, found.straddling, found.worst
+        );
+    }
+}
+
+#[test]
+fn the_chassis_refuses_what_it_does_not_differentiate_with_the_reason() {
+    let fmu = Fmu::open(CHASSIS);
+    for (mode, needle) in [(5, "legs.mode = 5"), (4, "legs.mode = 4")] {
+        let mut instance = fmu.instantiate_model_exchange("refusals");
+        let vr = instance.vr("legs.mode");
+        ok!(instance, instance.set_integer(&[vr], &[mode]));
+        instance.initialize(None);
+        let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
+        let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
+        instance.assert_error(status, &["fmi2GetDirectionalDerivative", needle]);
+    }
+    // Initialization Mode: the start (the equilibrium) depends on the inputs.
+    let mut instance = fmu.instantiate("initialization");
+    ok!(instance, instance.setup_experiment(None, 0.0, None));
+    ok!(instance, instance.enter_initialization_mode());
+    let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
+    let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
+    instance.assert_error(status, &["Initialization Mode", "equilibrium"]);
+}
