@@ -151,7 +151,7 @@ pub(crate) fn frames<T: Spatial>(state: &Configuration<T>, yaw_rate: T) -> Frame
         rear_velocity,
         front_velocity,
         front_bias_acceleration,
-        pitch_axis: roll.transpose_mul(&constant3(&Vector3::y())),
+        pitch_axis: roll.transpose_mul(&Vector3::y()),
     }
 }
 

@@ -152,7 +152,7 @@ impl Chassis {
             factor,
         };
         // Columns of B: front momenta of unit joint rates, rotated into rear coordinates.
-        let axes = [frames.pitch_axis, constant3(&Vector3::x())];
+        let axes = [frames.pitch_axis, Vector3::x()];
         let pitch = front.momentum(&Motion::new(frames.pitch_axis, Vector3::zeros()));
         let roll_momentum = Force::new(
             constant3(&constants.roll_momentum.moment),

@@ -656,3 +656,77 @@ mod partials_tests {
         }
     }
 }
+
+#[cfg(test)]
+mod partials_cost {
+    use super::*;
+    use crate::model::chassis::parameters::ChassisParameters;
+    use crate::model::scalar::seeded;
+    use std::time::Instant;
+
+    /// A measurement, not a check: the median cost of one `ode_derivatives` and of one dual
+    /// evaluation (one directional derivative of dx/dt, and of the outputs) at P3's start.
+    /// Run: `cargo test --release -p fmu --lib partials_cost -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "a measurement: prints the cost of a directional derivative"]
+    fn directional_derivative_cost() {
+        let chassis = Chassis::new(&ChassisParameters::default()).unwrap_or_else(|e| panic!("{e}"));
+        let inputs = ChassisInputs::driving(0.42);
+        let state = chassis
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let x = state.configuration.ode_states();
+        let dual_x: [Dual64; ODE_STATES] =
+            std::array::from_fn(|i| seeded(x[i], if i == 12 { 1.0 } else { 0.0 }));
+        let dual_configuration = Configuration::from_ode_states_of(&dual_x, 0.0);
+        let dual_inputs = ChassisInputs {
+            drive_speed: Dual64::from(inputs.drive_speed),
+            steering_angle: Dual64::from(inputs.steering_angle),
+            cylinder_velocities: [Cylinders {
+                lift: Dual64::from(0.0),
+                drop: Dual64::from(0.0),
+            }; 4],
+            crane_force: nalgebra::Vector3::from_element(Dual64::from(0.0)),
+            crane_torque: nalgebra::Vector3::from_element(Dual64::from(0.0)),
+            drive_torques: [Dual64::from(0.0); 6],
+            cylinder_forces: [Cylinders {
+                lift: Dual64::from(0.0),
+                drop: Dual64::from(0.0),
+            }; 4],
+        };
+        let median = |f: &mut dyn FnMut()| {
+            let mut times: Vec<f64> = (0..15)
+                .map(|_| {
+                    let start = Instant::now();
+                    for _ in 0..1000 {
+                        f();
+                    }
+                    start.elapsed().as_secs_f64() / 1000.0 * 1e6
+                })
+                .collect();
+            times.sort_by(f64::total_cmp);
+            times[7]
+        };
+        let mut dx = [0.0; ODE_STATES];
+        let f64_cost = median(&mut || {
+            let configuration = Configuration::from_ode_states(&x, 0.0);
+            if let Some(configuration) = configuration {
+                let _ = chassis.ode_derivatives(&configuration, &inputs, &mut dx);
+            }
+            std::hint::black_box(&dx);
+        });
+        let derivative_cost = median(&mut || {
+            let result = chassis.ode_directional_derivative(&dual_configuration, &dual_inputs);
+            std::hint::black_box(&result);
+        });
+        let outputs_cost = median(&mut || {
+            let result = chassis.dual_outputs(&dual_configuration, &dual_inputs);
+            std::hint::black_box(&result);
+        });
+        println!(
+            "one fmi2GetDerivatives evaluation {f64_cost:.2} µs; one directional derivative of \
+             dx/dt {derivative_cost:.2} µs ({:.2}x), of the outputs {outputs_cost:.2} µs",
+            derivative_cost / f64_cost
+        );
+    }
+}

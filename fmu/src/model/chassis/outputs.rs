@@ -141,7 +141,7 @@ pub(crate) fn frame_accelerations<T: Spatial>(
     );
     let [_, _, _, _, _, _, pitch_acceleration, roll_acceleration]: [T; 8] = (*nu_dot).into();
     let joint_acceleration = Motion::new(
-        frames.pitch_axis * pitch_acceleration + constant3::<T>(&Vector3::x()) * roll_acceleration,
+        frames.pitch_axis * pitch_acceleration + Vector3::x() * roll_acceleration,
         Vector3::zeros(),
     );
     let front_acceleration = rear_acceleration.in_rotated_frame(&frames.joint_rotation)

@@ -33,7 +33,6 @@ use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::model::scalar::{constant, Spatial};
-use crate::model::spatial::constant3;
 
 /// The obstacle's cross-section.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -152,6 +151,38 @@ pub struct Terrain {
     /// only the flat ground.
     obstacle_begin: f64,
     obstacle_end: f64,
+}
+
+/// The contact of a disk of radius `radius` centred at `wheel` in the vertical plane along
+/// `heading3` through `centre` (section coordinates: s along the heading, z) with the section
+/// point `point`, if it penetrates. Inlined into the contact visitors (out of line, it cost
+/// 0.8 M instructions of P3 in calls).
+#[inline(always)]
+fn section_contact<T: Spatial>(
+    centre: &Vector3<T>,
+    heading3: &Vector3<T>,
+    radius: f64,
+    point: Vector2<T>,
+    wheel: &Vector2<T>,
+) -> Option<Contact<T>> {
+    let offset = wheel - point;
+    let distance = T::norm2(&offset);
+    let depth = -distance + radius;
+    if !(depth > 0.0 && distance > 0.0) {
+        return None;
+    }
+    let n = offset / distance;
+    let normal = heading3 * n.x + Vector3::z() * n.y;
+    let tangent = heading3 * n.y - Vector3::z() * n.x;
+    Some(Contact {
+        point: Vector3::new(centre.x, centre.y, T::zero())
+            + heading3 * point.x
+            + Vector3::z() * point.y,
+        normal,
+        tangent,
+        lateral: normal.cross(&tangent),
+        depth,
+    })
 }
 
 impl Terrain {
@@ -323,24 +354,9 @@ impl Terrain {
             }
             return;
         }
-        let up = constant3::<T>(&Vector3::z());
         let add = |point: Vector2<T>, wheel: &Vector2<T>| {
-            let offset = wheel - point;
-            let distance = T::norm2(&offset);
-            let depth = -distance + radius;
-            if depth > 0.0 && distance > 0.0 {
-                let n = offset / distance;
-                let normal = heading3 * n.x + up * n.y;
-                let tangent = heading3 * n.y - up * n.x;
-                visit(&Contact {
-                    point: Vector3::new(centre.x, centre.y, zero)
-                        + heading3 * point.x
-                        + up * point.y,
-                    normal,
-                    tangent,
-                    lateral: normal.cross(&tangent),
-                    depth,
-                });
+            if let Some(contact) = section_contact(centre, &heading3, radius, point, wheel) {
+                visit(&contact);
             }
         };
         // Section coordinates (s along the heading from the centre, z); vertex x → s.
@@ -465,18 +481,19 @@ impl Terrain {
             let world = centre + heading3 * vertex.x;
             vertex.y += T::ground_height(ground, world.x, world.y);
         }
-        let up = constant3::<T>(&Vector3::z());
         let to_world = |point: &Vector2<T>, wheel: &Vector2<T>| {
             let offset = wheel - point;
             let distance = T::norm2(&offset);
-            let point3 = Vector3::new(centre.x, centre.y, zero) + heading3 * point.x + up * point.y;
+            let point3 = Vector3::new(centre.x, centre.y, zero)
+                + heading3 * point.x
+                + Vector3::z() * point.y;
             let section_normal = if distance > 0.0 {
                 offset / distance
             } else {
                 Vector2::new(zero, T::one())
             };
             let normal = heading3 * section_normal.x - across * (cross_slope * section_normal.y)
-                + up * section_normal.y;
+                + Vector3::z() * section_normal.y;
             let normal = normal / T::norm3(&normal);
             surface::disk_on_plane(centre, axle, radius, &point3, &normal)
         };
