@@ -83,6 +83,10 @@ impl ForestryChassis {
         unknowns: &[Unknown],
         out: &mut [f64],
     ) -> Result<(), ModelError> {
+        if unknowns.is_empty() {
+            // Nothing asked: a valid call wherever the function is legal.
+            return Ok(());
+        }
         let (Some(chassis), Some(state)) = (&self.chassis, &self.state) else {
             return Err(ModelError::Invalid(
                 "the chassis was not initialized".to_owned(),
