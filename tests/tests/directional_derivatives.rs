@@ -666,6 +666,24 @@ fn compare_chassis_columns(
 /// one and the test would compare little).
 const STRADDLING_SHARE: f64 = 0.05;
 
+impl Columns {
+    /// Asserts that few columns straddled a switch and prints the figures of `interface`.
+    fn check_and_report(&self, interface: &str, setup: &Setup) {
+        let total = self.compared + self.straddling;
+        assert!(
+            self.straddling as f64 <= STRADDLING_SHARE * total as f64,
+            "{interface}, {}: {} of {total} columns straddle a switch",
+            setup.0,
+            self.straddling
+        );
+        println!(
+            "ForestryChassis {interface}, {}: {} columns compared, {} straddling, worst {:.3} \
+             of the bound",
+            setup.0, self.compared, self.straddling, self.worst
+        );
+    }
+}
+
 #[test]
 fn chassis_model_exchange_derivatives_match_central_differences() {
     let fmu = Fmu::open(CHASSIS);
@@ -745,17 +763,7 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
                 &mut found,
             );
         }
-        let total = found.compared + found.straddling;
-        assert!(
-            found.straddling as f64 <= STRADDLING_SHARE * total as f64,
-            "ME, {}: {} of {total} columns straddle a switch",
-            setup.0,
-            found.straddling
-        );
-        println!(
-            "ForestryChassis ME, {}: {} columns compared, {} straddling, worst {:.3} of the bound",
-            setup.0, found.compared, found.straddling, found.worst
-        );
+        found.check_and_report("ME", setup);
     }
 }
 
@@ -805,17 +813,7 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
                 &mut found,
             );
         }
-        let total = found.compared + found.straddling;
-        assert!(
-            found.straddling as f64 <= STRADDLING_SHARE * total as f64,
-            "CS, {}: {} of {total} columns straddle a switch",
-            setup.0,
-            found.straddling
-        );
-        println!(
-            "ForestryChassis CS, {}: {} columns compared, {} straddling, worst {:.3} of the bound",
-            setup.0, found.compared, found.straddling, found.worst
-        );
+        found.check_and_report("CS", setup);
     }
 }
 

@@ -69,9 +69,9 @@ impl GroundScalar for f64 {
 
 impl GroundScalar for Dual64 {
     /// z(x + dx) = z + ∇z·dx and ∇z(x + dx) = ∇z + H·dx to first order in the derivative
-    /// parts dx. A layer without second derivatives (none here: the plane, the rough ground's
-    /// sum of sines and the grids' bicubic patches all give them) is refused before a dual
-    /// evaluation starts ([`Ground::provides_curvature`]); its Hessian is then taken as 0.
+    /// parts dx. A ground with a layer that gives no second derivatives (a measured grid) is
+    /// refused before a dual evaluation starts ([`Ground::provides_curvature`],
+    /// `Chassis::partials_refusal`); here its Hessian would be taken as 0.
     fn ground_at(ground: &Ground, x: Dual64, y: Dual64) -> GroundPoint<Dual64> {
         let (dx, dy) = (x.eps, y.eps);
         match ground.curved_sample(x.re, y.re) {
