@@ -480,30 +480,52 @@ const CHASSIS_STATES: usize = 49;
 /// Random states per chassis configuration and interface.
 const CHASSIS_SAMPLES: usize = 20;
 
-/// A chassis configuration: its name and the integer parameters it sets before initializing.
-type Setup = (&'static str, &'static [(&'static str, i32)]);
+/// A chassis configuration: its name and the integer, Real and String parameters it sets
+/// before initializing.
+struct Setup {
+    name: &'static str,
+    integers: &'static [(&'static str, i32)],
+    reals: &'static [(&'static str, f64)],
+    strings: &'static [(&'static str, &'static str)],
+}
 
 /// Flat ground with the paper's obstacle ahead (default P3: wheel-schedule legs), external
 /// cylinder velocities with the wheel-torque drive, and ISO 8608 class C rough ground.
 const CHASSIS_SETUPS: [Setup; 3] = [
-    ("flat, scheduled legs", &[]),
-    (
-        "flat, external legs, torque drive",
-        &[("legs.mode", 1), ("drive.mode", 2)],
-    ),
-    (
-        "rough class C",
-        &[
+    Setup {
+        name: "flat, scheduled legs",
+        integers: &[],
+        reals: &[],
+        strings: &[],
+    },
+    Setup {
+        name: "flat, external legs, torque drive",
+        integers: &[("legs.mode", 1), ("drive.mode", 2)],
+        reals: &[],
+        strings: &[],
+    },
+    Setup {
+        name: "rough class C",
+        integers: &[
             ("terrain.roughness.class", 3),
             ("terrain.roughness.seed", 7),
         ],
-    ),
+        reals: &[],
+        strings: &[],
+    },
 ];
 
 fn configure(instance: &mut Instance, setup: &Setup) {
-    for (name, value) in setup.1 {
+    for (name, value) in setup.integers {
         let vr = instance.vr(name);
         ok!(instance, instance.set_integer(&[vr], &[*value]));
+    }
+    for (name, value) in setup.reals {
+        ok!(instance, instance.set(name, *value));
+    }
+    for (name, value) in setup.strings {
+        let vr = instance.vr(name);
+        ok!(instance, instance.set_string(&[vr], &[value]));
     }
 }
 
@@ -673,13 +695,13 @@ impl Columns {
         assert!(
             self.straddling as f64 <= STRADDLING_SHARE * total as f64,
             "{interface}, {}: {} of {total} columns straddle a switch",
-            setup.0,
+            setup.name,
             self.straddling
         );
         println!(
             "ForestryChassis {interface}, {}: {} columns compared, {} straddling, worst {:.3} \
              of the bound",
-            setup.0, self.compared, self.straddling, self.worst
+            setup.name, self.compared, self.straddling, self.worst
         );
     }
 }
@@ -748,7 +770,7 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
                     .zip(&inputs)
                     .map(|(vr, v)| (None, *vr, *v)),
             );
-            let context = format!("ME, {}, sample {sample}", setup.0);
+            let context = format!("ME, {}, sample {sample}", setup.name);
             compare_chassis_columns(
                 &mut instance,
                 &unknown_refs,
@@ -758,7 +780,7 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
                 &knowns,
                 &x,
                 true,
-                !setup.0.starts_with("rough"),
+                !setup.name.starts_with("rough"),
                 &context,
                 &mut found,
             );
@@ -798,7 +820,7 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
                 .zip(&inputs)
                 .map(|(vr, v)| (None, *vr, *v))
                 .collect();
-            let context = format!("CS, {}, sample {sample}", setup.0);
+            let context = format!("CS, {}, sample {sample}", setup.name);
             compare_chassis_columns(
                 &mut instance,
                 &output_refs,
@@ -808,7 +830,7 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
                 &knowns,
                 &[],
                 false,
-                !setup.0.starts_with("rough"),
+                !setup.name.starts_with("rough"),
                 &context,
                 &mut found,
             );
@@ -820,6 +842,14 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
 #[test]
 fn the_chassis_refuses_what_it_does_not_differentiate_with_the_reason() {
     let fmu = Fmu::open(CHASSIS);
+    let mut instance = fmu.instantiate_model_exchange("refusals");
+    ok!(instance, instance.set("obstacle.height", 0.0));
+    let vr = instance.vr("terrain.file");
+    ok!(instance, instance.set_string(&[vr], &["obstacle.asc"]));
+    instance.initialize(None);
+    let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
+    let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
+    instance.assert_error(status, &["fmi2GetDirectionalDerivative", "terrain.file"]);
     for (mode, needle) in [(5, "legs.mode = 5"), (4, "legs.mode = 4")] {
         let mut instance = fmu.instantiate_model_exchange("refusals");
         let vr = instance.vr("legs.mode");

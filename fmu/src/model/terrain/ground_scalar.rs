@@ -6,7 +6,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
-use super::surface::{self, disk_on_plane, surface_normal_of, Ground};
+use super::surface::{self, disk_on_plane, disk_on_plane_contact, surface_normal_of, Ground};
 use super::Contact;
 use crate::model::scalar::{Dual64, Spatial};
 
@@ -104,7 +104,7 @@ impl GroundScalar for Dual64 {
     /// ground, the `f64` search finds the contacts; each one's closest section point s* (the
     /// root of f(s) = s − (c_z − z(s))·z′(s), the derivative of half the squared distance
     /// from the centre to the section point at s) is polished by Newton in `f64` from the
-    /// contact's foot point, then ONE Newton step in dual numbers, s* − f(s*)/f′(s*) with f
+    /// search's own root (the dense search's regula falsi stops after 8 steps), then ONE Newton step in dual numbers, s* − f(s*)/f′(s*) with f
     /// evaluated at the dual centre and heading, gives s and its exact first derivative (the
     /// implicit function theorem: ds = −(∂f/∂p·dp)/f′). The tangent plane there (the dual
     /// sample's height and slopes) gives the contact as [`disk_on_plane`] does.
@@ -134,19 +134,16 @@ impl GroundScalar for Dual64 {
         let (centre_value, axle_value) = (values(centre), values(axle));
         let heading_value = heading.map(|c| c.re);
         let mut feet = Vec::new();
-        let gap = surface::disk_on_ground(
+        let gap = surface::disk_on_ground_at_roots(
             ground,
             extra,
             &centre_value,
             &heading_value,
             &axle_value,
             radius,
-            &mut |contact: &Contact| {
-                let offset = contact.point - centre_value;
-                feet.push(offset.x * heading_value.x + offset.y * heading_value.y);
-            },
+            |contact: &Contact, root: f64| feet.push((*contact, root)),
         );
-        for foot in feet {
+        for (found, foot) in feet {
             let Some((root, slope_derivative)) =
                 closest_section_point(ground, extra, &centre_value, &heading_value, foot)
             else {
@@ -166,11 +163,29 @@ impl GroundScalar for Dual64 {
             let value = root - (centre.z - sample.height - extra) * slope;
             let s = root - value / slope_derivative;
             let (x, y) = at(s);
-            if let (_, Some(contact)) = tangent_plane_contact(x, y) {
-                visit(&contact);
+            let sample = Self::ground_at(ground, x, y);
+            let point = Vector3::new(x, y, sample.height + extra);
+            let normal = surface_normal_of(sample.slope_x, sample.slope_y);
+            if let Some(contact) = disk_on_plane_contact(centre, axle, radius, &point, &normal) {
+                visit(&with_values(&contact, &found));
             }
         }
         gap
+    }
+}
+
+/// The dual contact `dual` with the values of the `f64` search's contact `value`: the
+/// evaluation downstream then takes the branches the simulation takes (the search's root is
+/// converged to ~1e-8 m, the polished one to rounding: a friction-circle or Fiala branch could
+/// otherwise differ), and the derivative parts are the exact root's.
+fn with_values(dual: &Contact<Dual64>, value: &Contact) -> Contact<Dual64> {
+    let vector = |d: &Vector3<Dual64>, v: &Vector3<f64>| d.zip_map(v, |d, v| Dual64::new(v, d.eps));
+    Contact {
+        point: vector(&dual.point, &value.point),
+        normal: vector(&dual.normal, &value.normal),
+        tangent: vector(&dual.tangent, &value.tangent),
+        lateral: vector(&dual.lateral, &value.lateral),
+        depth: Dual64::new(value.depth, dual.depth.eps),
     }
 }
 

@@ -405,11 +405,37 @@ pub(crate) fn disk_on_plane<T: Spatial>(
     point: &Vector3<T>,
     normal: &Vector3<T>,
 ) -> (f64, Option<Contact<T>>) {
+    disk_on_plane_when::<T, false>(centre, axle, radius, point, normal)
+}
+
+/// [`disk_on_plane`]'s contact also where it does not penetrate (for the exact partial
+/// derivatives of a contact the `f64` search found, whose root they polish: at a grazing
+/// contact the polished root may no longer penetrate by rounding); `None` only for a
+/// degenerate geometry (the normal along the axle).
+pub(crate) fn disk_on_plane_contact<T: Spatial>(
+    centre: &Vector3<T>,
+    axle: &Vector3<T>,
+    radius: f64,
+    point: &Vector3<T>,
+    normal: &Vector3<T>,
+) -> Option<Contact<T>> {
+    disk_on_plane_when::<T, true>(centre, axle, radius, point, normal).1
+}
+
+#[inline(always)]
+fn disk_on_plane_when<T: Spatial, const ALWAYS: bool>(
+    centre: &Vector3<T>,
+    axle: &Vector3<T>,
+    radius: f64,
+    point: &Vector3<T>,
+    normal: &Vector3<T>,
+) -> (f64, Option<Contact<T>>) {
     let in_wheel_plane = normal - axle * normal.dot(axle);
     let reach = T::norm3(&in_wheel_plane);
     let distance = normal.dot(&(centre - point));
     let depth = reach * radius - distance;
-    if !(depth > 0.0 && distance > 0.0 && reach > 0.0) {
+    let penetrates = depth > 0.0 && distance > 0.0;
+    if !((ALWAYS || penetrates) && reach > 0.0) {
         return (-depth.value(), None);
     }
     let towards_ground = in_wheel_plane / reach;
@@ -465,13 +491,36 @@ pub(crate) fn disk_on_ground(
     radius: f64,
     mut visit: impl FnMut(&Contact),
 ) -> f64 {
+    disk_on_ground_at_roots(
+        ground,
+        extra,
+        centre,
+        heading,
+        axle,
+        radius,
+        |contact, _| visit(contact),
+    )
+}
+
+/// [`disk_on_ground`], also passing each contact's closest section point s (along `heading`
+/// from the centre): the root the exact partial derivatives polish and differentiate
+/// (`terrain/ground_scalar.rs`).
+pub(crate) fn disk_on_ground_at_roots(
+    ground: &Ground,
+    extra: f64,
+    centre: &Vector3<f64>,
+    heading: &nalgebra::Vector2<f64>,
+    axle: &Vector3<f64>,
+    radius: f64,
+    mut visit: impl FnMut(&Contact, f64),
+) -> f64 {
     if ground.layers.is_empty() {
         let sample = ground.sample(centre.x, centre.y);
         let point = Vector3::new(centre.x, centre.y, sample.height + extra);
         let normal = surface_normal(sample.slope_x, sample.slope_y);
         let (gap, contact) = disk_on_plane(centre, axle, radius, &point, &normal);
         if let Some(contact) = contact {
-            visit(&contact);
+            visit(&contact, 0.0);
         }
         return gap;
     }
@@ -491,7 +540,7 @@ fn disk_on_ground_densely(
     heading: &nalgebra::Vector2<f64>,
     axle: &Vector3<f64>,
     radius: f64,
-    mut visit: impl FnMut(&Contact),
+    mut visit: impl FnMut(&Contact, f64),
 ) -> f64 {
     // The section point at s and the derivative of the squared distance / 2 there.
     let at = |s: f64| {
@@ -505,13 +554,14 @@ fn disk_on_ground_densely(
     let mut smallest_gap = f64::INFINITY;
     // The contact at a section point (`at`'s point and sample there).
     let touch = |(point, sample): (Vector3<f64>, SurfaceSample),
-                 visit: &mut dyn FnMut(&Contact),
+                 root: f64,
+                 visit: &mut dyn FnMut(&Contact, f64),
                  smallest_gap: &mut f64| {
         let normal = surface_normal(sample.slope_x, sample.slope_y);
         let (gap, contact) = disk_on_plane(centre, axle, radius, &point, &normal);
         *smallest_gap = smallest_gap.min(gap);
         if let Some(contact) = contact {
-            visit(&contact);
+            visit(&contact, root);
         }
     };
     let step = 2.0 * radius / SECTION_INTERVALS as f64;
@@ -555,7 +605,7 @@ fn disk_on_ground_densely(
                 (point, sample)
             }
         };
-        touch(section_point, &mut visit, &mut smallest_gap);
+        touch(section_point, root, &mut visit, &mut smallest_gap);
     }
     if smallest_gap == f64::INFINITY {
         // No closest point inside the reach (a wheel high above steep ground): the gap to the
@@ -604,7 +654,7 @@ fn disk_on_gently_curved_ground(
     heading: &nalgebra::Vector2<f64>,
     axle: &Vector3<f64>,
     radius: f64,
-    visit: &mut impl FnMut(&Contact),
+    visit: &mut impl FnMut(&Contact, f64),
 ) -> Option<f64> {
     let curvature_bound = ground.curvature_bound(
         (centre.x - heading.x * radius, centre.y - heading.y * radius),
@@ -675,7 +725,7 @@ fn disk_on_gently_curved_ground(
             let normal = surface_normal(slope_x, slope_y);
             let (gap, contact) = disk_on_plane(centre, axle, radius, &root, &normal);
             if let Some(contact) = contact {
-                visit(&contact);
+                visit(&contact, s + step);
             }
             return Some(gap);
         }
@@ -771,7 +821,15 @@ mod tests {
                     Vector3::new(x, y, ground.height(x, y) + RADIUS - 0.03 + uniform() * 0.06);
                 let extra = 0.0;
                 let dense = contacts_by(|visit| {
-                    disk_on_ground_densely(&ground, extra, &centre, &heading, &axle, RADIUS, visit)
+                    disk_on_ground_densely(
+                        &ground,
+                        extra,
+                        &centre,
+                        &heading,
+                        &axle,
+                        RADIUS,
+                        |c, _| visit(c),
+                    )
                 });
                 let mut found = Vec::new();
                 let Some(gap) = disk_on_gently_curved_ground(
@@ -781,7 +839,7 @@ mod tests {
                     &heading,
                     &axle,
                     RADIUS,
-                    &mut |c: &Contact| found.push(*c),
+                    &mut |c: &Contact, _| found.push(*c),
                 ) else {
                     total += 1;
                     continue;
