@@ -6,7 +6,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
-use super::surface::{self, disk_on_plane, disk_on_plane_contact, surface_normal_of, Ground};
+use super::surface::{self, disk_on_plane, disk_on_plane_when, surface_normal_of, Ground};
 use super::Contact;
 use crate::model::scalar::{Dual64, Spatial};
 
@@ -63,7 +63,15 @@ impl GroundScalar for f64 {
         radius: f64,
         visit: &mut impl FnMut(&Contact),
     ) -> f64 {
-        surface::disk_on_ground(ground, extra, centre, heading, axle, radius, visit)
+        surface::disk_on_ground(
+            ground,
+            extra,
+            centre,
+            heading,
+            axle,
+            radius,
+            |contact, _| visit(contact),
+        )
     }
 }
 
@@ -134,7 +142,7 @@ impl GroundScalar for Dual64 {
         let (centre_value, axle_value) = (values(centre), values(axle));
         let heading_value = heading.map(|c| c.re);
         let mut feet = Vec::new();
-        let gap = surface::disk_on_ground_at_roots(
+        let gap = surface::disk_on_ground(
             ground,
             extra,
             &centre_value,
@@ -166,7 +174,9 @@ impl GroundScalar for Dual64 {
             let sample = Self::ground_at(ground, x, y);
             let point = Vector3::new(x, y, sample.height + extra);
             let normal = surface_normal_of(sample.slope_x, sample.slope_y);
-            if let Some(contact) = disk_on_plane_contact(centre, axle, radius, &point, &normal) {
+            if let (_, Some(contact)) =
+                disk_on_plane_when::<Dual64, true>(centre, axle, radius, &point, &normal)
+            {
                 visit(&with_values(&contact, &found));
             }
         }

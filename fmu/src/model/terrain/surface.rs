@@ -408,22 +408,12 @@ pub(crate) fn disk_on_plane<T: Spatial>(
     disk_on_plane_when::<T, false>(centre, axle, radius, point, normal)
 }
 
-/// [`disk_on_plane`]'s contact also where it does not penetrate (for the exact partial
-/// derivatives of a contact the `f64` search found, whose root they polish: at a grazing
-/// contact the polished root may no longer penetrate by rounding); `None` only for a
-/// degenerate geometry (the normal along the axle).
-pub(crate) fn disk_on_plane_contact<T: Spatial>(
-    centre: &Vector3<T>,
-    axle: &Vector3<T>,
-    radius: f64,
-    point: &Vector3<T>,
-    normal: &Vector3<T>,
-) -> Option<Contact<T>> {
-    disk_on_plane_when::<T, true>(centre, axle, radius, point, normal).1
-}
-
+/// [`disk_on_plane`], with `ALWAYS` also where the disk does not penetrate (for the exact
+/// partial derivatives of a contact the `f64` search found, whose root they polish: at a
+/// grazing contact the polished root may no longer penetrate by rounding); the contact is then
+/// `None` only for a degenerate geometry (the normal along the axle).
 #[inline(always)]
-fn disk_on_plane_when<T: Spatial, const ALWAYS: bool>(
+pub(crate) fn disk_on_plane_when<T: Spatial, const ALWAYS: bool>(
     centre: &Vector3<T>,
     axle: &Vector3<T>,
     radius: f64,
@@ -470,7 +460,9 @@ const SECTION_INTERVALS: usize = 16;
 const REFINEMENTS: usize = 8;
 
 /// A disk (as in [`disk_on_plane`]) against the smooth ground plus a constant `extra` height;
-/// calls `visit` with each contact and returns the smallest gap (the switching function of the
+/// calls `visit` with each contact and its closest section point s (along `heading` from the
+/// centre: the root the exact partial derivatives polish and differentiate,
+/// `terrain/ground_scalar.rs`) and returns the smallest gap (the switching function of the
 /// wheel's touchdown).
 ///
 /// On the base plane alone the tangent plane below the centre is the plane: one exact contact.
@@ -483,29 +475,6 @@ const REFINEMENTS: usize = 8;
 /// it, and the ground and a ramp at a concave foot both push (each penetration once, as the
 /// Voronoi rule of the obstacle's polyline).
 pub(crate) fn disk_on_ground(
-    ground: &Ground,
-    extra: f64,
-    centre: &Vector3<f64>,
-    heading: &nalgebra::Vector2<f64>,
-    axle: &Vector3<f64>,
-    radius: f64,
-    mut visit: impl FnMut(&Contact),
-) -> f64 {
-    disk_on_ground_at_roots(
-        ground,
-        extra,
-        centre,
-        heading,
-        axle,
-        radius,
-        |contact, _| visit(contact),
-    )
-}
-
-/// [`disk_on_ground`], also passing each contact's closest section point s (along `heading`
-/// from the centre): the root the exact partial derivatives polish and differentiate
-/// (`terrain/ground_scalar.rs`).
-pub(crate) fn disk_on_ground_at_roots(
     ground: &Ground,
     extra: f64,
     centre: &Vector3<f64>,
@@ -778,7 +747,7 @@ mod tests {
             &nalgebra::Vector2::x(),
             axle,
             RADIUS,
-            |c| found = Some(*c),
+            |c, _| found = Some(*c),
         );
         (gap, found)
     }
