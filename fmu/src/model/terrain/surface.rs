@@ -15,6 +15,7 @@ use super::field::CurvedSample;
 use super::{
     Contact, GridPlacement, HeightField, MeasuredGrid, RoughGround, RoughnessClass, SurfaceSample,
 };
+use crate::model::scalar::{constant, Spatial};
 
 /// The steepest base plane accepted (rad): 45°, where the tyres of any friction coefficient
 /// below 1 slide and the disk contact's small-slope assumptions are long gone.
@@ -318,6 +319,19 @@ impl Ground {
         self.plane.is_level() && self.layers.is_empty()
     }
 
+    /// Whether layers lie on the base plane (a curved ground).
+    pub(crate) fn has_layers(&self) -> bool {
+        !self.layers.is_empty()
+    }
+
+    /// Whether every layer gives its second derivatives ([`Ground::curved_sample`]), which
+    /// the exact partial derivatives of a contact on it need.
+    pub fn provides_curvature(&self) -> bool {
+        self.layers
+            .iter()
+            .all(|layer| layer.field.curved_sample(0.0, 0.0).is_some())
+    }
+
     /// Height and slopes of the plane plus every layer at (x, y).
     pub fn sample(&self, x: f64, y: f64) -> SurfaceSample {
         let plane = SurfaceSample {
@@ -384,37 +398,59 @@ pub fn surface_normal(slope_x: f64, slope_y: f64) -> Vector3<f64> {
 /// Returns the gap (−penetration) and, while it penetrates with the centre above the plane, the
 /// contact: the surface point under the deepest disk point, the normal, the tangent a × n
 /// (forward along the wheel's heading, in the tangent plane) and the lateral n × t.
-pub(crate) fn disk_on_plane(
-    centre: &Vector3<f64>,
-    axle: &Vector3<f64>,
+pub(crate) fn disk_on_plane<T: Spatial>(
+    centre: &Vector3<T>,
+    axle: &Vector3<T>,
     radius: f64,
-    point: &Vector3<f64>,
-    normal: &Vector3<f64>,
-) -> (f64, Option<Contact>) {
+    point: &Vector3<T>,
+    normal: &Vector3<T>,
+) -> (f64, Option<Contact<T>>) {
+    disk_on_plane_when::<T, false>(centre, axle, radius, point, normal)
+}
+
+/// [`disk_on_plane`], with `ALWAYS` also where the disk does not penetrate (for the exact
+/// partial derivatives of a contact the `f64` search found, whose root they polish: at a
+/// grazing contact the polished root may no longer penetrate by rounding); the contact is then
+/// `None` only for a degenerate geometry (the normal along the axle).
+#[inline(always)]
+pub(crate) fn disk_on_plane_when<T: Spatial, const ALWAYS: bool>(
+    centre: &Vector3<T>,
+    axle: &Vector3<T>,
+    radius: f64,
+    point: &Vector3<T>,
+    normal: &Vector3<T>,
+) -> (f64, Option<Contact<T>>) {
     let in_wheel_plane = normal - axle * normal.dot(axle);
-    let reach = in_wheel_plane.norm();
+    let reach = T::norm3(&in_wheel_plane);
     let distance = normal.dot(&(centre - point));
-    let depth = radius * reach - distance;
-    if !(depth > 0.0 && distance > 0.0 && reach > 0.0) {
-        return (-depth, None);
+    let depth = reach * radius - distance;
+    let penetrates = depth > 0.0 && distance > 0.0;
+    if !((ALWAYS || penetrates) && reach > 0.0) {
+        return (-depth.value(), None);
     }
     let towards_ground = in_wheel_plane / reach;
     let tangent = axle.cross(normal);
-    let tangent_norm = tangent.norm();
+    let tangent_norm = T::norm3(&tangent);
     if tangent_norm <= 0.0 {
-        return (-depth, None);
+        return (-depth.value(), None);
     }
     let tangent = tangent / tangent_norm;
     (
-        -depth,
+        -depth.value(),
         Some(Contact {
-            point: centre - towards_ground * radius + normal * depth,
+            point: centre - towards_ground * constant::<T>(radius) + normal * depth,
             normal: *normal,
             tangent,
             lateral: normal.cross(&tangent),
             depth,
         }),
     )
+}
+
+/// [`surface_normal`] in the scalar `T`.
+pub(crate) fn surface_normal_of<T: Spatial>(slope_x: T, slope_y: T) -> Vector3<T> {
+    let normal = Vector3::new(-slope_x, -slope_y, T::one());
+    normal / T::norm3(&normal)
 }
 
 /// Samples of the wheel's section searched for the closest points of a curved ground: 16
@@ -424,7 +460,9 @@ const SECTION_INTERVALS: usize = 16;
 const REFINEMENTS: usize = 8;
 
 /// A disk (as in [`disk_on_plane`]) against the smooth ground plus a constant `extra` height;
-/// calls `visit` with each contact and returns the smallest gap (the switching function of the
+/// calls `visit` with each contact and its closest section point s (along `heading` from the
+/// centre: the root the exact partial derivatives polish and differentiate,
+/// `terrain/ground_scalar.rs`) and returns the smallest gap (the switching function of the
 /// wheel's touchdown).
 ///
 /// On the base plane alone the tangent plane below the centre is the plane: one exact contact.
@@ -443,7 +481,7 @@ pub(crate) fn disk_on_ground(
     heading: &nalgebra::Vector2<f64>,
     axle: &Vector3<f64>,
     radius: f64,
-    mut visit: impl FnMut(&Contact),
+    mut visit: impl FnMut(&Contact, f64),
 ) -> f64 {
     if ground.layers.is_empty() {
         let sample = ground.sample(centre.x, centre.y);
@@ -451,7 +489,7 @@ pub(crate) fn disk_on_ground(
         let normal = surface_normal(sample.slope_x, sample.slope_y);
         let (gap, contact) = disk_on_plane(centre, axle, radius, &point, &normal);
         if let Some(contact) = contact {
-            visit(&contact);
+            visit(&contact, 0.0);
         }
         return gap;
     }
@@ -471,7 +509,7 @@ fn disk_on_ground_densely(
     heading: &nalgebra::Vector2<f64>,
     axle: &Vector3<f64>,
     radius: f64,
-    mut visit: impl FnMut(&Contact),
+    mut visit: impl FnMut(&Contact, f64),
 ) -> f64 {
     // The section point at s and the derivative of the squared distance / 2 there.
     let at = |s: f64| {
@@ -485,13 +523,14 @@ fn disk_on_ground_densely(
     let mut smallest_gap = f64::INFINITY;
     // The contact at a section point (`at`'s point and sample there).
     let touch = |(point, sample): (Vector3<f64>, SurfaceSample),
-                 visit: &mut dyn FnMut(&Contact),
+                 root: f64,
+                 visit: &mut dyn FnMut(&Contact, f64),
                  smallest_gap: &mut f64| {
         let normal = surface_normal(sample.slope_x, sample.slope_y);
         let (gap, contact) = disk_on_plane(centre, axle, radius, &point, &normal);
         *smallest_gap = smallest_gap.min(gap);
         if let Some(contact) = contact {
-            visit(&contact);
+            visit(&contact, root);
         }
     };
     let step = 2.0 * radius / SECTION_INTERVALS as f64;
@@ -535,7 +574,7 @@ fn disk_on_ground_densely(
                 (point, sample)
             }
         };
-        touch(section_point, &mut visit, &mut smallest_gap);
+        touch(section_point, root, &mut visit, &mut smallest_gap);
     }
     if smallest_gap == f64::INFINITY {
         // No closest point inside the reach (a wheel high above steep ground): the gap to the
@@ -584,7 +623,7 @@ fn disk_on_gently_curved_ground(
     heading: &nalgebra::Vector2<f64>,
     axle: &Vector3<f64>,
     radius: f64,
-    visit: &mut impl FnMut(&Contact),
+    visit: &mut impl FnMut(&Contact, f64),
 ) -> Option<f64> {
     let curvature_bound = ground.curvature_bound(
         (centre.x - heading.x * radius, centre.y - heading.y * radius),
@@ -655,7 +694,7 @@ fn disk_on_gently_curved_ground(
             let normal = surface_normal(slope_x, slope_y);
             let (gap, contact) = disk_on_plane(centre, axle, radius, &root, &normal);
             if let Some(contact) = contact {
-                visit(&contact);
+                visit(&contact, s + step);
             }
             return Some(gap);
         }
@@ -708,7 +747,7 @@ mod tests {
             &nalgebra::Vector2::x(),
             axle,
             RADIUS,
-            |c| found = Some(*c),
+            |c, _| found = Some(*c),
         );
         (gap, found)
     }
@@ -751,7 +790,15 @@ mod tests {
                     Vector3::new(x, y, ground.height(x, y) + RADIUS - 0.03 + uniform() * 0.06);
                 let extra = 0.0;
                 let dense = contacts_by(|visit| {
-                    disk_on_ground_densely(&ground, extra, &centre, &heading, &axle, RADIUS, visit)
+                    disk_on_ground_densely(
+                        &ground,
+                        extra,
+                        &centre,
+                        &heading,
+                        &axle,
+                        RADIUS,
+                        |c, _| visit(c),
+                    )
                 });
                 let mut found = Vec::new();
                 let Some(gap) = disk_on_gently_curved_ground(
@@ -761,7 +808,7 @@ mod tests {
                     &heading,
                     &axle,
                     RADIUS,
-                    &mut |c: &Contact| found.push(*c),
+                    &mut |c: &Contact, _| found.push(*c),
                 ) else {
                     total += 1;
                     continue;
