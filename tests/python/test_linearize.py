@@ -1,0 +1,161 @@
+"""tools/python/linearize.py (issue 15): ForestryChassis linearised at its static equilibrium
+through Model Exchange, its modes against a damped-sinusoid fit to the Co-Simulation free
+response after a small drop (tools/python/free_response.py), and the exact Jacobian of
+fmi2GetDirectionalDerivative against central differences computed outside the FMU."""
+
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPOSITORY, fmu_dir
+
+sys.path.insert(0, str(REPOSITORY / "tools" / "python"))
+import free_response  # noqa: E402
+import linearize  # noqa: E402
+
+CHASSIS = fmu_dir() / "ForestryChassis.fmu"
+# The issue asks for 5 %; measured: 0.07 %, 0.04 %, 0.88 % (in-plane), 0.00 %, 0.02 % (roll).
+# 2 % keeps a margin of two over the largest and still fails a linearisation with a 10 % wrong
+# tyre stiffness, whose frequencies are 4.1-5.0 % off (test_a_wrong_stiffness_fails_the_check).
+FREQUENCY_BOUND = 0.02
+DAMPING_BOUND = 0.05  # relative; measured ≤ 0.5 %
+# The issue's bound for exact against central differences, per column: 1e-6·max(1, ‖FD‖∞).
+# The script's differences (step 1e-6·max(1, |x|)) are good to about 5e-8 on this scale
+# (steps 1e-5 and 1e-7 give 3.3e-6 and 3.0e-7 against it: truncation ∝ h², rounding ∝ 1/h).
+EXACT_BOUND = 1e-6
+
+
+def provides_directional_derivative() -> bool:
+    from fmpy import read_model_description
+    return bool(read_model_description(str(CHASSIS)).modelExchange.providesDirectionalDerivative)
+
+
+NO_DD = "ForestryChassis does not provide directional derivatives in this build (issue 15's " \
+        "chassis part, branch chassis-dd, not merged yet)"
+JACOBIAN = "dd" if CHASSIS.is_file() and provides_directional_derivative() else "fd"
+
+
+@pytest.fixture(scope="module")
+def defaults():
+    if not CHASSIS.is_file():
+        pytest.fail(f"{CHASSIS} does not exist: run `cargo run --release -p tools -- build` first")
+    lin, _ = linearize.linearize(CHASSIS, {}, JACOBIAN)
+    return lin, linearize.modes(lin)
+
+
+def relative(a: float, b: float) -> float:
+    return abs(a / b - 1.0)
+
+
+@pytest.mark.parametrize("scenario, count", [("in-plane", 3), ("roll", 2)])
+def test_modes_agree_with_the_free_response(scenario, count):
+    """Bounce and pitch: the chassis' in-plane motion is three coupled modes (the frames
+    folding at J, the rear frame's pitch, the front frame's pitch about J; docs/linearization.md),
+    every one of which moves the barycentre and pitches a frame. All three, and both roll
+    modes, against damped sinusoids fitted to the free response after the release."""
+    pairs = free_response.compare(CHASSIS, scenario, jacobian=JACOBIAN)
+    assert len(pairs) == count
+    for linear, fitted in pairs:
+        assert fitted["misfit"] < 1e-3
+        assert relative(fitted["frequency_hz"], linear["frequency_hz"]) <= FREQUENCY_BOUND
+        assert relative(fitted["damping_ratio"], linear["damping_ratio"]) <= DAMPING_BOUND
+    dominant = {linear["dominant"] for linear, _ in pairs}
+    assert dominant == ({"pitch", "joint pitch"} if scenario == "in-plane" else {"joint roll"})
+
+
+def test_the_fit_does_not_lean_on_its_start():
+    """Started 10 % off (every eigenvalue scaled by 1.1), the fit finds the same modes."""
+    release = free_response.SCENARIOS["in-plane"]
+    lin, _ = linearize.linearize(CHASSIS, {}, JACOBIAN)
+    mode_list = linearize.modes(lin)
+    linear = free_response.excited_modes(mode_list, release.coordinates)
+    off = [1.1 * complex(*m["eigenvalue"]) for m in linear]
+    fitted = free_response.compare(CHASSIS, "in-plane", jacobian=JACOBIAN, guesses=off)
+    for (mode, from_off), (_, from_linear) in zip(fitted, free_response.compare(
+            CHASSIS, "in-plane", jacobian=JACOBIAN)):
+        assert relative(from_off["frequency_hz"], from_linear["frequency_hz"]) < 1e-6
+
+
+def test_a_wrong_stiffness_fails_the_check():
+    """The comparison can fail: a linearisation with the tyre stiffness 10 % high (the response
+    at the defaults) is 4.1-5.0 % off, outside FREQUENCY_BOUND."""
+    pairs = free_response.compare(CHASSIS, "in-plane",
+                                  linear_parameters={"tyre.verticalStiffness": "341000"},
+                                  jacobian=JACOBIAN)
+    worst = max(relative(f["frequency_hz"], l["frequency_hz"]) for l, f in pairs)
+    assert worst > FREQUENCY_BOUND
+
+
+def test_the_mode_table_at_defaults(defaults):
+    lin, mode_list = defaults
+    assert lin.A.shape == (49, 49) and lin.B.shape == (49, len(lin.inputs))
+    assert lin.C.shape == (len(lin.outputs), 49) and lin.D.shape == (len(lin.outputs), 30)
+    name, residual = lin.residual
+    assert residual < linearize.EQUILIBRIUM_RESIDUAL, name
+    kinds = [m["kind"] for m in mode_list]
+    assert "unstable" not in kinds
+    assert kinds.count("vibration") == 5
+    assert kinds.count("zero") == 35
+    # The steering joint follows its input at (target - yaw)/7.5 ms: λ = -1/7.5 ms exactly.
+    steering = [m for m in mode_list if m["dominant"] == "steering joint"]
+    assert len(steering) == 1
+    assert steering[0]["time_constant_s"] == pytest.approx(0.0075, rel=1e-6)
+    # Nothing restores the position, the heading on level ground and the distance clock; the
+    # quaternion's norm is no degree of freedom; kinematic legs' cylinders move as commanded.
+    zero = {m["dominant"]: m["cause"] for m in mode_list if m["kind"] == "zero"}
+    for name in ("position x", "position y", "heading", "distance", "quaternion norm"):
+        assert zero[name] == "ignorable"
+    assert zero["leg[1].liftCylinder.length"] == "prescribed"
+
+
+def test_the_script_writes_its_model_as_json(tmp_path):
+    target = tmp_path / "lin.json"
+    assert linearize.main(["--fmu", str(CHASSIS), "--jacobian", JACOBIAN,
+                           "--json", str(target)]) == 0
+    written = json.loads(target.read_text())
+    assert np.array(written["A"]).shape == (49, 49)
+    assert len(written["states"]) == 49 and written["states"][0] == "state.joint.x"
+    assert np.array(written["D"]).shape == (len(written["outputs"]), len(written["inputs"]))
+    assert written["jacobian"] == JACOBIAN
+    assert sum(m["kind"] == "vibration" for m in written["modes"]) == 5
+
+
+def test_a_parameter_changes_the_modes():
+    """--parameter reaches the FMU before initialization: 20 % more tyre stiffness raises every
+    vibration frequency by √1.2 within 0.5 % (the tyres are the springs; the damping and the
+    tyres' slip forces shift it by 0.1-0.3 %)."""
+    softer, _ = linearize.linearize(CHASSIS, {}, "fd")
+    stiffer, _ = linearize.linearize(CHASSIS, {"tyre.verticalStiffness": "372000"}, "fd")
+    before = [m["frequency_hz"] for m in linearize.modes(softer) if m["kind"] == "vibration"]
+    after = [m["frequency_hz"] for m in linearize.modes(stiffer) if m["kind"] == "vibration"]
+    assert len(after) == len(before) == 5
+    for a, b in zip(after, before):
+        assert a / b == pytest.approx(np.sqrt(1.2), rel=0.005)
+
+
+def test_without_directional_derivatives_the_script_says_so(capsys):
+    """The default Jacobian is fmi2GetDirectionalDerivative; without it the script refuses
+    (exit 2, a message naming --jacobian fd) instead of falling back silently."""
+    status = linearize.main(["--fmu", str(CHASSIS)])
+    if provides_directional_derivative():
+        assert status == 0
+    else:
+        assert status == 2
+        assert "does not provide directional derivatives" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not provides_directional_derivative(), reason=NO_DD)
+@pytest.mark.parametrize("parameters", [{}, {"legs.mode": "1"}, {"drive.mode": "2"}])
+def test_exact_and_difference_jacobians_agree(parameters):
+    """The FMU's exact derivatives checked from outside: A, B, C, D against the script's
+    central differences, entry-wise within EXACT_BOUND·max(1, ‖FD column‖∞)."""
+    _, check = linearize.linearize(CHASSIS, parameters, "dd", check_fd=True)
+    assert check["max"] <= EXACT_BOUND, check
+
+
+def test_unknown_parameter_is_a_clear_error(capsys):
+    assert linearize.main(["--fmu", str(CHASSIS), "--jacobian", "fd",
+                           "--parameter", "tyre.stifness=1"]) == 2
+    assert "no variable 'tyre.stifness'" in capsys.readouterr().err
