@@ -66,7 +66,7 @@ class Release:
 
 SCENARIOS = {
     "in-plane": Release("crane.force.z", -LOAD, IN_PLANE_CHANNELS, IN_PLANE,
-                        {"longitudinal", "distance"}),
+                        {"longitudinal"}),
     "roll": Release("crane.torque.x", ROLL_MOMENT, ROLL_CHANNELS, ROLL, {"lateral", "heading"}),
 }
 

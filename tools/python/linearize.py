@@ -410,8 +410,6 @@ def coordinates(lin: Linearization) -> tuple[dict, set]:
         "lateral": lin.output_row("rearFrame.y"),
         "heading": s["pitchLever"] * lin.output_row("rearFrame.yaw"),
         "steering joint": s["frontAxle"] * lin.output_row("joint.yaw"),
-        # After "longitudinal": the distance clock integrates the same forward speed.
-        "distance": lin.output_row("distance"),
     }
     for name in lin.outputs:
         if name.endswith("Cylinder.length"):
@@ -477,12 +475,14 @@ def modes(lin: Linearization) -> list[dict]:
 
 def name_mode(amplitudes: np.ndarray, names: list) -> tuple[str, dict]:
     """The dominant coordinate of a mode shape and the shares (of the dominant) at least
-    LISTED_PARTICIPATION; ties go to the coordinate listed first in `coordinates`."""
+    LISTED_PARTICIPATION; ties (equal to 0.1 %) go to the coordinate listed first in
+    `coordinates` (the distance clock is none: it integrates the forward speed, as the position
+    does; the zero modes name it)."""
     size = amplitudes
     if size.max() == 0.0:
         return "(no named coordinate)", {}
     size = size / size.max()
-    order = np.argsort(-size, kind="stable")
+    order = np.argsort(-np.round(size, 3), kind="stable")
     return names[order[0]], {names[i]: round(float(size[i]), 3) for i in order
                              if size[i] >= LISTED_PARTICIPATION}
 
@@ -554,7 +554,8 @@ def vibration_mode(mode_list: list, coordinate: str) -> dict:
 
 def table(mode_list: list) -> str:
     """The printed mode table (Markdown, as in docs/linearization.md)."""
-    lines = ["| mode | λ (1/s) | f_n (Hz) | ζ | dominant | also |", "|---|---|---|---|---|---|"]
+    lines = ["| mode | λ (1/s) | f_n (Hz) | ζ | dominant | also (share of the dominant) |",
+             "|---|---|---|---|---|---|"]
     for m in mode_list:
         real_part, imaginary_part = m["eigenvalue"]
         value = (f"{real_part:.3f} ± {imaginary_part:.3f}i" if m["kind"] == "vibration"
