@@ -155,6 +155,35 @@ def test_exact_and_difference_jacobians_agree(parameters):
     assert check["max"] <= EXACT_BOUND, check
 
 
+LEG = fmu_dir() / "LuffingWheelLeg.fmu"
+# Away from the stroke ends (the default lift cylinder rests on its maximum, where a central
+# difference of its rate straddles the stop and reads 0.5); force mode as test_model_exchange.
+LEG_POINTS = {
+    "velocity": {"liftCylinder.length0": "0.2", "dropCylinder.length0": "0.4"},
+    "force": {"actuation": "1", "liftCylinder.length0": "0.2", "dropCylinder.length0": "0.4",
+              "wheel.force.y": "-1815", "liftCylinder.appliedForce": "3000",
+              "dropCylinder.appliedForce": "2500"},
+}
+
+
+@pytest.mark.parametrize("mode", sorted(LEG_POINTS))
+def test_the_exact_path_on_the_leg(mode):
+    """The script's dd path (value references from <ModelStructure>, one seeded call per
+    known, the split into A, B, C, D) on the FMU that has exact derivatives already: it agrees
+    with the script's differences (measured 1.5e-8 and 7.4e-8), and the columns of A in force
+    mode are the ODE's (der(length) = rate)."""
+    with linearize.ModelExchange(LEG, LEG_POINTS[mode]) as model:
+        exact = linearize.exact_jacobian(model)
+        check = linearize.compare(exact, linearize.difference_jacobian(model))
+        states = model.state_names
+    assert check["max"] <= EXACT_BOUND, check
+    A = exact[0]
+    for length, rate in (("liftCylinder.length", "liftCylinder.rate"),
+                         ("dropCylinder.length", "dropCylinder.rate")):
+        expected = 1.0 if mode == "force" else 0.0
+        assert A[states.index(length), states.index(rate)] == expected
+
+
 def test_unknown_parameter_is_a_clear_error(capsys):
     assert linearize.main(["--fmu", str(CHASSIS), "--jacobian", "fd",
                            "--parameter", "tyre.stifness=1"]) == 2
