@@ -73,7 +73,7 @@ def test_the_fit_does_not_lean_on_its_start():
     linear = free_response.excited_modes(mode_list, release.coordinates)
     off = [1.1 * complex(*m["eigenvalue"]) for m in linear]
     fitted = free_response.compare(CHASSIS, "in-plane", jacobian=JACOBIAN, guesses=off)
-    for (mode, from_off), (_, from_linear) in zip(fitted, free_response.compare(
+    for (_, from_off), (_, from_linear) in zip(fitted, free_response.compare(
             CHASSIS, "in-plane", jacobian=JACOBIAN)):
         assert relative(from_off["frequency_hz"], from_linear["frequency_hz"]) < 1e-6
 

@@ -30,10 +30,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 from scipy.optimize import least_squares
 
+import closed_loop
 import fmu_callbacks
 import linearize
 
@@ -74,27 +73,17 @@ SCENARIOS = {
 def free_response(path: Path, release: Release, parameters: dict | None = None,
                   stop: float = RELEASE + WINDOW) -> dict:
     """Co-Simulation of the release: `time` and every channel per communication point."""
-    description = read_model_description(str(path))
-    variables = {v.name: v for v in description.modelVariables}
     messages = []
     callbacks = fmu_callbacks.Callbacks(lambda status, text: messages.append((status, text)))
-    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path)),
-                    modelIdentifier=description.coSimulation.modelIdentifier,
-                    instanceName="free_response")
-    fmu.instantiate(callbacks=callbacks.functions)
+    chassis = closed_loop.Slave(path, "free_response", callbacks=callbacks.functions)
     try:
+        fmu = chassis.fmu
         fmu.setupExperiment(tolerance=TOLERANCE, startTime=0.0, stopTime=stop)
-        for name, value in (parameters or {}).items():
-            reference = [variables[name].valueReference]
-            if variables[name].type == "Real":
-                fmu.setReal(reference, [float(value)])
-            else:
-                fmu.setInteger(reference, [int(value)])
-        released = [variables[release.input].valueReference]
-        fmu.setReal(released, [release.value])
+        chassis.set({**(parameters or {}), release.input: release.value})
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
-        recorded = [variables[name].valueReference for name in release.channels]
+        released = chassis.references([release.input])
+        recorded = chassis.references(release.channels)
         steps = int(round(stop / STEP))
         rows = []
         for k in range(steps + 1):
@@ -105,9 +94,8 @@ def free_response(path: Path, release: Release, parameters: dict | None = None,
             if abs(time - RELEASE) < STEP / 2:
                 fmu.setReal(released, [0.0])
             fmu.doStep(currentCommunicationPoint=time, communicationStepSize=STEP)
-        fmu.terminate()
     finally:
-        fmu.freeInstance()
+        chassis.close()
     table = np.array(rows)
     result = {"time": table[:, 0]}
     for column, name in enumerate(release.channels, start=1):

@@ -44,8 +44,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import re
+import shutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,8 +57,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, fmi2Real
 
 import fmu_callbacks
+from closed_loop import fmu_dir
 
-REPOSITORY = Path(__file__).resolve().parents[2]
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 JACOBIANS = ("dd", "fd")
 # Central differences: step relative to max(1, |value|). The truncation error is h²·f'''/6 and
@@ -78,17 +78,6 @@ LISTED_PARTICIPATION = 0.25
 
 class LinearizeError(RuntimeError):
     """A condition the user has to act on (message printed, exit status 2)."""
-
-
-def fmu_dir() -> Path:
-    """target/fmu (honours $FMU_DIR and $CARGO_TARGET_DIR like the tests)."""
-    if os.environ.get("FMU_DIR"):
-        return Path(os.environ["FMU_DIR"])
-    target = os.environ.get("CARGO_TARGET_DIR")
-    base = Path(target) if target else REPOSITORY / "target"
-    if not base.is_absolute():
-        base = REPOSITORY / base
-    return base / "fmu"
 
 
 def parse_assignment(text: str) -> tuple[str, str]:
@@ -226,6 +215,7 @@ class ModelExchange:
             except FMICallException:
                 pass  # an instance in an error state cannot terminate; it is freed anyway
             self.fmu.freeInstance()
+        shutil.rmtree(self._unzipped, ignore_errors=True)
 
     def __enter__(self) -> "ModelExchange":
         return self
@@ -290,27 +280,19 @@ def difference_jacobian(model: ModelExchange) -> tuple[np.ndarray, ...]:
     def unknowns() -> np.ndarray:
         return np.concatenate([model.derivatives(), model.outputs()])
 
-    columns = []
-    for index in range(model.count):
-        step = RELATIVE_STEP * max(1.0, abs(x0[index]))
+    def central(point: np.ndarray, index: int, put) -> np.ndarray:
+        step = RELATIVE_STEP * max(1.0, abs(point[index]))
         shifted = []
         for sign in (1.0, -1.0):
-            x = x0.copy()
-            x[index] += sign * step
-            model.set_states(x)
+            moved = point.copy()
+            moved[index] += sign * step
+            put(moved)
             shifted.append(unknowns())
-        columns.append((shifted[0] - shifted[1]) / (2.0 * step))
-    model.set_states(x0)
-    for index in range(len(u0)):
-        step = RELATIVE_STEP * max(1.0, abs(u0[index]))
-        shifted = []
-        for sign in (1.0, -1.0):
-            u = u0.copy()
-            u[index] += sign * step
-            model.set_inputs(u)
-            shifted.append(unknowns())
-        columns.append((shifted[0] - shifted[1]) / (2.0 * step))
-    model.set_inputs(u0)
+        put(point)
+        return (shifted[0] - shifted[1]) / (2.0 * step)
+
+    columns = [central(x0, index, model.set_states) for index in range(model.count)]
+    columns += [central(u0, index, model.set_inputs) for index in range(len(u0))]
     return split(model, np.array(columns).T)
 
 
