@@ -13,13 +13,14 @@ about the unloaded pose, up to the second-order terms of the release's offset.
 Fit: every mode k is a damped sinusoid exp(-σ_k·τ)·(a·cos ω_k·τ + b·sin ω_k·τ), with
 τ = t - RELEASE, shared by all recorded channels (a global modal fit: one σ_k, ω_k for every
 channel, each channel its own a, b and a constant for its new rest value), plus a decaying
-exponential per first-order mode the release excites (Release.drifts). The frequencies and decay rates are
-found by scipy.optimize.least_squares on the time samples (no FFT); the amplitudes, linear in
-the model, are solved inside each residual (variable projection), and each channel is scaled by
-its own r.m.s. so that metres and radians weigh alike. The fitted natural frequency is
+exponential per first-order mode the release excites (Release.drifts). The frequencies and
+decay rates are found by scipy.optimize.least_squares on the time samples (no FFT); the
+amplitudes, linear in the model, are solved inside each residual (variable projection), and
+each channel is scaled by its own r.m.s. so that metres and radians weigh alike. The fitted natural frequency is
 √(σ² + ω²)/2π, the damping ratio σ/√(σ² + ω²), as the eigenvalue -σ ± iω of A.
 
-Usage:  python tools/python/free_response.py [--fmu path]   (prints linear vs fitted modes)
+Usage:  python tools/python/free_response.py [--fmu path] [--jacobian fd]
+        (prints the linear against the fitted modes, the table of docs/linearization.md)
 """
 
 from __future__ import annotations

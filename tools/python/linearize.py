@@ -61,6 +61,7 @@ from closed_loop import fmu_dir
 
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 JACOBIANS = ("dd", "fd")
+CHASSIS = "ForestryChassis"  # the model whose outputs name the modes (coordinates)
 # Central differences: step relative to max(1, |value|). The truncation error is h²·f'''/6 and
 # the rounding error ε·|f|/h: 1e-6 balances both for the chassis' smooth contact forces and
 # stays far inside every contact and stop (the equilibrium's tyre deflections are millimetres).
@@ -309,6 +310,9 @@ def linearize(path: Path, parameters: dict | None = None, jacobian: str = "dd",
     if jacobian not in JACOBIANS:
         raise LinearizeError(f"--jacobian must be one of {JACOBIANS}, not {jacobian!r}")
     with ModelExchange(path, parameters) as model:
+        if model.description.modelName != CHASSIS:
+            raise LinearizeError(f"the modes are named in {CHASSIS}'s coordinates; "
+                                 f"{model.path.name} is {model.description.modelName}")
         held = hold_force_driven_legs(model, parameters or {})
         x0, u0, y0 = model.states(), model.inputs(), model.outputs()
         matrices = exact_jacobian(model) if jacobian == "dd" else difference_jacobian(model)
