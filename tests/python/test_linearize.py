@@ -184,7 +184,16 @@ def test_the_exact_path_on_the_leg(mode):
         assert A[states.index(length), states.index(rate)] == expected
 
 
-def test_unknown_parameter_is_a_clear_error(capsys):
-    assert linearize.main(["--fmu", str(CHASSIS), "--jacobian", "fd",
-                           "--parameter", "tyre.stifness=1"]) == 2
-    assert "no variable 'tyre.stifness'" in capsys.readouterr().err
+@pytest.mark.parametrize("arguments, message", [
+    (["--parameter", "tyre.stifness=1"], "no variable 'tyre.stifness'"),
+    (["--parameter", "tyre.radius=-1"], "-1 m is outside its range"),  # the FMU's own message
+    (["--parameter", "legs.mode=x"], "legs.mode=x"),
+])
+def test_bad_input_is_a_clear_error(capsys, arguments, message):
+    assert linearize.main(["--fmu", str(CHASSIS), "--jacobian", "fd", *arguments]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_another_fmu_is_refused(capsys):
+    assert linearize.main(["--fmu", str(LEG), "--jacobian", "fd"]) == 2
+    assert "LuffingWheelLeg.fmu is LuffingWheelLeg" in capsys.readouterr().err

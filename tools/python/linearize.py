@@ -111,7 +111,12 @@ class ModelExchange:
         self._instantiated = False
         try:
             self.fmu.instantiate(callbacks=self._callbacks.functions)
-            self._instantiated = True
+        except Exception as error:  # fmpy raises a bare Exception when fmi2Instantiate fails
+            shutil.rmtree(self._unzipped, ignore_errors=True)
+            raise LinearizeError(f"{self.path.name}: {error}; {self._last_message()}") from error
+        self._instantiated = True
+        self._running = False  # initialized without error: fmi2Terminate is legal
+        try:
             self.fmu.setupExperiment(startTime=start_time)
             for name, value in (parameters or {}).items():
                 self._set_start(name, value)
@@ -120,9 +125,14 @@ class ModelExchange:
             self._event_iteration()
             self.fmu.enterContinuousTimeMode()
             self.fmu.setTime(start_time)
+            self._running = True
         except FMICallException as error:
+            cause = self._last_message()
             self.close()
-            raise LinearizeError(f"{self.path.name}: {error}; {self._last_message()}") from error
+            raise LinearizeError(f"{self.path.name}: {error}; {cause}") from error
+        except LinearizeError:
+            self.close()
+            raise
         self.time = start_time
         self.state_names = [d.variable.derivative.name for d in self.description.derivatives]
         self.derivative_names = [d.variable.name for d in self.description.derivatives]
@@ -211,10 +221,11 @@ class ModelExchange:
     def close(self) -> None:
         if self._instantiated:
             self._instantiated = False
-            try:
-                self.fmu.terminate()
-            except FMICallException:
-                pass  # an instance in an error state cannot terminate; it is freed anyway
+            if self._running:
+                try:
+                    self.fmu.terminate()
+                except FMICallException:
+                    pass  # an instance in an error state cannot terminate; it is freed anyway
             self.fmu.freeInstance()
         shutil.rmtree(self._unzipped, ignore_errors=True)
 
