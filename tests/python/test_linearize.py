@@ -65,6 +65,17 @@ def test_modes_agree_with_the_free_response(scenario, count):
     assert dominant == ({"pitch", "joint pitch"} if scenario == "in-plane" else {"joint roll"})
 
 
+@pytest.mark.parametrize("scenario", sorted(free_response.SCENARIOS))
+def test_the_linear_model_predicts_the_release(scenario):
+    """y0 + C·e^{Aτ}·Δx0 against the Co-Simulation response, every channel over the whole
+    window, within 1 % of the channel's largest excursion (measured ≤ 0.30 %, joint.pitch: the
+    second-order terms of the release's offset)."""
+    predicted, simulated = free_response.linear_prediction(CHASSIS, scenario, JACOBIAN)
+    for name, values in simulated.items():
+        excursion = np.max(np.abs(values - values[-1]))
+        assert np.max(np.abs(predicted[name] - values)) <= 0.01 * excursion, name
+
+
 def test_the_fit_does_not_lean_on_its_start():
     """Started 10 % off (every eigenvalue scaled by 1.1), the fit finds the same modes."""
     release = free_response.SCENARIOS["in-plane"]

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import scipy.linalg
 from scipy.optimize import least_squares
 
 import closed_loop
@@ -170,6 +171,29 @@ def compare(path: Path, scenario: str, linear_parameters: dict | None = None,
         guesses = [complex(*m["eigenvalue"]) for m in linear]
     fitted = fit_damped_sinusoids(tau, signals, guesses, decays)
     return list(zip(linear, fitted))
+
+
+def linear_prediction(path: Path, scenario: str, jacobian: str = "fd") -> tuple[dict, dict]:
+    """The release predicted by the linearisation, y0 + C·e^{Aτ}·(x_loaded − x0), and the
+    simulated one, per channel at the response's time points after the release. x_loaded is
+    the FMU's own static equilibrium under the load (Model Exchange initialized with it)."""
+    release = SCENARIOS[scenario]
+    lin, _ = linearize.linearize(path, None, jacobian)
+    with linearize.ModelExchange(path, {release.input: str(release.value)}) as loaded:
+        offset = loaded.states() - lin.x0
+    response = free_response(path, release)
+    after = response["time"] >= RELEASE - 1e-12
+    tau = response["time"][after] - RELEASE
+    rows = [lin.outputs.index(name) for name in release.channels]
+    # e^{A·τ} on the uniform grid: powers of one step's propagator.
+    step = scipy.linalg.expm(lin.A * (tau[1] - tau[0]))
+    state, predicted = offset, []
+    for _ in tau:
+        predicted.append(lin.y0[rows] + lin.C[rows] @ state)
+        state = step @ state
+    predicted = np.array(predicted)
+    simulated = {name: response[name][after] for name in release.channels}
+    return {name: predicted[:, k] for k, name in enumerate(release.channels)}, simulated
 
 
 def main() -> int:
