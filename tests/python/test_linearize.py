@@ -158,10 +158,17 @@ def test_without_directional_derivatives_the_script_says_so(capsys):
 
 
 @pytest.mark.skipif(not provides_directional_derivative(), reason=NO_DD)
-@pytest.mark.parametrize("parameters", [{}, {"legs.mode": "1"}, {"drive.mode": "2"}])
+@pytest.mark.parametrize("parameters", [
+    {},
+    # External cylinder velocities, the lift cylinders 10 mm off their stroke end (at the end a
+    # one-sided exact derivative meets a difference that straddles the stop).
+    {"legs.mode": "1", "legs.neutral.liftLength": "0.24"},
+    {"drive.mode": "2"},  # wheel torques: the spins are states
+])
 def test_exact_and_difference_jacobians_agree(parameters):
     """The FMU's exact derivatives checked from outside: A, B, C, D against the script's
-    central differences, entry-wise within EXACT_BOUND·max(1, ‖FD column‖∞)."""
+    central differences, entry-wise within EXACT_BOUND·max(1, ‖FD column‖∞). The differences
+    at steps 1e-6 and 1e-7 agree within 3.0e-7, 2.3e-8, 3.0e-7 at these points (smooth)."""
     _, check = linearize.linearize(CHASSIS, parameters, "dd", check_fd=True)
     assert check["max"] <= EXACT_BOUND, check
 
