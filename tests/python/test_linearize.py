@@ -33,7 +33,7 @@ def provides_directional_derivative() -> bool:
 
 
 NO_DD = "ForestryChassis does not provide directional derivatives in this build (issue 15's " \
-        "chassis part, branch chassis-dd, not merged yet)"
+        "chassis part)"
 JACOBIAN = "dd" if CHASSIS.is_file() and provides_directional_derivative() else "fd"
 
 
@@ -164,11 +164,13 @@ def test_without_directional_derivatives_the_script_says_so(capsys):
     # one-sided exact derivative meets a difference that straddles the stop).
     {"legs.mode": "1", "legs.neutral.liftLength": "0.24"},
     {"drive.mode": "2"},  # wheel torques: the spins are states
+    {"terrain.roughness.class": "4", "terrain.roughness.seed": "1"},  # ISO 8608 class D
 ])
 def test_exact_and_difference_jacobians_agree(parameters):
     """The FMU's exact derivatives checked from outside: A, B, C, D against the script's
-    central differences, entry-wise within EXACT_BOUND·max(1, ‖FD column‖∞). The differences
-    at steps 1e-6 and 1e-7 agree within 3.0e-7, 2.3e-8, 3.0e-7 at these points (smooth)."""
+    central differences, entry-wise within EXACT_BOUND·max(1, ‖FD column‖∞); measured 6.8e-8,
+    2.0e-8, 6.8e-8, 1.4e-7. The differences at steps 1e-6 and 1e-7 agree within 3.0e-7, 2.3e-8,
+    3.0e-7 at the first three points (smooth)."""
     _, check = linearize.linearize(CHASSIS, parameters, "dd", check_fd=True)
     assert check["max"] <= EXACT_BOUND, check
 

@@ -218,6 +218,11 @@ class ModelExchange:
     def provides_directional_derivative(self) -> bool:
         return bool(self.description.modelExchange.providesDirectionalDerivative)
 
+    def failed(self) -> None:
+        """After an fmi2Error the instance is in the Error state: only fmi2FreeInstance is
+        allowed (FMI 2.0 §3.2.3), so close() skips fmi2Terminate."""
+        self._running = False
+
     def close(self) -> None:
         if self._instantiated:
             self._instantiated = False
@@ -278,8 +283,9 @@ def exact_jacobian(model: ModelExchange) -> tuple[np.ndarray, ...]:
         for reference in knowns:
             columns.append(model.fmu.getDirectionalDerivative(unknowns, [reference], [1.0]))
     except FMICallException as error:
-        raise LinearizeError(f"fmi2GetDirectionalDerivative failed: {error}; "
-                             f"{model._last_message()}") from error
+        model.failed()
+        raise LinearizeError(f"{model._last_message()} (--jacobian fd computes central "
+                             "differences instead)") from error
     return split(model, np.array(columns).T)
 
 
