@@ -26,12 +26,14 @@ Usage:  python tools/python/free_response.py [--fmu path] [--jacobian fd]
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import scipy.linalg
+from fmpy.fmi1 import FMICallException
 from scipy.optimize import least_squares
 
 import closed_loop
@@ -96,8 +98,16 @@ def free_response(path: Path, release: Release, parameters: dict | None = None,
             if abs(time - RELEASE) < STEP / 2:
                 fmu.setReal(released, [0.0])
             fmu.doStep(currentCommunicationPoint=time, communicationStepSize=STEP)
+    except FMICallException as error:
+        last = messages[-1][1] if messages else "the FMU logged no message"
+        raise linearize.LinearizeError(f"{path.name} (Co-Simulation): {error}; {last}") \
+            from error
     finally:
-        chassis.close()
+        try:
+            chassis.close()
+        except FMICallException:  # in the Error state only fmi2FreeInstance is allowed
+            chassis.fmu.freeInstance()
+            shutil.rmtree(chassis.unzipped, ignore_errors=True)
     table = np.array(rows)
     result = {"time": table[:, 0]}
     for column, name in enumerate(release.channels, start=1):

@@ -113,7 +113,7 @@ class ModelExchange:
             self.fmu.instantiate(callbacks=self._callbacks.functions)
         except Exception as error:  # fmpy raises a bare Exception when fmi2Instantiate fails
             shutil.rmtree(self._unzipped, ignore_errors=True)
-            raise LinearizeError(f"{self.path.name}: {error}; {self._last_message()}") from error
+            raise LinearizeError(f"{self.path.name}: {error}; {self.last_message()}") from error
         self._instantiated = True
         self._running = False  # initialized without error: fmi2Terminate is legal
         try:
@@ -127,7 +127,7 @@ class ModelExchange:
             self.fmu.setTime(start_time)
             self._running = True
         except FMICallException as error:
-            cause = self._last_message()
+            cause = self.last_message()
             self.close()
             raise LinearizeError(f"{self.path.name}: {error}; {cause}") from error
         except LinearizeError:
@@ -155,7 +155,7 @@ class ModelExchange:
         if status >= 1:
             print(f"[{STATUS_NAMES[min(status, 5)]}] {text}", file=sys.stderr)
 
-    def _last_message(self) -> str:
+    def last_message(self) -> str:
         return self.messages[-1][1] if self.messages else "the FMU logged no message"
 
     def _set_start(self, name: str, text: str) -> None:
@@ -184,7 +184,7 @@ class ModelExchange:
             needed, terminate, *_ = self.fmu.newDiscreteStates()
             if terminate:
                 raise LinearizeError(f"the FMU asked to terminate at initialization: "
-                                     f"{self._last_message()}")
+                                     f"{self.last_message()}")
             if not needed:
                 return
         raise LinearizeError("the event iteration at initialization did not end in 100 rounds")
@@ -284,7 +284,7 @@ def exact_jacobian(model: ModelExchange) -> tuple[np.ndarray, ...]:
             columns.append(model.fmu.getDirectionalDerivative(unknowns, [reference], [1.0]))
     except FMICallException as error:
         model.failed()
-        raise LinearizeError(f"{model._last_message()} (--jacobian fd computes central "
+        raise LinearizeError(f"{model.last_message()} (--jacobian fd computes central "
                              "differences instead)") from error
     return split(model, np.array(columns).T)
 
