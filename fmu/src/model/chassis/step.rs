@@ -107,10 +107,11 @@ pub fn fixed_step_evaluation_bound(dt: f64, max_step: f64) -> u64 {
     5 * substep_count(dt, max_step) + 1
 }
 
-/// `base + factor·rate`, component by component.
-fn advanced(base: &Packed, factor: f64, rate: &Packed) -> Packed {
+/// `base + factor·rate`, component by component over the first `active` components (the rest
+/// are copied: their rates are exactly 0, see [`Chassis::active_components`]).
+fn advanced(base: &Packed, factor: f64, rate: &Packed, active: usize) -> Packed {
     let mut out = *base;
-    for (value, rate) in out.iter_mut().zip(rate) {
+    for (value, rate) in out.iter_mut().zip(rate).take(active) {
         *value += factor * rate;
     }
     out
@@ -214,7 +215,6 @@ struct StepStart {
     first: Option<Packed>,
     stops: StopFlags,
     suggested_step: f64,
-    comfort: VibrationMeter,
 }
 
 /// Where a step ends, with the derivative there and the next proposed sub-step.
@@ -224,7 +224,6 @@ struct StepEnd {
     stops: StopFlags,
     suggested_step: f64,
     report: StepReport,
-    comfort: VibrationMeter,
     /// When the last sub-step ended past the target: where it started.
     straddle: Option<LastStart>,
 }
@@ -357,14 +356,25 @@ impl Chassis {
             state
                 .cache
                 .as_ref()
+                // The configuration before the inputs: it usually differs, in its first field
+                // (the time), where the inputs (≈ 130 instructions to compare) usually do not.
                 .filter(|cache| {
                     cache.yaw_rate == yaw_rate
-                        && cache.inputs == *inputs
                         && cache.configuration == *configuration
+                        && cache.inputs == *inputs
                 })
                 .map(|cache| cache.derivative)
         };
-        let (start, carried) = match straddle {
+        // The vibration meter (≈ 600 B) is copied once into the step and once back when it
+        // succeeds (a failed step leaves it as it was), not carried by value through the
+        // step's start and end.
+        let mut comfort = state.comfort;
+        if let Some(straddle) = straddle {
+            // The meter stopped at the served point: the rest of the straddling sub-step's
+            // piece first.
+            comfort.accept(straddle.end.time, &straddle.end_comfort);
+        }
+        let (mut start, carried) = match straddle {
             // From the straddling sub-step's end, where the integrator is; its stops are
             // reported now that a step passes them.
             Some(straddle) => (
@@ -373,13 +383,6 @@ impl Chassis {
                     first: cached_first(state, &straddle.end).or(Some(straddle.end_derivative)),
                     stops: straddle.end_stops,
                     suggested_step: straddle.suggested_step,
-                    // The meter stopped at the served point: the rest of the straddling
-                    // sub-step's piece first.
-                    comfort: {
-                        let mut meter = state.comfort;
-                        meter.accept(straddle.end.time, &straddle.end_comfort);
-                        meter
-                    },
                 },
                 StepReport {
                     new_stops: straddle.new_stops,
@@ -394,7 +397,6 @@ impl Chassis {
                     first: cached_first(state, &state.configuration),
                     stops: state.stops,
                     suggested_step: state.suggested_step,
-                    comfort: state.comfort,
                 },
                 StepReport::default(),
             ),
@@ -421,7 +423,6 @@ impl Chassis {
         // poses seed the pose cache. When it does not belong to the start (a deserialized state
         // going on from a straddling sub-step), the first stage is evaluated anew into it, so
         // that its contact gaps are the start's.
-        let mut start = start;
         if !state
             .cache
             .as_ref()
@@ -434,9 +435,23 @@ impl Chassis {
             .cache
             .get_or_insert_with(|| DerivativeCache::unset(self, &start.configuration, inputs));
         let integrated = if fixed {
-            self.integrate_fixed(&start, yaw_rate, inputs, &target, &mut cache.evaluation)
+            self.integrate_fixed(
+                &start,
+                yaw_rate,
+                inputs,
+                &target,
+                &mut cache.evaluation,
+                &mut comfort,
+            )
         } else {
-            self.integrate(&start, yaw_rate, inputs, &target, &mut cache.evaluation)
+            self.integrate(
+                &start,
+                yaw_rate,
+                inputs,
+                &target,
+                &mut cache.evaluation,
+                &mut comfort,
+            )
         };
         match integrated {
             Ok(mut end) => {
@@ -447,7 +462,8 @@ impl Chassis {
                 end.report.merge(&carried);
                 match end.straddle {
                     Some(last) => {
-                        let straddle = Straddle {
+                        // Built in its place in the state (≈ 1.3 kB), then served from there.
+                        let straddle = state.straddle.insert(Straddle {
                             start: last.start,
                             start_derivative: last.start_derivative,
                             end: end.configuration,
@@ -459,11 +475,11 @@ impl Chassis {
                             inputs: *inputs,
                             end_comfort: last.end_comfort,
                             served: end.configuration,
-                        };
-                        let served = self.dense_output(&straddle, target.time, target.joint_yaw);
+                        });
+                        let served = self.dense_output(straddle, target.time, target.joint_yaw);
+                        straddle.served = served;
                         state.configuration = served;
                         state.stops = last.start_stops;
-                        state.straddle = Some(Straddle { served, ..straddle });
                     }
                     None => {
                         state.configuration = end.configuration;
@@ -472,7 +488,7 @@ impl Chassis {
                     }
                 }
                 state.suggested_step = end.suggested_step;
-                state.comfort = end.comfort;
+                state.comfort = comfort;
                 state.last_drive = Some(this_drive);
                 Ok(end.report)
             }
@@ -494,7 +510,8 @@ impl Chassis {
         yaw_rate: f64,
         inputs: &ChassisInputs,
         work: &mut Evaluation,
-    ) -> Result<(Packed, VibrationMeter, Attempt), ChassisError> {
+        comfort: &mut VibrationMeter,
+    ) -> Result<(Packed, Attempt), ChassisError> {
         let mut first = [0.0; PACKED];
         let mut evaluations = 0;
         match start.first {
@@ -504,7 +521,6 @@ impl Chassis {
                 self.derivative(&start.configuration, yaw_rate, inputs, work, &mut first)?;
             }
         }
-        let mut comfort = start.comfort;
         comfort.restart(start.configuration.time, &self.comfort_input(work));
         let candidate = Attempt {
             next: start.configuration,
@@ -512,7 +528,7 @@ impl Chassis {
             error: 0.0,
             evaluations,
         };
-        Ok((first, comfort, candidate))
+        Ok((first, candidate))
     }
 
     /// The sub-steps of one `step` from `start` to `target`, evaluating into `work`. An open
@@ -525,13 +541,14 @@ impl Chassis {
         inputs: &ChassisInputs,
         target: &StepTarget,
         work: &mut Evaluation,
+        comfort: &mut VibrationMeter,
     ) -> Result<StepEnd, ChassisError> {
         let dt = target.dt;
         let open = target.open;
         let max_step = self.parameters.max_step;
         let mut current = start.configuration;
-        let (mut first, mut comfort, mut candidate) =
-            self.begin_substeps(start, yaw_rate, inputs, work)?;
+        let (mut first, mut candidate) =
+            self.begin_substeps(start, yaw_rate, inputs, work, comfort)?;
         // On its own grid (open) the integrator's sub-steps do not depend on the step's length.
         let shortest = if open {
             max_step / MIN_FRACTION
@@ -733,7 +750,6 @@ impl Chassis {
             stops,
             suggested_step: h,
             report,
-            comfort,
             straddle: last_start,
         })
     }
@@ -755,13 +771,14 @@ impl Chassis {
         inputs: &ChassisInputs,
         target: &StepTarget,
         work: &mut Evaluation,
+        comfort: &mut VibrationMeter,
     ) -> Result<StepEnd, ChassisError> {
         let count = substep_count(target.dt, self.parameters.max_step);
         let h = target.dt / count as f64;
         let origin = start.configuration;
         let mut current = origin;
-        let (mut first, mut comfort, mut candidate) =
-            self.begin_substeps(start, yaw_rate, inputs, work)?;
+        let (mut first, mut candidate) =
+            self.begin_substeps(start, yaw_rate, inputs, work, comfort)?;
         // As in `integrate`: in force mode the lengths follow the leg coordinates (nothing is
         // clamped), so a settled length needs no new evaluation.
         let lengths_from_state = !matches!(
@@ -812,7 +829,6 @@ impl Chassis {
             // into a state that is later stepped otherwise.
             suggested_step: start.suggested_step,
             report,
-            comfort,
             straddle: None,
         })
     }
@@ -835,12 +851,13 @@ impl Chassis {
         out: &mut Attempt,
     ) -> Result<(), ChassisError> {
         let y0 = start.pack();
+        let active = self.active_components();
         // The stage at `node`·h with the integrated part y₀ + `factor`·h·`rate`, into `stage`.
         let evaluate_stage =
             |node: f64, factor: f64, rate: &Packed, work: &mut Evaluation, stage: &mut Packed| {
                 let offset = node * h;
                 let configuration = Configuration::from_packed(
-                    &advanced(&y0, factor * h, rate),
+                    &advanced(&y0, factor * h, rate, active),
                     start.time + offset,
                     start.joint_yaw + yaw_rate * offset,
                 );
@@ -856,7 +873,12 @@ impl Chassis {
         evaluate_stage(1.0, 1.0, &k3, work, &mut k4)?;
         let mut y1 = y0;
         let sixth = h / 6.0;
-        for ((y, a), ((b, c), d)) in y1.iter_mut().zip(k1).zip(k2.iter().zip(&k3).zip(&k4)) {
+        for ((y, a), ((b, c), d)) in y1
+            .iter_mut()
+            .zip(k1)
+            .zip(k2.iter().zip(&k3).zip(&k4))
+            .take(active)
+        {
             *y += sixth * (a + 2.0 * (b + c) + d);
         }
         out.next = Configuration::from_packed(&y1, end.0, end.1);
@@ -870,7 +892,13 @@ impl Chassis {
         self.derivative(&out.next, yaw_rate, inputs, work, &mut out.derivative)?;
         let tolerance = self.tolerance;
         let mut squares = 0.0_f64;
-        for ((k4, k5), (a, b)) in k4.iter().zip(&out.derivative).zip(y0.iter().zip(&y1)) {
+        // Over the active components only: the others' estimates are exactly 0 and add nothing.
+        for ((k4, k5), (a, b)) in k4
+            .iter()
+            .zip(&out.derivative)
+            .zip(y0.iter().zip(&y1))
+            .take(active)
+        {
             let estimate = sixth * (k4 - k5);
             let scaled = estimate / (tolerance * (1.0 + a.abs().max(b.abs())));
             squares += scaled * scaled;
@@ -926,6 +954,21 @@ impl Chassis {
             _ => 0,
         };
         BASE_PACKED + spins + legs
+    }
+
+    /// How many leading packed components move in this mode: the 26 of every mode, the six wheel
+    /// spins after them with the torque drive, and the force-driven legs' block after the spins
+    /// in legs.mode = force (the spins then come along). The rates of the components beyond are
+    /// exactly 0 (`packed_derivative` writes the blank spin accelerations and leg rates there), so
+    /// a stage, the new state and the error norm over the active components alone are the same
+    /// numbers: y + c·0 = y for the constant values there (+0 or non-zero: the spins 0, the
+    /// neutral leg angles, their rates 0), and a zero estimate adds nothing to the sum of squares.
+    fn active_components(&self) -> usize {
+        match (self.parameters.leg_mode, self.parameters.drive) {
+            (LegMode::Force, _) => PACKED,
+            (_, crate::model::tyre::Drive::Torque) => BASE_PACKED + WHEEL_COUNT,
+            _ => BASE_PACKED,
+        }
     }
 
     /// Number of sub-steps `advance` uses for `interval`.
