@@ -217,10 +217,9 @@ struct StepStart {
     suggested_step: f64,
 }
 
-/// Where a step ends, with the derivative there and the next proposed sub-step.
+/// How a step ended (its configuration and the derivative there are in the derivative cache the
+/// sub-steps ran in), with the next proposed sub-step.
 struct StepEnd {
-    configuration: Configuration,
-    derivative: Packed,
     stops: StopFlags,
     suggested_step: f64,
     report: StepReport,
@@ -435,30 +434,15 @@ impl Chassis {
             .cache
             .get_or_insert_with(|| DerivativeCache::unset(self, &start.configuration, inputs));
         let integrated = if fixed {
-            self.integrate_fixed(
-                &start,
-                yaw_rate,
-                inputs,
-                &target,
-                &mut cache.evaluation,
-                &mut comfort,
-            )
+            self.integrate_fixed(&start, yaw_rate, inputs, &target, cache, &mut comfort)
         } else {
-            self.integrate(
-                &start,
-                yaw_rate,
-                inputs,
-                &target,
-                &mut cache.evaluation,
-                &mut comfort,
-            )
+            self.integrate(&start, yaw_rate, inputs, &target, cache, &mut comfort)
         };
         match integrated {
             Ok(mut end) => {
-                cache.configuration = end.configuration;
+                // The sub-steps left their end and its derivative in the cache.
                 cache.yaw_rate = yaw_rate;
                 cache.inputs = *inputs;
-                cache.derivative = end.derivative;
                 end.report.merge(&carried);
                 match end.straddle {
                     Some(last) => {
@@ -466,15 +450,15 @@ impl Chassis {
                         let straddle = state.straddle.insert(Straddle {
                             start: last.start,
                             start_derivative: last.start_derivative,
-                            end: end.configuration,
-                            end_derivative: end.derivative,
+                            end: cache.configuration,
+                            end_derivative: cache.derivative,
                             end_stops: end.stops,
                             new_stops: last.new_stops,
                             suggested_step: end.suggested_step,
                             yaw_rate,
                             inputs: *inputs,
                             end_comfort: last.end_comfort,
-                            served: end.configuration,
+                            served: cache.configuration,
                         });
                         let served = self.dense_output(straddle, target.time, target.joint_yaw);
                         straddle.served = served;
@@ -482,7 +466,7 @@ impl Chassis {
                         state.stops = last.start_stops;
                     }
                     None => {
-                        state.configuration = end.configuration;
+                        state.configuration = cache.configuration;
                         state.stops = end.stops;
                         state.straddle = None;
                     }
@@ -511,24 +495,24 @@ impl Chassis {
         inputs: &ChassisInputs,
         work: &mut Evaluation,
         comfort: &mut VibrationMeter,
-    ) -> Result<(Packed, Attempt), ChassisError> {
-        let mut first = [0.0; PACKED];
+        first: &mut Packed,
+    ) -> Result<Attempt, ChassisError> {
         let mut evaluations = 0;
         match start.first {
-            Some(derivative) => first = derivative,
+            Some(derivative) => *first = derivative,
             None => {
                 evaluations = 1;
-                self.derivative(&start.configuration, yaw_rate, inputs, work, &mut first)?;
+                self.derivative(&start.configuration, yaw_rate, inputs, work, first)?;
             }
         }
         comfort.restart(start.configuration.time, &self.comfort_input(work));
         let candidate = Attempt {
             next: start.configuration,
-            derivative: first,
+            derivative: *first,
             error: 0.0,
             evaluations,
         };
-        Ok((first, candidate))
+        Ok(candidate)
     }
 
     /// The sub-steps of one `step` from `start` to `target`, evaluating into `work`. An open
@@ -540,15 +524,22 @@ impl Chassis {
         yaw_rate: f64,
         inputs: &ChassisInputs,
         target: &StepTarget,
-        work: &mut Evaluation,
+        cache: &mut DerivativeCache,
         comfort: &mut VibrationMeter,
     ) -> Result<StepEnd, ChassisError> {
+        // The sub-steps run in the cache in place: the evaluation, the current configuration
+        // and its derivative (≈ 0.8 kB not copied out at the end; a failed step drops it).
+        let DerivativeCache {
+            configuration: current,
+            derivative: first,
+            evaluation: work,
+            ..
+        } = cache;
         let dt = target.dt;
         let open = target.open;
         let max_step = self.parameters.max_step;
-        let mut current = start.configuration;
-        let (mut first, mut candidate) =
-            self.begin_substeps(start, yaw_rate, inputs, work, comfort)?;
+        *current = start.configuration;
+        let mut candidate = self.begin_substeps(start, yaw_rate, inputs, work, comfort, first)?;
         // On its own grid (open) the integrator's sub-steps do not depend on the step's length.
         let shortest = if open {
             max_step / MIN_FRACTION
@@ -629,8 +620,8 @@ impl Chassis {
                 (current.time + this, current.joint_yaw + yaw_rate * this)
             };
             let outcome = self.attempt(
-                &current,
-                &first,
+                current,
+                first,
                 end,
                 yaw_rate,
                 inputs,
@@ -692,8 +683,8 @@ impl Chassis {
                     if straddling {
                         // Straddling: its stops count when a step passes its end.
                         last_start = Some(LastStart {
-                            start: current,
-                            start_derivative: first,
+                            start: *current,
+                            start_derivative: *first,
                             start_stops: stops,
                             new_stops: new_stops.new_stops,
                             end_comfort: comfort_input,
@@ -703,8 +694,8 @@ impl Chassis {
                     }
                     report.substeps += 1;
                     stops = flags;
-                    current = candidate.next;
-                    first = candidate.derivative;
+                    *current = candidate.next;
+                    *first = candidate.derivative;
                     if straddling {
                         // Only up to the communication point: the meter's values belong to the
                         // state served there.
@@ -745,8 +736,6 @@ impl Chassis {
         }
         report.evaluations = candidate.evaluations;
         Ok(StepEnd {
-            configuration: current,
-            derivative: first,
             stops,
             suggested_step: h,
             report,
@@ -770,15 +759,22 @@ impl Chassis {
         yaw_rate: f64,
         inputs: &ChassisInputs,
         target: &StepTarget,
-        work: &mut Evaluation,
+        cache: &mut DerivativeCache,
         comfort: &mut VibrationMeter,
     ) -> Result<StepEnd, ChassisError> {
+        // The sub-steps run in the cache in place: the evaluation, the current configuration
+        // and its derivative (≈ 0.8 kB not copied out at the end; a failed step drops it).
+        let DerivativeCache {
+            configuration: current,
+            derivative: first,
+            evaluation: work,
+            ..
+        } = cache;
         let count = substep_count(target.dt, self.parameters.max_step);
         let h = target.dt / count as f64;
         let origin = start.configuration;
-        let mut current = origin;
-        let (mut first, mut candidate) =
-            self.begin_substeps(start, yaw_rate, inputs, work, comfort)?;
+        *current = origin;
+        let mut candidate = self.begin_substeps(start, yaw_rate, inputs, work, comfort, first)?;
         // As in `integrate`: in force mode the lengths follow the leg coordinates (nothing is
         // clamped), so a settled length needs no new evaluation.
         let lengths_from_state = !matches!(
@@ -797,8 +793,8 @@ impl Chassis {
                 (origin.time + offset, origin.joint_yaw + yaw_rate * offset)
             };
             self.attempt(
-                &current,
-                &first,
+                current,
+                first,
                 end,
                 yaw_rate,
                 inputs,
@@ -816,14 +812,12 @@ impl Chassis {
             report.merge(&StepReport::new_stops(&flags, &stops));
             report.substeps += 1;
             stops = flags;
-            current = candidate.next;
-            first = candidate.derivative;
+            *current = candidate.next;
+            *first = candidate.derivative;
             comfort.accept(current.time, &self.comfort_input(work));
         }
         report.evaluations = candidate.evaluations;
         Ok(StepEnd {
-            configuration: current,
-            derivative: first,
             stops,
             // The variable-step proposal is untouched, so that nothing of this mode carries
             // into a state that is later stepped otherwise.
