@@ -373,13 +373,25 @@ impl Chassis {
             // piece first.
             comfort.accept(straddle.end.time, &straddle.end_comfort);
         }
-        let (mut start, carried) = match straddle {
+        // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
+        // poses seed the pose cache. When it does not belong to the start (a deserialized state
+        // going on from a straddling sub-step), the first stage is evaluated anew into it, so
+        // that its contact gaps are the start's. (A cached first stage belongs to it by the
+        // comparison that found it, so only the straddle's own derivative needs the check.)
+        let evaluated_at = |configuration: &Configuration| {
+            state
+                .cache
+                .as_ref()
+                .is_some_and(|cache| cache.configuration == *configuration)
+        };
+        let (start, carried) = match straddle {
             // From the straddling sub-step's end, where the integrator is; its stops are
             // reported now that a step passes them.
             Some(straddle) => (
                 StepStart {
                     configuration: straddle.end,
-                    first: cached_first(state, &straddle.end).or(Some(straddle.end_derivative)),
+                    first: cached_first(state, &straddle.end)
+                        .or_else(|| evaluated_at(&straddle.end).then_some(straddle.end_derivative)),
                     stops: straddle.end_stops,
                     suggested_step: straddle.suggested_step,
                 },
@@ -418,17 +430,6 @@ impl Chassis {
                 && state.last_drive == Some(this_drive),
             ..target
         };
-        // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
-        // poses seed the pose cache. When it does not belong to the start (a deserialized state
-        // going on from a straddling sub-step), the first stage is evaluated anew into it, so
-        // that its contact gaps are the start's.
-        if !state
-            .cache
-            .as_ref()
-            .is_some_and(|cache| cache.configuration == start.configuration)
-        {
-            start.first = None;
-        }
         // A failed step drops the cache (see above) and leaves the state as it was.
         let cache = state
             .cache
