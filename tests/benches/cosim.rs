@@ -10,8 +10,9 @@
 //! * P3 at 1 ms, inputs unchanged, every Real output but the terrain scanner's 32 read (a
 //!   master that does not use the scanner, whose scan is then never computed);
 //! * LuffingWheelLeg in force mode (the hydraulic coupling of tools/python/hydraulic_leg.py) at
-//!   0.1 ms for 1 s, both applied forces set before every step, the two cylinder lengths read
-//!   after it (what that master reads), per `fmi2DoStep`;
+//!   0.1 ms for 1 s, started off its stops and kept off them (checked), both applied forces set
+//!   before every step, the two cylinder lengths read after it (what that master reads), per
+//!   `fmi2DoStep`;
 //! * real time (hardware in the loop): P3 at 1 ms with `drive.speed` changed before every step
 //!   and every Real output read after it, each step timed on its own, in both `solver.mode`s
 //!   (the baseline's only mode where it has no `solver.mode`): the median, the 99.9th
@@ -424,10 +425,19 @@ fn compare_traces(ours: &Trace, theirs: &Trace) -> String {
     )
 }
 
-/// The force-mode leg of tools/python/hydraulic_leg.py: held at mid-stroke by the forces of its
-/// inverse statics, each force perturbed by a small oscillation set before every step (a
-/// hydraulic FMU's forces change every step), the two lengths read after it. Wall time per
-/// `fmi2DoStep` including those calls (s).
+/// Where the force-mode leg starts: off both cylinders' stops (strokes 0.15–0.25 m and
+/// 0.32–0.48 m), as tests/python/test_model_exchange.py's `FORCE_MODE`. The default start
+/// lengths put the lifting cylinder on its longest stop (0.25 m), where the leg stays held the
+/// whole second: the figure then measured the held case, not the free leg a hydraulic coupling
+/// moves.
+const LEG_START: [(&str, f64); 2] = [("liftCylinder.length0", 0.2), ("dropCylinder.length0", 0.4)];
+
+/// The force-mode leg of tools/python/hydraulic_leg.py: started off its stops ([`LEG_START`]) and
+/// held there by the forces of its inverse statics at that pose, each force perturbed by a small
+/// oscillation set before every step (a hydraulic FMU's forces change every step), the two
+/// lengths read after it. Wall time per `fmi2DoStep` including those calls (s). The lengths read
+/// are checked to stay off the stops for the whole run (the range is tracked in the timed loop:
+/// two comparisons a step, the same in both builds).
 fn leg_force(fmu: &Arc<Fmu>) -> f64 {
     let forces = [
         fmu.vr("liftCylinder.appliedForce"),
@@ -436,9 +446,12 @@ fn leg_force(fmu: &Arc<Fmu>) -> f64 {
     let lengths = [fmu.vr("liftCylinder.length"), fmu.vr("dropCylinder.length")];
     let load = fmu.vr("wheel.force.y");
     let actuation = fmu.vr("actuation");
-    // The holding forces: the leg's own inverse statics in velocity mode.
+    let start_vrs = LEG_START.map(|(name, _)| fmu.vr(name));
+    let start_lengths = LEG_START.map(|(_, length)| length);
+    // The holding forces: the leg's own inverse statics in velocity mode at the start pose.
     let mut statics = fmu.instantiate("statics");
     statics.initialize_with(None, |i| {
+        assert_eq!(i.set_real(&start_vrs, &start_lengths), Status::Ok);
         assert_eq!(i.set_real(&[load], &[-WHEEL_LOAD]), Status::Ok);
     });
     let (status, holding) =
@@ -447,24 +460,46 @@ fn leg_force(fmu: &Arc<Fmu>) -> f64 {
     statics.free();
     let mut instance = fmu.instantiate("leg");
     instance.initialize_with(Some(LEG_STOP), |i| {
+        assert_eq!(i.set_real(&start_vrs, &start_lengths), Status::Ok);
         assert_eq!(i.set_real(&[load], &[-WHEEL_LOAD]), Status::Ok);
         assert_eq!(i.set_integer(&[actuation], &[1]), Status::Ok);
     });
+    let strokes = [
+        ("liftCylinder.minLength", "liftCylinder.maxLength"),
+        ("dropCylinder.minLength", "dropCylinder.maxLength"),
+    ]
+    .map(|(shortest, longest)| {
+        let (status, stroke) = instance.get_real(&[fmu.vr(shortest), fmu.vr(longest)]);
+        assert_eq!(status, Status::Ok);
+        (stroke[0], stroke[1])
+    });
     let steps = (LEG_STOP / LEG_STEP).round() as usize;
     let mut read = [0.0; 2];
+    let mut reached = [(f64::INFINITY, f64::NEG_INFINITY); 2];
     let start = Instant::now();
     for index in 0..steps {
         let time = index as f64 * LEG_STEP;
-        // ±1 % at 50 Hz: the leg moves, no stop is reached.
+        // ±1 % at 50 Hz: the leg moves, no stop is reached (checked below).
         let wiggle = 1.0 + 0.01 * (2.0 * std::f64::consts::PI * 50.0 * time).sin();
         let applied = [holding[0] * wiggle, holding[1] * wiggle];
         assert_eq!(set_real(&instance, &forces, &applied), 0);
         let status = instance.do_step(time, LEG_STEP);
         assert_eq!(status, Status::Ok, "{}", instance.log().dump());
         assert_eq!(instance.get_real_into(&lengths, &mut read), 0);
+        for ((shortest, longest), length) in reached.iter_mut().zip(read) {
+            *shortest = shortest.min(length);
+            *longest = longest.max(length);
+        }
     }
     let per_step = start.elapsed().as_secs_f64() / steps as f64;
     instance.free();
+    for (((shortest, longest), (min, max)), (name, _)) in reached.iter().zip(strokes).zip(LEG_START)
+    {
+        assert!(
+            min < *shortest && *longest < max,
+            "{name}: the leg reached a stop ({shortest}..{longest} m over the run, stroke {min}..{max} m)"
+        );
+    }
     per_step
 }
 
