@@ -212,7 +212,7 @@ impl StepReport {
 /// this configuration and these inputs), the stops and the proposed sub-step.
 struct StepStart {
     configuration: Configuration,
-    first: Option<Packed>,
+    first: FirstStage,
     stops: StopFlags,
     suggested_step: f64,
 }
@@ -235,6 +235,19 @@ struct LastStart {
     new_stops: StopFlags,
     /// The vibration meter's input at the sub-step's end (the meter stops at the target).
     end_comfort: MeterInput,
+}
+
+/// Where a step's first stage comes from. One per step, on the stack: the large variant costs
+/// nothing there, and boxing it would allocate.
+#[allow(clippy::large_enum_variant)]
+enum FirstStage {
+    /// The derivative cached at the start: already in the cache the sub-steps run in (not
+    /// copied out and back).
+    Cached,
+    /// The straddling sub-step's derivative at its end (the cached evaluation is that state's).
+    Given(Packed),
+    /// Neither: evaluated anew.
+    Evaluate,
 }
 
 /// Where a step ends: its time and yaw, its length, and whether the last sub-step may run past
@@ -352,17 +365,13 @@ impl Chassis {
         // Borrowed, not copied: a straddle is ≈ 1 kB, and the copy was made at every step.
         let straddle = state.straddle.as_ref().filter(|_| continuing);
         let cached_first = |state: &ChassisState, configuration: &Configuration| {
-            state
-                .cache
-                .as_ref()
-                // The configuration before the inputs: it usually differs, in its first field
-                // (the time), where the inputs (≈ 130 instructions to compare) usually do not.
-                .filter(|cache| {
-                    cache.yaw_rate == yaw_rate
-                        && cache.configuration == *configuration
-                        && cache.inputs == *inputs
-                })
-                .map(|cache| cache.derivative)
+            // The configuration before the inputs: it usually differs, in its first field (the
+            // time), where the inputs (≈ 130 instructions to compare) usually do not.
+            state.cache.as_ref().is_some_and(|cache| {
+                cache.yaw_rate == yaw_rate
+                    && cache.configuration == *configuration
+                    && cache.inputs == *inputs
+            })
         };
         // The vibration meter (≈ 600 B) is copied once into the step and once back when it
         // succeeds (a failed step leaves it as it was), not carried by value through the
@@ -390,8 +399,13 @@ impl Chassis {
             Some(straddle) => (
                 StepStart {
                     configuration: straddle.end,
-                    first: cached_first(state, &straddle.end)
-                        .or_else(|| evaluated_at(&straddle.end).then_some(straddle.end_derivative)),
+                    first: if cached_first(state, &straddle.end) {
+                        FirstStage::Cached
+                    } else if evaluated_at(&straddle.end) {
+                        FirstStage::Given(straddle.end_derivative)
+                    } else {
+                        FirstStage::Evaluate
+                    },
                     stops: straddle.end_stops,
                     suggested_step: straddle.suggested_step,
                 },
@@ -405,7 +419,11 @@ impl Chassis {
                     configuration: state.configuration,
                     // The derivative cached at the end of the last step is this step's first
                     // stage.
-                    first: cached_first(state, &state.configuration),
+                    first: if cached_first(state, &state.configuration) {
+                        FirstStage::Cached
+                    } else {
+                        FirstStage::Evaluate
+                    },
                     stops: state.stops,
                     suggested_step: state.suggested_step,
                 },
@@ -499,9 +517,10 @@ impl Chassis {
         first: &mut Packed,
     ) -> Result<Attempt, ChassisError> {
         let mut evaluations = 0;
-        match start.first {
-            Some(derivative) => *first = derivative,
-            None => {
+        match &start.first {
+            FirstStage::Cached => {}
+            FirstStage::Given(derivative) => *first = *derivative,
+            FirstStage::Evaluate => {
                 evaluations = 1;
                 self.derivative(&start.configuration, yaw_rate, inputs, work, first)?;
             }
@@ -877,7 +896,18 @@ impl Chassis {
             *y += sixth * (a + 2.0 * (b + c) + d);
         }
         out.next = Configuration::from_packed(&y1, end.0, end.1);
-        if !out.next.is_finite() {
+        // `Configuration::is_finite` without packing the state again: y₁ is its packed form but
+        // for the normalized quaternion (a non-finite y₁ quaternion normalizes to non-finite).
+        let finite = y1.iter().all(|v| v.is_finite())
+            && out
+                .next
+                .rear_orientation
+                .coords
+                .iter()
+                .all(|v| v.is_finite())
+            && end.0.is_finite()
+            && end.1.is_finite();
+        if !finite {
             return Err(ChassisError::invalid(
                 start.time,
                 "the state became non-finite",
