@@ -107,10 +107,11 @@ pub fn fixed_step_evaluation_bound(dt: f64, max_step: f64) -> u64 {
     5 * substep_count(dt, max_step) + 1
 }
 
-/// `base + factor·rate`, component by component.
-fn advanced(base: &Packed, factor: f64, rate: &Packed) -> Packed {
+/// `base + factor·rate`, component by component over the first `active` components (the rest
+/// are copied: their rates are exactly 0, see [`Chassis::active_components`]).
+fn advanced(base: &Packed, factor: f64, rate: &Packed, active: usize) -> Packed {
     let mut out = *base;
-    for (value, rate) in out.iter_mut().zip(rate) {
+    for (value, rate) in out.iter_mut().zip(rate).take(active) {
         *value += factor * rate;
     }
     out
@@ -211,20 +212,17 @@ impl StepReport {
 /// this configuration and these inputs), the stops and the proposed sub-step.
 struct StepStart {
     configuration: Configuration,
-    first: Option<Packed>,
+    first: FirstStage,
     stops: StopFlags,
     suggested_step: f64,
-    comfort: VibrationMeter,
 }
 
-/// Where a step ends, with the derivative there and the next proposed sub-step.
+/// How a step ended (its configuration and the derivative there are in the derivative cache the
+/// sub-steps ran in), with the next proposed sub-step.
 struct StepEnd {
-    configuration: Configuration,
-    derivative: Packed,
     stops: StopFlags,
     suggested_step: f64,
     report: StepReport,
-    comfort: VibrationMeter,
     /// When the last sub-step ended past the target: where it started.
     straddle: Option<LastStart>,
 }
@@ -237,6 +235,19 @@ struct LastStart {
     new_stops: StopFlags,
     /// The vibration meter's input at the sub-step's end (the meter stops at the target).
     end_comfort: MeterInput,
+}
+
+/// Where a step's first stage comes from. One per step, on the stack: the large variant costs
+/// nothing there, and boxing it would allocate.
+#[allow(clippy::large_enum_variant)]
+enum FirstStage {
+    /// The derivative cached at the start: already in the cache the sub-steps run in (not
+    /// copied out and back).
+    Cached,
+    /// The straddling sub-step's derivative at its end (the cached evaluation is that state's).
+    Given(Packed),
+    /// Neither: evaluated anew.
+    Evaluate,
 }
 
 /// Where a step ends: its time and yaw, its length, and whether the last sub-step may run past
@@ -354,15 +365,33 @@ impl Chassis {
         // Borrowed, not copied: a straddle is ≈ 1 kB, and the copy was made at every step.
         let straddle = state.straddle.as_ref().filter(|_| continuing);
         let cached_first = |state: &ChassisState, configuration: &Configuration| {
+            // The configuration before the inputs: it usually differs, in its first field (the
+            // time), where the inputs (≈ 130 instructions to compare) usually do not.
+            state.cache.as_ref().is_some_and(|cache| {
+                cache.yaw_rate == yaw_rate
+                    && cache.configuration == *configuration
+                    && cache.inputs == *inputs
+            })
+        };
+        // The vibration meter (≈ 600 B) is copied once into the step and once back when it
+        // succeeds (a failed step leaves it as it was), not carried by value through the
+        // step's start and end.
+        let mut comfort = state.comfort;
+        if let Some(straddle) = straddle {
+            // The meter stopped at the served point: the rest of the straddling sub-step's
+            // piece first.
+            comfort.accept(straddle.end.time, &straddle.end_comfort);
+        }
+        // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
+        // poses seed the pose cache. When it does not belong to the start (a deserialized state
+        // going on from a straddling sub-step), the first stage is evaluated anew into it, so
+        // that its contact gaps are the start's. (A cached first stage belongs to it by the
+        // comparison that found it, so only the straddle's own derivative needs the check.)
+        let evaluated_at = |configuration: &Configuration| {
             state
                 .cache
                 .as_ref()
-                .filter(|cache| {
-                    cache.yaw_rate == yaw_rate
-                        && cache.inputs == *inputs
-                        && cache.configuration == *configuration
-                })
-                .map(|cache| cache.derivative)
+                .is_some_and(|cache| cache.configuration == *configuration)
         };
         let (start, carried) = match straddle {
             // From the straddling sub-step's end, where the integrator is; its stops are
@@ -370,16 +399,15 @@ impl Chassis {
             Some(straddle) => (
                 StepStart {
                     configuration: straddle.end,
-                    first: cached_first(state, &straddle.end).or(Some(straddle.end_derivative)),
+                    first: if cached_first(state, &straddle.end) {
+                        FirstStage::Cached
+                    } else if evaluated_at(&straddle.end) {
+                        FirstStage::Given(straddle.end_derivative)
+                    } else {
+                        FirstStage::Evaluate
+                    },
                     stops: straddle.end_stops,
                     suggested_step: straddle.suggested_step,
-                    // The meter stopped at the served point: the rest of the straddling
-                    // sub-step's piece first.
-                    comfort: {
-                        let mut meter = state.comfort;
-                        meter.accept(straddle.end.time, &straddle.end_comfort);
-                        meter
-                    },
                 },
                 StepReport {
                     new_stops: straddle.new_stops,
@@ -391,10 +419,13 @@ impl Chassis {
                     configuration: state.configuration,
                     // The derivative cached at the end of the last step is this step's first
                     // stage.
-                    first: cached_first(state, &state.configuration),
+                    first: if cached_first(state, &state.configuration) {
+                        FirstStage::Cached
+                    } else {
+                        FirstStage::Evaluate
+                    },
                     stops: state.stops,
                     suggested_step: state.suggested_step,
-                    comfort: state.comfort,
                 },
                 StepReport::default(),
             ),
@@ -417,62 +448,50 @@ impl Chassis {
                 && state.last_drive == Some(this_drive),
             ..target
         };
-        // The sub-steps work in the cached evaluation in place (a few kB, not copied): its leg
-        // poses seed the pose cache. When it does not belong to the start (a deserialized state
-        // going on from a straddling sub-step), the first stage is evaluated anew into it, so
-        // that its contact gaps are the start's.
-        let mut start = start;
-        if !state
-            .cache
-            .as_ref()
-            .is_some_and(|cache| cache.configuration == start.configuration)
-        {
-            start.first = None;
-        }
         // A failed step drops the cache (see above) and leaves the state as it was.
         let cache = state
             .cache
             .get_or_insert_with(|| DerivativeCache::unset(self, &start.configuration, inputs));
         let integrated = if fixed {
-            self.integrate_fixed(&start, yaw_rate, inputs, &target, &mut cache.evaluation)
+            self.integrate_fixed(&start, yaw_rate, inputs, &target, cache, &mut comfort)
         } else {
-            self.integrate(&start, yaw_rate, inputs, &target, &mut cache.evaluation)
+            self.integrate(&start, yaw_rate, inputs, &target, cache, &mut comfort)
         };
         match integrated {
             Ok(mut end) => {
-                cache.configuration = end.configuration;
+                // The sub-steps left their end and its derivative in the cache.
                 cache.yaw_rate = yaw_rate;
                 cache.inputs = *inputs;
-                cache.derivative = end.derivative;
                 end.report.merge(&carried);
                 match end.straddle {
                     Some(last) => {
-                        let straddle = Straddle {
+                        // Built in its place in the state (≈ 1.3 kB), then served from there.
+                        let straddle = state.straddle.insert(Straddle {
                             start: last.start,
                             start_derivative: last.start_derivative,
-                            end: end.configuration,
-                            end_derivative: end.derivative,
+                            end: cache.configuration,
+                            end_derivative: cache.derivative,
                             end_stops: end.stops,
                             new_stops: last.new_stops,
                             suggested_step: end.suggested_step,
                             yaw_rate,
                             inputs: *inputs,
                             end_comfort: last.end_comfort,
-                            served: end.configuration,
-                        };
-                        let served = self.dense_output(&straddle, target.time, target.joint_yaw);
+                            served: cache.configuration,
+                        });
+                        let served = self.dense_output(straddle, target.time, target.joint_yaw);
+                        straddle.served = served;
                         state.configuration = served;
                         state.stops = last.start_stops;
-                        state.straddle = Some(Straddle { served, ..straddle });
                     }
                     None => {
-                        state.configuration = end.configuration;
+                        state.configuration = cache.configuration;
                         state.stops = end.stops;
                         state.straddle = None;
                     }
                 }
                 state.suggested_step = end.suggested_step;
-                state.comfort = end.comfort;
+                state.comfort = comfort;
                 state.last_drive = Some(this_drive);
                 Ok(end.report)
             }
@@ -494,25 +513,26 @@ impl Chassis {
         yaw_rate: f64,
         inputs: &ChassisInputs,
         work: &mut Evaluation,
-    ) -> Result<(Packed, VibrationMeter, Attempt), ChassisError> {
-        let mut first = [0.0; PACKED];
+        comfort: &mut VibrationMeter,
+        first: &mut Packed,
+    ) -> Result<Attempt, ChassisError> {
         let mut evaluations = 0;
-        match start.first {
-            Some(derivative) => first = derivative,
-            None => {
+        match &start.first {
+            FirstStage::Cached => {}
+            FirstStage::Given(derivative) => *first = *derivative,
+            FirstStage::Evaluate => {
                 evaluations = 1;
-                self.derivative(&start.configuration, yaw_rate, inputs, work, &mut first)?;
+                self.derivative(&start.configuration, yaw_rate, inputs, work, first)?;
             }
         }
-        let mut comfort = start.comfort;
         comfort.restart(start.configuration.time, &self.comfort_input(work));
         let candidate = Attempt {
             next: start.configuration,
-            derivative: first,
+            derivative: *first,
             error: 0.0,
             evaluations,
         };
-        Ok((first, comfort, candidate))
+        Ok(candidate)
     }
 
     /// The sub-steps of one `step` from `start` to `target`, evaluating into `work`. An open
@@ -524,14 +544,22 @@ impl Chassis {
         yaw_rate: f64,
         inputs: &ChassisInputs,
         target: &StepTarget,
-        work: &mut Evaluation,
+        cache: &mut DerivativeCache,
+        comfort: &mut VibrationMeter,
     ) -> Result<StepEnd, ChassisError> {
+        // The sub-steps run in the cache in place: the evaluation, the current configuration
+        // and its derivative (≈ 0.8 kB not copied out at the end; a failed step drops it).
+        let DerivativeCache {
+            configuration: current,
+            derivative: first,
+            evaluation: work,
+            ..
+        } = cache;
         let dt = target.dt;
         let open = target.open;
         let max_step = self.parameters.max_step;
-        let mut current = start.configuration;
-        let (mut first, mut comfort, mut candidate) =
-            self.begin_substeps(start, yaw_rate, inputs, work)?;
+        *current = start.configuration;
+        let mut candidate = self.begin_substeps(start, yaw_rate, inputs, work, comfort, first)?;
         // On its own grid (open) the integrator's sub-steps do not depend on the step's length.
         let shortest = if open {
             max_step / MIN_FRACTION
@@ -612,8 +640,8 @@ impl Chassis {
                 (current.time + this, current.joint_yaw + yaw_rate * this)
             };
             let outcome = self.attempt(
-                &current,
-                &first,
+                current,
+                first,
                 end,
                 yaw_rate,
                 inputs,
@@ -675,8 +703,8 @@ impl Chassis {
                     if straddling {
                         // Straddling: its stops count when a step passes its end.
                         last_start = Some(LastStart {
-                            start: current,
-                            start_derivative: first,
+                            start: *current,
+                            start_derivative: *first,
                             start_stops: stops,
                             new_stops: new_stops.new_stops,
                             end_comfort: comfort_input,
@@ -686,8 +714,8 @@ impl Chassis {
                     }
                     report.substeps += 1;
                     stops = flags;
-                    current = candidate.next;
-                    first = candidate.derivative;
+                    *current = candidate.next;
+                    *first = candidate.derivative;
                     if straddling {
                         // Only up to the communication point: the meter's values belong to the
                         // state served there.
@@ -728,12 +756,9 @@ impl Chassis {
         }
         report.evaluations = candidate.evaluations;
         Ok(StepEnd {
-            configuration: current,
-            derivative: first,
             stops,
             suggested_step: h,
             report,
-            comfort,
             straddle: last_start,
         })
     }
@@ -754,14 +779,22 @@ impl Chassis {
         yaw_rate: f64,
         inputs: &ChassisInputs,
         target: &StepTarget,
-        work: &mut Evaluation,
+        cache: &mut DerivativeCache,
+        comfort: &mut VibrationMeter,
     ) -> Result<StepEnd, ChassisError> {
+        // The sub-steps run in the cache in place: the evaluation, the current configuration
+        // and its derivative (≈ 0.8 kB not copied out at the end; a failed step drops it).
+        let DerivativeCache {
+            configuration: current,
+            derivative: first,
+            evaluation: work,
+            ..
+        } = cache;
         let count = substep_count(target.dt, self.parameters.max_step);
         let h = target.dt / count as f64;
         let origin = start.configuration;
-        let mut current = origin;
-        let (mut first, mut comfort, mut candidate) =
-            self.begin_substeps(start, yaw_rate, inputs, work)?;
+        *current = origin;
+        let mut candidate = self.begin_substeps(start, yaw_rate, inputs, work, comfort, first)?;
         // As in `integrate`: in force mode the lengths follow the leg coordinates (nothing is
         // clamped), so a settled length needs no new evaluation.
         let lengths_from_state = !matches!(
@@ -780,8 +813,8 @@ impl Chassis {
                 (origin.time + offset, origin.joint_yaw + yaw_rate * offset)
             };
             self.attempt(
-                &current,
-                &first,
+                current,
+                first,
                 end,
                 yaw_rate,
                 inputs,
@@ -799,20 +832,17 @@ impl Chassis {
             report.merge(&StepReport::new_stops(&flags, &stops));
             report.substeps += 1;
             stops = flags;
-            current = candidate.next;
-            first = candidate.derivative;
+            *current = candidate.next;
+            *first = candidate.derivative;
             comfort.accept(current.time, &self.comfort_input(work));
         }
         report.evaluations = candidate.evaluations;
         Ok(StepEnd {
-            configuration: current,
-            derivative: first,
             stops,
             // The variable-step proposal is untouched, so that nothing of this mode carries
             // into a state that is later stepped otherwise.
             suggested_step: start.suggested_step,
             report,
-            comfort,
             straddle: None,
         })
     }
@@ -835,12 +865,13 @@ impl Chassis {
         out: &mut Attempt,
     ) -> Result<(), ChassisError> {
         let y0 = start.pack();
+        let active = self.active_components();
         // The stage at `node`·h with the integrated part y₀ + `factor`·h·`rate`, into `stage`.
         let evaluate_stage =
             |node: f64, factor: f64, rate: &Packed, work: &mut Evaluation, stage: &mut Packed| {
                 let offset = node * h;
                 let configuration = Configuration::from_packed(
-                    &advanced(&y0, factor * h, rate),
+                    &advanced(&y0, factor * h, rate, active),
                     start.time + offset,
                     start.joint_yaw + yaw_rate * offset,
                 );
@@ -856,11 +887,27 @@ impl Chassis {
         evaluate_stage(1.0, 1.0, &k3, work, &mut k4)?;
         let mut y1 = y0;
         let sixth = h / 6.0;
-        for ((y, a), ((b, c), d)) in y1.iter_mut().zip(k1).zip(k2.iter().zip(&k3).zip(&k4)) {
+        for ((y, a), ((b, c), d)) in y1
+            .iter_mut()
+            .zip(k1)
+            .zip(k2.iter().zip(&k3).zip(&k4))
+            .take(active)
+        {
             *y += sixth * (a + 2.0 * (b + c) + d);
         }
         out.next = Configuration::from_packed(&y1, end.0, end.1);
-        if !out.next.is_finite() {
+        // `Configuration::is_finite` without packing the state again: y₁ is its packed form but
+        // for the normalized quaternion (a non-finite y₁ quaternion normalizes to non-finite).
+        let finite = y1.iter().all(|v| v.is_finite())
+            && out
+                .next
+                .rear_orientation
+                .coords
+                .iter()
+                .all(|v| v.is_finite())
+            && end.0.is_finite()
+            && end.1.is_finite();
+        if !finite {
             return Err(ChassisError::invalid(
                 start.time,
                 "the state became non-finite",
@@ -870,7 +917,13 @@ impl Chassis {
         self.derivative(&out.next, yaw_rate, inputs, work, &mut out.derivative)?;
         let tolerance = self.tolerance;
         let mut squares = 0.0_f64;
-        for ((k4, k5), (a, b)) in k4.iter().zip(&out.derivative).zip(y0.iter().zip(&y1)) {
+        // Over the active components only: the others' estimates are exactly 0 and add nothing.
+        for ((k4, k5), (a, b)) in k4
+            .iter()
+            .zip(&out.derivative)
+            .zip(y0.iter().zip(&y1))
+            .take(active)
+        {
             let estimate = sixth * (k4 - k5);
             let scaled = estimate / (tolerance * (1.0 + a.abs().max(b.abs())));
             squares += scaled * scaled;
@@ -926,6 +979,21 @@ impl Chassis {
             _ => 0,
         };
         BASE_PACKED + spins + legs
+    }
+
+    /// How many leading packed components move in this mode: the 26 of every mode, the six wheel
+    /// spins after them with the torque drive, and the force-driven legs' block after the spins
+    /// in legs.mode = force (the spins then come along). The rates of the components beyond are
+    /// exactly 0 (`packed_derivative` writes the blank spin accelerations and leg rates there), so
+    /// a stage, the new state and the error norm over the active components alone are the same
+    /// numbers: y + c·0 = y for the constant values there (+0 or non-zero: the spins 0, the
+    /// neutral leg angles, their rates 0), and a zero estimate adds nothing to the sum of squares.
+    fn active_components(&self) -> usize {
+        match (self.parameters.leg_mode, self.parameters.drive) {
+            (LegMode::Force, _) => PACKED,
+            (_, crate::model::tyre::Drive::Torque) => BASE_PACKED + WHEEL_COUNT,
+            _ => BASE_PACKED,
+        }
     }
 
     /// Number of sub-steps `advance` uses for `interval`.
