@@ -568,13 +568,10 @@ mod trace_tests {
     use crate::model::terrain::Obstacle;
     use std::hash::{DefaultHasher, Hash, Hasher};
 
-    /// A measurement, not a check: the hash of every output (bit for bit, through their
-    /// shortest round-trip decimal form) at every 7.5 ms point of P3, and P3's pitch peak, to
-    /// compare a build before and after a refactor that must keep the results bit-identical.
-    /// Run: `cargo test --release -p fmu --lib p3_output_trace_hash -- --ignored --nocapture`.
-    #[test]
-    #[ignore = "a measurement: prints P3's output trace hash"]
-    fn p3_output_trace_hash() {
+    /// Every output's hash (bit for bit, through their shortest round-trip decimal form) at
+    /// every 7.5 ms point of 15 s at 0.42 m/s over the paper's obstacle with legs `leg_mode`,
+    /// and the pitch peak.
+    fn output_trace(leg_mode: LegMode) -> (u64, f64) {
         let speed = 0.42;
         let parameters = ChassisParameters {
             obstacle: Obstacle {
@@ -582,7 +579,7 @@ mod trace_tests {
                 start_x: speed * 3.8 + 0.0478,
                 ..Obstacle::default()
             },
-            leg_mode: LegMode::ScheduleWheel,
+            leg_mode,
             leg_clock: LegClock::Distance,
             ..ChassisParameters::default()
         };
@@ -606,10 +603,25 @@ mod trace_tests {
             format!("{out:?}").hash(&mut hasher);
             peak = peak.max((out.joint_pitch - first.joint_pitch).abs());
         }
-        println!(
-            "P3 trace hash {:016x}, peak pitch {:.6} deg",
-            hasher.finish(),
-            peak.to_degrees()
-        );
+        (hasher.finish(), peak)
+    }
+
+    /// A measurement, not a check: P3's output trace hash and pitch peak (wheel-schedule legs on
+    /// the distance clock), and the same run with terrain-following legs (legs.mode = 4), to
+    /// compare a build before and after a refactor that must keep the results bit-identical.
+    /// Run: `cargo test --release -p fmu --lib p3_output_trace_hash -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "a measurement: prints P3's output trace hash"]
+    fn p3_output_trace_hash() {
+        for (name, mode) in [
+            ("P3", LegMode::ScheduleWheel),
+            ("terrain-following", LegMode::TerrainFollowing),
+        ] {
+            let (hash, peak) = output_trace(mode);
+            println!(
+                "{name} trace hash {hash:016x}, peak pitch {:.6} deg",
+                peak.to_degrees()
+            );
+        }
     }
 }
