@@ -487,22 +487,29 @@ struct Setup {
     integers: &'static [(&'static str, i32)],
     reals: &'static [(&'static str, f64)],
     strings: &'static [(&'static str, &'static str)],
+    /// Model Exchange: the range the distance clock (state 25) is drawn from (`None`: kept).
+    distances: Option<(f64, f64)>,
 }
 
 /// Flat ground with the paper's obstacle ahead (default P3: wheel-schedule legs), external
-/// cylinder velocities with the wheel-torque drive, and ISO 8608 class C rough ground.
-const CHASSIS_SETUPS: [Setup; 3] = [
+/// cylinder velocities with the wheel-torque drive, ISO 8608 class C rough ground, and
+/// terrain-following legs previewing the obstacle 0.3 m ahead (Model Exchange: the front wheel's
+/// preview anywhere from its ramp to its far edge's arc, 0 to 0.45 m past its start;
+/// Co-Simulation: the 20 samples' 1.5 s drive over it).
+const CHASSIS_SETUPS: [Setup; 4] = [
     Setup {
         name: "flat, scheduled legs",
         integers: &[],
         reals: &[],
         strings: &[],
+        distances: None,
     },
     Setup {
         name: "flat, external legs, torque drive",
         integers: &[("legs.mode", 1), ("drive.mode", 2)],
         reals: &[],
         strings: &[],
+        distances: None,
     },
     Setup {
         name: "rough class C",
@@ -512,6 +519,14 @@ const CHASSIS_SETUPS: [Setup; 3] = [
         ],
         reals: &[],
         strings: &[],
+        distances: None,
+    },
+    Setup {
+        name: "terrain-following legs",
+        integers: &[("legs.mode", 4)],
+        reals: &[("obstacle.x", 0.3)],
+        strings: &[],
+        distances: Some((0.3, 0.75)),
     },
 ];
 
@@ -752,6 +767,9 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
             for velocity in &mut x[9..17] {
                 *velocity += random.between(-0.03, 0.03);
             }
+            if let Some((low, high)) = setup.distances {
+                x[25] = random.between(low, high);
+            }
             ok!(instance, instance.set_continuous_states(&x));
             let inputs: Vec<f64> = input_names
                 .iter()
@@ -850,15 +868,13 @@ fn the_chassis_refuses_what_it_does_not_differentiate_with_the_reason() {
     let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
     let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
     instance.assert_error(status, &["fmi2GetDirectionalDerivative", "terrain.file"]);
-    for (mode, needle) in [(5, "legs.mode = 5"), (4, "legs.mode = 4")] {
-        let mut instance = fmu.instantiate_model_exchange("refusals");
-        let vr = instance.vr("legs.mode");
-        ok!(instance, instance.set_integer(&[vr], &[mode]));
-        instance.initialize(None);
-        let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
-        let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
-        instance.assert_error(status, &["fmi2GetDirectionalDerivative", needle]);
-    }
+    let mut instance = fmu.instantiate_model_exchange("refusals");
+    let vr = instance.vr("legs.mode");
+    ok!(instance, instance.set_integer(&[vr], &[5]));
+    instance.initialize(None);
+    let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
+    let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
+    instance.assert_error(status, &["fmi2GetDirectionalDerivative", "legs.mode = 5"]);
     // Initialization Mode: the start (the equilibrium) depends on the inputs.
     let mut instance = fmu.instantiate("initialization");
     ok!(instance, instance.setup_experiment(None, 0.0, None));

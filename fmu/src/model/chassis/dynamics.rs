@@ -28,8 +28,8 @@ pub(crate) type Velocities<T = f64> = SVector<T, 8>;
 /// The scalar the chassis evaluation runs on: `f64` for the simulation, `Dual64` for its exact
 /// partial derivatives. Its items are where the two differ: the `f64` evaluation keeps its pose
 /// cache and its nalgebra calls bit for bit; the dual one computes every pose, and refuses the
-/// blocks it does not differentiate (force-driven legs, terrain-following legs: the partial
-/// derivatives refuse those modes before they evaluate, `forestry_chassis_partials`).
+/// blocks it does not differentiate (force-driven legs: the partial derivatives refuse that
+/// mode before they evaluate, `forestry_chassis_partials`).
 pub(crate) trait ChassisScalar: GroundScalar {
     /// A leg at rest in the neutral pose.
     fn neutral_leg_motion(chassis: &Chassis) -> LegMotion<Self>;
@@ -153,21 +153,15 @@ impl ChassisScalar for Dual64 {
             .leg_kinematics
             .pose_and_jacobian(lengths.lift, lengths.drop)
     }
-    /// Not differentiated: the motion gets non-finite derivatives, so that an evaluation that
-    /// reaches it fails instead of answering a wrong derivative.
     fn terrain_following(
-        _chassis: &Chassis,
-        _leg: usize,
-        _distance: Dual64,
-        _speed: Dual64,
+        chassis: &Chassis,
+        leg: usize,
+        distance: Dual64,
+        speed: Dual64,
         motion: &mut LegMotion<Dual64>,
         _reuse: bool,
     ) {
-        let unknown = Dual64::new(0.0, f64::NAN);
-        motion.rates = Cylinders {
-            lift: unknown,
-            drop: unknown,
-        };
+        chassis.terrain_following_dual(leg, distance, speed, motion);
     }
     fn quaternion_rate(q: &UnitQuaternion<Dual64>, omega: &Vector3<Dual64>) -> Quaternion<Dual64> {
         // (w, v) ⊗ (0, ω) = (−v·ω, w·ω + v × ω).

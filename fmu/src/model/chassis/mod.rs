@@ -30,6 +30,7 @@ mod ports;
 mod scanner;
 mod state;
 mod step;
+mod terrain_following_partials;
 
 #[cfg(test)]
 mod tests;

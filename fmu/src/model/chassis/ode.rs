@@ -198,20 +198,11 @@ impl Chassis {
     /// provided for this chassis, if they are not: the blocks the dual evaluation does not
     /// differentiate.
     pub fn partials_refusal(&self) -> Option<&'static str> {
-        match self.parameters.leg_mode {
-            LegMode::Force => {
-                return Some(
-                    "with force-driven legs (legs.mode = 5): their articulated-body dynamics \
-                     is not differentiated",
-                )
-            }
-            LegMode::TerrainFollowing => {
-                return Some(
-                    "with terrain-following legs (legs.mode = 4): their previewed profile \
-                     envelope is not differentiated",
-                )
-            }
-            _ => {}
+        if self.parameters.leg_mode == LegMode::Force {
+            return Some(
+                "with force-driven legs (legs.mode = 5): their articulated-body dynamics is not \
+                 differentiated",
+            );
         }
         if !self.ground.provides_curvature() {
             return Some(
@@ -634,7 +625,7 @@ mod partials_tests {
             })
             .map(|c| c.with_layers(&[LayerSpec::Rough { class, seed: 7 }]))
         };
-        let cases: Vec<(&str, Chassis, ChassisInputs)> = vec![
+        let mut cases: Vec<(&str, Chassis, ChassisInputs)> = vec![
             (
                 "default",
                 Chassis::new(&ChassisParameters::default()).unwrap_or_else(|e| panic!("{e}")),
@@ -667,11 +658,31 @@ mod partials_tests {
                 ChassisInputs::driving(0.42),
             ),
         ];
+        cases.push((
+            "terrain-following legs over the obstacle",
+            Chassis::new(&ChassisParameters {
+                leg_mode: crate::model::chassis::parameters::LegMode::TerrainFollowing,
+                ..ChassisParameters::default()
+            })
+            .unwrap_or_else(|e| panic!("{e}")),
+            ChassisInputs::driving(0.42),
+        ));
         for (name, chassis, inputs) in &cases {
             let mut straddled = 0;
             let mut worst: f64 = 0.0;
-            for _ in 0..3 {
-                let x = perturbed(chassis, inputs, &mut random);
+            for sample in 0..3 {
+                let mut x = perturbed(chassis, inputs, &mut random);
+                if name.starts_with("terrain-following") {
+                    // The distance clock (state 25) with the preview of the front wheel
+                    // (samples 0, 2: the legs drop) or of the first middle leg's wheel (sample
+                    // 1: it lifts) on the arc over an edge of the obstacle's top (0.084 to
+                    // 0.173 m and 0.323 to 0.412 m past its start): the envelope's slope and
+                    // curvature both move the rates.
+                    let (wheel, offset) = [(0, 0.13), (2, 0.13), (0, 0.37)][sample];
+                    let design_x = chassis.design_wheel_x[wheel];
+                    let start = chassis.parameters.obstacle.start_x;
+                    x[25] = start - design_x + offset + random.between(-0.02, 0.02);
+                }
                 let entry_wise = !name.starts_with("rough");
                 worst = worst.max(check(chassis, &x, inputs, name, entry_wise, &mut straddled));
             }

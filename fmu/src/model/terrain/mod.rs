@@ -627,12 +627,30 @@ impl Terrain {
 
     /// Height of a rigid disk's centre resting on the profile at world x (MODEL.md §6.3's
     /// envelope z_c(x)) and its slope dz_c/dx, for a wheel on the side `y`.
+    #[inline(always)]
     pub fn wheel_centre_envelope(&self, x: f64, y: f64, radius: f64) -> (f64, f64) {
-        let mut best = (radius, 0.0);
+        let (height, slope, _) = self.envelope_piece(x, y, radius);
+        (height, slope)
+    }
+
+    /// [`Self::wheel_centre_envelope`] and its curvature d²z_c/dx²: −r²/√(r² − Δx²)³ on a
+    /// vertex's arc, 0 on a segment's parallel and on the flat (the slope's derivative, which
+    /// the terrain-following legs' exact partial derivatives need).
+    pub fn wheel_centre_envelope_curvature(&self, x: f64, y: f64, radius: f64) -> (f64, f64, f64) {
+        let (height, slope, root) = self.envelope_piece(x, y, radius);
+        let curvature = root.map_or(0.0, |root| -(radius * radius) / (root * root * root));
+        (height, slope, curvature)
+    }
+
+    /// The envelope's height and slope at x, and the arc's √(r² − Δx²) when a vertex's arc
+    /// gives them (`None`: a segment's parallel, or the flat).
+    #[inline(always)]
+    fn envelope_piece(&self, x: f64, y: f64, radius: f64) -> (f64, f64, Option<f64>) {
+        let mut best = (radius, 0.0, None);
         if !self.obstacle_under(y) {
             return best;
         }
-        let mut consider = |candidate: (f64, f64)| {
+        let mut consider = |candidate: (f64, f64, Option<f64>)| {
             if candidate.0 > best.0 {
                 best = candidate;
             }
@@ -642,7 +660,7 @@ impl Terrain {
             let dx = x - vertex.x;
             if dx.abs() < radius {
                 let root = (radius * radius - dx * dx).sqrt();
-                consider((vertex.y + root, -dx / root));
+                consider((vertex.y + root, -dx / root, Some(root)));
             }
         }
         for pair in profile.windows(2) {
@@ -657,7 +675,11 @@ impl Terrain {
                 let contact_x = x - radius * normal.x;
                 if contact_x > a.x && contact_x < b.x {
                     let slope = d.y / d.x;
-                    consider((a.y + slope * (contact_x - a.x) + radius * normal.y, slope));
+                    consider((
+                        a.y + slope * (contact_x - a.x) + radius * normal.y,
+                        slope,
+                        None,
+                    ));
                 }
             }
         }
@@ -818,6 +840,28 @@ mod tests {
             assert!(
                 (slope - numeric).abs() < 1e-5,
                 "x = {x}: {slope} vs {numeric}"
+            );
+        }
+    }
+
+    #[test]
+    fn envelope_curvature_is_the_slope_derivative() {
+        let terrain = trapezoid_at(10.0);
+        // On the flat, the ramp's parallel, the edges' arcs, the top, the far ramp.
+        for x in [9.5, 9.98, 10.05, 10.14, 10.30, 10.45, 10.55] {
+            let (height, slope, curvature) =
+                terrain.wheel_centre_envelope_curvature(x, 0.0, RADIUS);
+            assert_eq!(
+                (height, slope),
+                terrain.wheel_centre_envelope(x, 0.0, RADIUS)
+            );
+            let step = 1e-6;
+            let numeric = (terrain.wheel_centre_envelope(x + step, 0.0, RADIUS).1
+                - terrain.wheel_centre_envelope(x - step, 0.0, RADIUS).1)
+                / (2.0 * step);
+            assert!(
+                (curvature - numeric).abs() < 1e-5 * numeric.abs().max(1.0),
+                "x = {x}: {curvature} vs {numeric}"
             );
         }
     }
