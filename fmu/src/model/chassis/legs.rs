@@ -264,6 +264,20 @@ impl Chassis {
             .pose_and_jacobian(lengths.lift, lengths.drop)
     }
 
+    /// The side (world y of its track) of terrain-following leg `leg`, the design x of the same
+    /// side's front wheel and of the leg's own wheel (§7.4 c's preview).
+    #[inline(always)]
+    pub(crate) fn terrain_following_wheels(&self, leg: usize) -> (f64, f64, f64) {
+        let half_track = self.parameters.half_track;
+        let side = if leg.is_multiple_of(2) {
+            half_track
+        } else {
+            -half_track
+        };
+        let design = |wheel: usize| self.design_wheel_x.get(wheel).copied().unwrap_or(0.0);
+        (side, design(leg % 2), design(leg + 2))
+    }
+
     /// MODEL.md §7.4 c: the leg's wheel follows the rigid-disk envelope of the obstacle relative
     /// to the same side's front wheel, previewed on the design pose translated by s.
     // Not inlined: its geometry constants would otherwise be hoisted into every mode's loop.
@@ -279,13 +293,9 @@ impl Chassis {
         let p = &self.parameters;
         let geometry = &p.leg_geometry;
         let radius = p.tyre.radius;
-        let side = if leg.is_multiple_of(2) {
-            p.half_track
-        } else {
-            -p.half_track
-        };
-        let front_x = self.design_wheel_x.get(leg % 2).copied().unwrap_or(0.0) + distance;
-        let leg_x = self.design_wheel_x.get(leg + 2).copied().unwrap_or(0.0) + distance;
+        let (side, front_design_x, leg_design_x) = self.terrain_following_wheels(leg);
+        let front_x = front_design_x + distance;
+        let leg_x = leg_design_x + distance;
         let (front_z, front_slope) = self.terrain.wheel_centre_envelope(front_x, side, radius);
         let (leg_z, leg_slope) = self.terrain.wheel_centre_envelope(leg_x, side, radius);
         let neutral_lift = p.neutral_lift_length;

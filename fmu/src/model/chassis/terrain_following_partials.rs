@@ -30,11 +30,7 @@ impl Chassis {
         let p = &self.parameters;
         let geometry = &p.leg_geometry;
         let radius = p.tyre.radius;
-        let side = if leg.is_multiple_of(2) {
-            p.half_track
-        } else {
-            -p.half_track
-        };
+        let (side, front_design_x, leg_design_x) = self.terrain_following_wheels(leg);
         // The envelope at a wheel s ahead of its design position: height and slope as duals.
         let envelope = |design_x: f64| {
             let x = design_x + distance.re;
@@ -46,9 +42,8 @@ impl Chassis {
                 seeded(slope, curvature * distance.eps),
             )
         };
-        let design = |wheel: usize| self.design_wheel_x.get(wheel).copied().unwrap_or(0.0);
-        let (front_z, front_slope) = envelope(design(leg % 2));
-        let (leg_z, leg_slope) = envelope(design(leg + 2));
+        let (front_z, front_slope) = envelope(front_design_x);
+        let (leg_z, leg_slope) = envelope(leg_design_x);
         let neutral = &self.neutral_pose;
         let target_y = Dual64::from(neutral.wheel.y) + (front_z - leg_z);
         let target_y_rate = (front_slope - leg_slope) * speed;
