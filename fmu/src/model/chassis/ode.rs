@@ -704,12 +704,30 @@ mod partials_cost {
     use std::time::Instant;
 
     /// A measurement, not a check: the median cost of one `ode_derivatives` and of one dual
-    /// evaluation (one directional derivative of dx/dt, and of the outputs) at P3's start.
+    /// evaluation (one directional derivative of dx/dt, and of the outputs) at P3's start, and
+    /// at the start with terrain-following legs (legs.mode = 4).
     /// Run: `cargo test --release -p fmu --lib partials_cost -- --ignored --nocapture`.
     #[test]
     #[ignore = "a measurement: prints the cost of a directional derivative"]
     fn directional_derivative_cost() {
-        let chassis = Chassis::new(&ChassisParameters::default()).unwrap_or_else(|e| panic!("{e}"));
+        for (name, leg_mode) in [
+            ("P3", ChassisParameters::default().leg_mode),
+            (
+                "terrain-following legs",
+                crate::model::chassis::parameters::LegMode::TerrainFollowing,
+            ),
+        ] {
+            let parameters = ChassisParameters {
+                leg_mode,
+                ..ChassisParameters::default()
+            };
+            let chassis = Chassis::new(&parameters).unwrap_or_else(|e| panic!("{e}"));
+            print!("{name}: ");
+            measure(&chassis);
+        }
+    }
+
+    fn measure(chassis: &Chassis) {
         let inputs = ChassisInputs::driving(0.42);
         let state = chassis
             .equilibrium(&inputs)
