@@ -28,8 +28,8 @@ pub(crate) type Velocities<T = f64> = SVector<T, 8>;
 /// The scalar the chassis evaluation runs on: `f64` for the simulation, `Dual64` for its exact
 /// partial derivatives. Its items are where the two differ: the `f64` evaluation keeps its pose
 /// cache and its nalgebra calls bit for bit; the dual one computes every pose, and refuses the
-/// blocks it does not differentiate (force-driven legs, terrain-following legs: the partial
-/// derivatives refuse those modes before they evaluate, `forestry_chassis_partials`).
+/// blocks it does not differentiate (force-driven legs: the partial derivatives refuse that
+/// mode before they evaluate, `forestry_chassis_partials`).
 pub(crate) trait ChassisScalar: GroundScalar {
     /// A leg at rest in the neutral pose.
     fn neutral_leg_motion(chassis: &Chassis) -> LegMotion<Self>;
@@ -153,21 +153,15 @@ impl ChassisScalar for Dual64 {
             .leg_kinematics
             .pose_and_jacobian(lengths.lift, lengths.drop)
     }
-    /// Not differentiated: the motion gets non-finite derivatives, so that an evaluation that
-    /// reaches it fails instead of answering a wrong derivative.
     fn terrain_following(
-        _chassis: &Chassis,
-        _leg: usize,
-        _distance: Dual64,
-        _speed: Dual64,
+        chassis: &Chassis,
+        leg: usize,
+        distance: Dual64,
+        speed: Dual64,
         motion: &mut LegMotion<Dual64>,
         _reuse: bool,
     ) {
-        let unknown = Dual64::new(0.0, f64::NAN);
-        motion.rates = Cylinders {
-            lift: unknown,
-            drop: unknown,
-        };
+        chassis.terrain_following_dual(leg, distance, speed, motion);
     }
     fn quaternion_rate(q: &UnitQuaternion<Dual64>, omega: &Vector3<Dual64>) -> Quaternion<Dual64> {
         // (w, v) ⊗ (0, ω) = (−v·ω, w·ω + v × ω).
@@ -568,13 +562,10 @@ mod trace_tests {
     use crate::model::terrain::Obstacle;
     use std::hash::{DefaultHasher, Hash, Hasher};
 
-    /// A measurement, not a check: the hash of every output (bit for bit, through their
-    /// shortest round-trip decimal form) at every 7.5 ms point of P3, and P3's pitch peak, to
-    /// compare a build before and after a refactor that must keep the results bit-identical.
-    /// Run: `cargo test --release -p fmu --lib p3_output_trace_hash -- --ignored --nocapture`.
-    #[test]
-    #[ignore = "a measurement: prints P3's output trace hash"]
-    fn p3_output_trace_hash() {
+    /// Every output's hash (bit for bit, through their shortest round-trip decimal form) at
+    /// every 7.5 ms point of 15 s at 0.42 m/s over the paper's obstacle with legs `leg_mode`,
+    /// and the pitch peak.
+    fn output_trace(leg_mode: LegMode) -> (u64, f64) {
         let speed = 0.42;
         let parameters = ChassisParameters {
             obstacle: Obstacle {
@@ -582,7 +573,7 @@ mod trace_tests {
                 start_x: speed * 3.8 + 0.0478,
                 ..Obstacle::default()
             },
-            leg_mode: LegMode::ScheduleWheel,
+            leg_mode,
             leg_clock: LegClock::Distance,
             ..ChassisParameters::default()
         };
@@ -606,10 +597,25 @@ mod trace_tests {
             format!("{out:?}").hash(&mut hasher);
             peak = peak.max((out.joint_pitch - first.joint_pitch).abs());
         }
-        println!(
-            "P3 trace hash {:016x}, peak pitch {:.6} deg",
-            hasher.finish(),
-            peak.to_degrees()
-        );
+        (hasher.finish(), peak)
+    }
+
+    /// A measurement, not a check: P3's output trace hash and pitch peak (wheel-schedule legs on
+    /// the distance clock), and the same run with terrain-following legs (legs.mode = 4), to
+    /// compare a build before and after a refactor that must keep the results bit-identical.
+    /// Run: `cargo test --release -p fmu --lib p3_output_trace_hash -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "a measurement: prints P3's output trace hash"]
+    fn p3_output_trace_hash() {
+        for (name, mode) in [
+            ("P3", LegMode::ScheduleWheel),
+            ("terrain-following", LegMode::TerrainFollowing),
+        ] {
+            let (hash, peak) = output_trace(mode);
+            println!(
+                "{name} trace hash {hash:016x}, peak pitch {:.6} deg",
+                peak.to_degrees()
+            );
+        }
     }
 }
