@@ -490,8 +490,9 @@ struct Setup {
 }
 
 /// Flat ground with the paper's obstacle ahead (default P3: wheel-schedule legs), external
-/// cylinder velocities with the wheel-torque drive, and ISO 8608 class C rough ground.
-const CHASSIS_SETUPS: [Setup; 3] = [
+/// cylinder velocities with the wheel-torque drive, ISO 8608 class C rough ground, and the
+/// obstacle moved under the chassis (wheels on its polyline: the section contacts' dual path).
+const CHASSIS_SETUPS: [Setup; 4] = [
     Setup {
         name: "flat, scheduled legs",
         integers: &[],
@@ -502,6 +503,12 @@ const CHASSIS_SETUPS: [Setup; 3] = [
         name: "flat, external legs, torque drive",
         integers: &[("legs.mode", 1), ("drive.mode", 2)],
         reals: &[],
+        strings: &[],
+    },
+    Setup {
+        name: "on the obstacle",
+        integers: &[],
+        reals: &[("obstacle.x", -1.5)],
         strings: &[],
     },
     Setup {
