@@ -408,8 +408,8 @@ impl Terrain {
             self.count
         } else {
             // Flat section at the local height (no obstacle on this side, or driving along it:
-            // the plateau, a constant).
-            let z = constant(self.height(centre_x, centre_y));
+            // the plateau, or a ramp's height at the centre, which moves with centre x).
+            let z = self.height(centre.x, centre.y);
             let [first, second, ..] = &mut section;
             *first = Vector2::new(constant(-FAR), z);
             *second = Vector2::new(constant(FAR), z);
@@ -780,6 +780,31 @@ mod tests {
             .all(|c| (c.point.z - 0.1).abs() < 1e-12));
         assert!((terrain.height(10.3, 0.5) - 0.1).abs() < 1e-12);
         assert_eq!(terrain.height(10.3, -0.5), 0.0);
+    }
+
+    /// Driving along the obstacle (heading ⟂ x) on its ramp: the section is flat at the ramp's
+    /// height below the centre, which rises with the centre's x, so the dual depth has
+    /// ∂depth/∂x = tan 30° (it was taken as a constant).
+    #[test]
+    fn along_the_ramp_the_depth_moves_with_the_centre_x() {
+        use crate::model::scalar::{seeded, Dual64};
+        let terrain = trapezoid_at(10.0);
+        let centre = Vector3::new(seeded(10.1, 1.0), seeded(0.0, 0.0), seeded(0.2, 0.0));
+        let heading = Vector2::new(seeded(0.0, 0.0), seeded(1.0, 0.0));
+        let mut gaps = [f64::INFINITY; SEGMENTS];
+        let mut depths: Vec<Dual64> = Vec::new();
+        terrain.for_each_contact_with_gaps(&centre, &heading, RADIUS, &mut gaps, |c| {
+            depths.push(c.depth)
+        });
+        let [depth] = depths.as_slice() else {
+            panic!("expected one contact: {depths:?}");
+        };
+        let slope = 30f64.to_radians().tan();
+        assert!(
+            (depth.re - (RADIUS - 0.2 + 0.1 * slope)).abs() < 1e-12,
+            "{depth:?}"
+        );
+        assert!((depth.eps - slope).abs() < 1e-12, "{depth:?}");
     }
 
     #[test]
