@@ -214,6 +214,19 @@ def test_bad_input_is_a_clear_error(capsys, arguments, message):
     assert message in capsys.readouterr().err
 
 
+def test_a_file_that_is_no_fmu_is_a_clear_error(capsys, tmp_path):
+    not_an_fmu = tmp_path / "notes.fmu"
+    not_an_fmu.write_text("not a zip archive")
+    assert linearize.main(["--fmu", str(not_an_fmu), "--jacobian", "fd"]) == 2
+    assert "notes.fmu is not an FMU" in capsys.readouterr().err
+
+
+def test_an_unwritable_json_path_is_a_clear_error(capsys, tmp_path):
+    target = tmp_path / "missing" / "lin.json"
+    assert linearize.main(["--fmu", str(CHASSIS), "--jacobian", "fd", "--json", str(target)]) == 2
+    assert "cannot write" in capsys.readouterr().err
+
+
 def test_another_fmu_is_refused(capsys):
     assert linearize.main(["--fmu", str(LEG), "--jacobian", "fd"]) == 2
     assert "LuffingWheelLeg.fmu is LuffingWheelLeg" in capsys.readouterr().err

@@ -47,6 +47,7 @@ import json
 import re
 import shutil
 import sys
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -98,7 +99,10 @@ class ModelExchange:
         if not self.path.is_file():
             raise LinearizeError(f"{self.path} does not exist: build the FMUs first "
                                  "(cargo run --release -p tools -- build)")
-        self.description = read_model_description(str(self.path))
+        try:
+            self.description = read_model_description(str(self.path))
+        except (zipfile.BadZipFile, KeyError, OSError) as error:
+            raise LinearizeError(f"{self.path} is not an FMU: {error}") from error
         if self.description.modelExchange is None:
             raise LinearizeError(f"{self.path.name} offers no Model Exchange interface")
         self.variables = {v.name: v for v in self.description.modelVariables}
@@ -635,7 +639,11 @@ def main(argv: list | None = None) -> int:
         print("exact vs central differences, max |dd - fd| / max(1, |fd column|): "
               + ", ".join(f"{k} {v:.2e}" for k, v in check.items()))
     if args.json:
-        args.json.write_text(json.dumps(to_json(lin, mode_list, check), indent=1))
+        try:
+            args.json.write_text(json.dumps(to_json(lin, mode_list, check), indent=1))
+        except OSError as error:
+            print(f"linearize.py: cannot write {args.json}: {error}", file=sys.stderr)
+            return 2
     return 0
 
 
