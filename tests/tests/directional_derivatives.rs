@@ -490,9 +490,10 @@ struct Setup {
 }
 
 /// Flat ground with the paper's obstacle ahead (default P3: wheel-schedule legs), external
-/// cylinder velocities with the wheel-torque drive, ISO 8608 class C rough ground, and the
-/// obstacle moved under the chassis (wheels on its polyline: the section contacts' dual path).
-const CHASSIS_SETUPS: [Setup; 4] = [
+/// cylinder velocities with the wheel-torque drive, the obstacle moved under the chassis (wheels
+/// on its polyline: the section contacts' dual path), the base plane tilted (grade and cross
+/// slope) and ISO 8608 class C rough ground.
+const CHASSIS_SETUPS: [Setup; 5] = [
     Setup {
         name: "flat, scheduled legs",
         integers: &[],
@@ -509,6 +510,12 @@ const CHASSIS_SETUPS: [Setup; 4] = [
         name: "on the obstacle",
         integers: &[],
         reals: &[("obstacle.x", -1.5)],
+        strings: &[],
+    },
+    Setup {
+        name: "graded and cross-sloped",
+        integers: &[],
+        reals: &[("terrain.grade", 0.1), ("terrain.crossSlope", 0.05)],
         strings: &[],
     },
     Setup {
