@@ -492,11 +492,12 @@ struct Setup {
 }
 
 /// Flat ground with the paper's obstacle ahead (default P3: wheel-schedule legs), external
-/// cylinder velocities with the wheel-torque drive, ISO 8608 class C rough ground, and
-/// terrain-following legs previewing the obstacle 0.3 m ahead (Model Exchange: the front wheel's
-/// preview anywhere from its ramp to its far edge's arc, 0 to 0.45 m past its start;
-/// Co-Simulation: the 20 samples' 1.5 s drive over it).
-const CHASSIS_SETUPS: [Setup; 4] = [
+/// cylinder velocities with the wheel-torque drive, the obstacle moved under the chassis (wheels
+/// on its polyline: the section contacts' dual path), the base plane tilted (grade and cross
+/// slope), ISO 8608 class C rough ground, and terrain-following legs previewing the obstacle
+/// 0.3 m ahead (Model Exchange: the front wheel's preview anywhere from its ramp to its far
+/// edge's arc, 0 to 0.45 m past its start; Co-Simulation: the 20 samples' 1.5 s drive over it).
+const CHASSIS_SETUPS: [Setup; 6] = [
     Setup {
         name: "flat, scheduled legs",
         integers: &[],
@@ -508,6 +509,20 @@ const CHASSIS_SETUPS: [Setup; 4] = [
         name: "flat, external legs, torque drive",
         integers: &[("legs.mode", 1), ("drive.mode", 2)],
         reals: &[],
+        strings: &[],
+        distances: None,
+    },
+    Setup {
+        name: "on the obstacle",
+        integers: &[],
+        reals: &[("obstacle.x", -1.5)],
+        strings: &[],
+        distances: None,
+    },
+    Setup {
+        name: "graded and cross-sloped",
+        integers: &[],
+        reals: &[("terrain.grade", 0.1), ("terrain.crossSlope", 0.05)],
         strings: &[],
         distances: None,
     },
