@@ -34,14 +34,11 @@ use super::dynamics::{ChassisScalar, Evaluation};
 use super::legs::schedule_boundaries;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
 use super::parameters::{LegClock, LegMode};
-use super::state::{
-    ChassisInputs, ChassisState, Configuration, Cylinders, LegCoordinates, StopFlags, BASE_PACKED,
-    LEG_STRIDE, PACKED,
-};
+use super::state::{ChassisInputs, ChassisState, Configuration, StopFlags, PACKED};
 use super::ChassisError;
 use crate::model::scalar::{Dual64, Spatial};
 use crate::model::terrain::{REACH_INDICATORS, SEGMENTS};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion};
 
 #[path = "dual_outputs.rs"]
 mod dual_outputs;
@@ -121,38 +118,14 @@ impl<T: Spatial> Configuration<T> {
     /// normalized (q/|q|, as [`Configuration::from_ode_states`] reads it), in the scalar `T`:
     /// the dual evaluation's reading of the importer's states.
     pub fn from_ode_states_of(x: &[T; ODE_STATES], time: f64) -> Self {
-        let at = |index: usize| x.get(index).copied().unwrap_or(T::zero());
-        let vector = |start: usize| Vector3::new(at(start), at(start + 1), at(start + 2));
-        let (w, i, j, k) = (at(3), at(4), at(5), at(6));
-        let norm = (w * w + i * i + j * j + k * k).sqrt();
-        let quaternion = Quaternion::new(w / norm, i / norm, j / norm, k / norm);
-        let cylinder = |leg: usize| Cylinders {
-            lift: at(17 + 2 * leg),
-            drop: at(18 + 2 * leg),
-        };
-        let leg_base = BASE_PACKED + WHEEL_COUNT;
-        let coordinates = |leg: usize| LegCoordinates {
-            theta1: at(leg_base + LEG_STRIDE * leg),
-            phi: at(leg_base + LEG_STRIDE * leg + 1),
-            theta1_rate: at(leg_base + LEG_STRIDE * leg + 2),
-            phi_rate: at(leg_base + LEG_STRIDE * leg + 3),
-        };
-        Self {
-            time,
-            joint_position: vector(0),
-            rear_orientation: UnitQuaternion::new_unchecked(quaternion),
-            joint_yaw: at(YAW_STATE),
-            joint_pitch: at(7),
-            joint_roll: at(8),
-            rear_angular_velocity: vector(9),
-            joint_velocity: vector(12),
-            joint_pitch_rate: at(15),
-            joint_roll_rate: at(16),
-            cylinders: std::array::from_fn(cylinder),
-            distance: at(25),
-            wheel_spins: std::array::from_fn(|wheel| at(BASE_PACKED + wheel)),
-            leg_coordinates: std::array::from_fn(coordinates),
-        }
+        let (packed, yaw) = x.split_at(PACKED);
+        let packed: [T; PACKED] = packed.try_into().unwrap_or([T::zero(); PACKED]);
+        let yaw = yaw.first().copied().unwrap_or(T::zero());
+        Self::from_packed_with(&packed, time, yaw, |q| {
+            let (w, i, j, k) = (q.coords.w, q.coords.x, q.coords.y, q.coords.z);
+            let norm = (w * w + i * i + j * j + k * k).sqrt();
+            UnitQuaternion::new_unchecked(Quaternion::new(w / norm, i / norm, j / norm, k / norm))
+        })
     }
 }
 
@@ -435,6 +408,7 @@ fn stroke_indicators(to_max: f64, to_min: f64, held: bool) -> [f64; 2] {
 mod partials_tests {
     use super::*;
     use crate::model::chassis::parameters::ChassisParameters;
+    use crate::model::chassis::state::Cylinders;
     use crate::model::scalar::seeded;
     use crate::model::terrain::{LayerSpec, RoughnessClass};
     use crate::model::tyre::Drive;
@@ -700,6 +674,7 @@ mod partials_tests {
 mod partials_cost {
     use super::*;
     use crate::model::chassis::parameters::ChassisParameters;
+    use crate::model::chassis::state::Cylinders;
     use crate::model::scalar::seeded;
     use std::time::Instant;
 

@@ -183,9 +183,28 @@ impl Configuration {
 
     /// The configuration with the integrated part `y` (the quaternion is normalized).
     pub(crate) fn from_packed(y: &Packed, time: f64, joint_yaw: f64) -> Self {
+        Self::from_packed_with(y, time, joint_yaw, UnitQuaternion::from_quaternion)
+    }
+}
+
+impl<T: Real> Configuration<T> {
+    /// The configuration with the integrated part `y`, in the scalar `T`, its quaternion put on
+    /// the unit sphere by `normalize` (nalgebra's for `f64`; the dual evaluation divides by the
+    /// norm itself, `Configuration::from_ode_states_of`). The one reading of the packed layout
+    /// that [`assemble`] writes.
+    pub(crate) fn from_packed_with(
+        y: &[T; PACKED],
+        time: f64,
+        joint_yaw: T,
+        normalize: impl FnOnce(Quaternion<T>) -> UnitQuaternion<T>,
+    ) -> Self {
         let (head, legs) = y.split_at(BASE_PACKED + WHEEL_COUNT);
         let leg_coordinates = std::array::from_fn(|leg| {
-            let at = |offset: usize| legs.get(LEG_STRIDE * leg + offset).copied().unwrap_or(0.0);
+            let at = |offset: usize| {
+                legs.get(LEG_STRIDE * leg + offset)
+                    .copied()
+                    .unwrap_or(T::zero())
+            };
             LegCoordinates {
                 theta1: at(0),
                 phi: at(1),
@@ -193,15 +212,16 @@ impl Configuration {
                 phi_rate: at(3),
             }
         });
-        let head: [f64; BASE_PACKED + WHEEL_COUNT] =
-            head.try_into().unwrap_or([0.0; BASE_PACKED + WHEEL_COUNT]);
+        let head: [T; BASE_PACKED + WHEEL_COUNT] = head
+            .try_into()
+            .unwrap_or([T::zero(); BASE_PACKED + WHEEL_COUNT]);
         let [px, py, pz, qw, qi, qj, qk, pitch, roll, wx, wy, wz, vx, vy, vz, pitch_rate, roll_rate, l1, d1, l2, d2, l3, d3, l4, d4, distance, s1, s2, s3, s4, s5, s6] =
             head;
         let cylinder = |lift, drop| Cylinders { lift, drop };
         Self {
             time,
             joint_position: Vector3::new(px, py, pz),
-            rear_orientation: UnitQuaternion::from_quaternion(Quaternion::new(qw, qi, qj, qk)),
+            rear_orientation: normalize(Quaternion::new(qw, qi, qj, qk)),
             joint_yaw,
             joint_pitch: pitch,
             joint_roll: roll,
@@ -220,7 +240,9 @@ impl Configuration {
             leg_coordinates,
         }
     }
+}
 
+impl Configuration {
     /// Whether every number is finite.
     pub fn is_finite(&self) -> bool {
         self.pack().iter().all(|v| v.is_finite())
