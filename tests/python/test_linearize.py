@@ -221,6 +221,17 @@ def test_a_file_that_is_no_fmu_is_a_clear_error(capsys, tmp_path):
     assert "notes.fmu is not an FMU" in capsys.readouterr().err
 
 
+def test_free_response_prints_only_the_error_for_a_file_that_is_no_fmu(capsys, tmp_path):
+    """free_response.py computes its table before printing it: a bad FMU gives its message
+    and exit status 2, not a table header above a message."""
+    not_an_fmu = tmp_path / "notes.fmu"
+    not_an_fmu.write_text("not a zip archive")
+    assert free_response.main(["--fmu", str(not_an_fmu)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert "notes.fmu is not an FMU" in captured.err
+
+
 def test_an_unwritable_json_path_is_a_clear_error(capsys, tmp_path):
     target = tmp_path / "missing" / "lin.json"
     assert linearize.main(["--fmu", str(CHASSIS), "--jacobian", "fd", "--json", str(target)]) == 2

@@ -206,26 +206,32 @@ def linear_prediction(path: Path, scenario: str, jacobian: str = "fd") -> tuple[
     return {name: predicted[:, k] for k, name in enumerate(release.channels)}, simulated
 
 
-def main() -> int:
+def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--fmu", type=Path,
                         default=linearize.fmu_dir() / "ForestryChassis.fmu")
     parser.add_argument("--jacobian", choices=linearize.JACOBIANS, default="dd")
-    args = parser.parse_args()
-    print("| release | linear mode | f_n linear (Hz) | f_n fitted (Hz) | Δf | ζ linear | "
-          "ζ fitted | misfit |")
-    print("|---|---|---|---|---|---|---|---|")
+    args = parser.parse_args(argv)
+    # The whole table is computed before any of it is printed: an error (an FMU that is not
+    # the chassis, a refused call) then prints its message alone, not a table header above it.
+    lines = []
     try:
         for scenario in SCENARIOS:
             for linear, fitted in compare(args.fmu, scenario, jacobian=args.jacobian):
                 difference = fitted["frequency_hz"] / linear["frequency_hz"] - 1.0
-                print(f"| {scenario} | {linear['dominant']} | {linear['frequency_hz']:.3f} | "
-                      f"{fitted['frequency_hz']:.3f} | {difference * 100:+.2f} % | "
-                      f"{linear['damping_ratio']:.3f} | {fitted['damping_ratio']:.3f} | "
-                      f"{fitted['misfit']:.1e} |")
+                lines.append(
+                    f"| {scenario} | {linear['dominant']} | {linear['frequency_hz']:.3f} | "
+                    f"{fitted['frequency_hz']:.3f} | {difference * 100:+.2f} % | "
+                    f"{linear['damping_ratio']:.3f} | {fitted['damping_ratio']:.3f} | "
+                    f"{fitted['misfit']:.1e} |")
     except linearize.LinearizeError as error:
         print(f"free_response.py: {error}", file=sys.stderr)
         return 2
+    print("| release | linear mode | f_n linear (Hz) | f_n fitted (Hz) | Δf | ζ linear | "
+          "ζ fitted | misfit |")
+    print("|---|---|---|---|---|---|---|---|")
+    for line in lines:
+        print(line)
     return 0
 
 

@@ -315,14 +315,21 @@ impl OdeModel for LuffingWheelLeg {
         time: f64,
         diagnostics: &mut dyn Diagnostics,
     ) -> Result<EventUpdate, ModelError> {
-        let changed = if self.actuation == FORCE {
+        let stops_before = self.stops;
+        let clamped = if self.actuation == FORCE {
             self.settle_force(time, diagnostics)?
         } else {
             self.settle_velocity(time, diagnostics)
         };
         self.outputs = std::cell::OnceCell::new();
+        // A cylinder held or released switches the right-hand side even where no state moved:
+        // reported as changed, so that an importer restarts its integrator there instead of
+        // carrying a multistep history across the switch (fmusim restarts CVODE only on this
+        // flag; the chassis does the same). A round that changes nothing reports false, so the
+        // event iteration ends.
+        let switched = stops_before != self.stops;
         Ok(EventUpdate {
-            values_of_continuous_states_changed: changed,
+            values_of_continuous_states_changed: clamped || switched,
             new_discrete_states_needed: false,
             next_event_time: None,
         })
@@ -499,7 +506,8 @@ mod tests {
         set(&mut model, "dropCylinder.appliedForce", -3000.0);
         assert!(indicators(&model)[2] < 0.0, "{:?}", indicators(&model));
         let released = model.event_update(time, &mut notices).unwrap_or_default();
-        assert!(!released.values_of_continuous_states_changed);
+        // No state moved, but the right-hand side switched: the importer must restart.
+        assert!(released.values_of_continuous_states_changed);
         assert_eq!(model.stops[1], None);
         assert!(derivatives(&model)[3] < 0.0);
         assert!(
@@ -518,8 +526,14 @@ mod tests {
         });
         let mut notices = Notices::default();
         let update = model.event_update(0.0, &mut notices).unwrap_or_default();
-        assert!(!update.values_of_continuous_states_changed);
+        // Held on its stop from here on: a switch of the right-hand side (no state moved).
+        assert!(update.values_of_continuous_states_changed);
         assert_eq!(model.stops, [Some(StrokeEnd::Max), None]);
+        let again = model.event_update(0.0, &mut notices).unwrap_or_default();
+        assert!(
+            !again.values_of_continuous_states_changed,
+            "the iteration ends"
+        );
         assert_eq!(
             notices.0.len(),
             1,
@@ -547,7 +561,11 @@ mod tests {
         x[1] -= 1e-3;
         model.set_continuous_states(&x);
         assert!(indicators(&model)[2] > 0.0);
-        model.event_update(0.51, &mut notices).unwrap_or_default();
+        let released = model.event_update(0.51, &mut notices).unwrap_or_default();
+        assert!(
+            released.values_of_continuous_states_changed,
+            "released: a switch"
+        );
         assert_eq!(model.stops[1], None);
         assert!(indicators(&model)[2] > 0.0);
         assert_eq!(notices.0.len(), 2);
