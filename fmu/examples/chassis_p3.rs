@@ -1,5 +1,5 @@
 //! One paper scenario at model level, for profilers (`valgrind --tool=callgrind`, `perf`):
-//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1|D1|D2|D3] [max_step_s] [runs]
+//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1|V3|D1|D2|D3] [max_step_s] [runs]
 //! [communication_step_s]`.
 //! Every run: equilibrium, 15 s in steps of the communication step (7.5 ms by default) with all
 //! outputs read after each (issue 6's P3 when the scenario is P3); prints the peak joint pitch
@@ -31,6 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "P1" => (0.42, LegMode::Locked),
         "P4" => (0.42, LegMode::TerrainFollowing),
         "V1" => (2.0, LegMode::Locked),
+        "V3" => (2.0, LegMode::TerrainFollowing),
         _ if rough_seed.is_some() => (1.0, LegMode::Locked),
         _ => (0.42, LegMode::ScheduleWheel),
     };
@@ -86,7 +87,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         if let Some(hash) = trace {
-            println!("{name} outputs trace hash {hash:016x}");
+            println!(
+                "{name} outputs trace hash {hash:016x}, peak joint pitch {:.9}°",
+                peak.to_degrees()
+            );
         }
         println!(
             "{name} max_step {:.4} ms, communication step {:.4} ms: peak joint pitch {:.4}°, \

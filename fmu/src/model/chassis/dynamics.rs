@@ -316,90 +316,19 @@ impl Chassis {
         // With force-driven legs, each leg wheel's wrench acts on its leg body instead.
         let force_legs = p.leg_mode == LegMode::Force;
         let mut leg_world_wrenches = [Force::zero(); LEG_COUNT];
-        let mut spring_energy = T::zero();
-        let radius = p.tyre.radius;
-        let mut too_deep = false;
-        // Each wheel's circumferential speed: the drive speed, or its own spin (torque drive).
-        let drive_speeds = self.drive_speeds(state, inputs);
-        let spinning_wheels = p.drive == crate::model::tyre::Drive::Torque;
-        for (
-            index,
-            (((wheel, gaps), ((normal_sum, ground_sum), torque_sum)), (moment_sum, drive_speed)),
-        ) in work
-            .wheels
-            .iter()
-            .zip(work.gaps.iter_mut())
-            .zip(
-                work.normal_forces
-                    .iter_mut()
-                    .zip(work.ground_forces.iter_mut())
-                    .zip(work.drive_torques.iter_mut()),
-            )
-            .zip(work.tyre_moments.iter_mut().zip(drive_speeds))
-            .enumerate()
-        {
-            // On flat ground the obstacle's height alone, inlined as before issue 13 (through
-            // `height_on`, called out of line, it cost 3.5 % of P3's instructions).
-            let (centre_x, centre_y) = (wheel.centre.x.value(), wheel.centre.y.value());
-            let surface = if self.ground.is_flat() {
-                self.terrain.height(centre_x, centre_y)
-            } else {
-                self.terrain.height_on(&self.ground, centre_x, centre_y)
-            };
-            let clearance = wheel.centre.z.value() - surface;
-            if clearance.is_nan() || clearance <= 0.0 {
-                return Err(ChassisError::invalid(
-                    state.time,
-                    "a wheel centre has sunk below the terrain surface",
-                ));
-            }
-            let [front, rear] = &mut world_wrenches;
-            let leg_slot = if force_legs {
-                index
-                    .checked_sub(2)
-                    .and_then(|leg| leg_world_wrenches.get_mut(leg))
-            } else {
-                None
-            };
-            let wrench = match (leg_slot, wheel.carrier) {
-                (Some(slot), _) => slot,
-                (None, Carrier::Front) => front,
-                (None, Carrier::Rear) => rear,
-            };
-            *normal_sum = T::zero();
-            *ground_sum = Vector3::zeros();
-            *torque_sum = T::zero();
-            *moment_sum = Vector3::zeros();
-            self.terrain.for_each_contact_on(
-                &self.ground,
-                &wheel.centre,
-                &wheel.heading,
-                &wheel.axle,
-                radius,
-                gaps,
-                |contact| {
-                    too_deep |= contact.depth >= radius;
-                    spring_energy +=
-                        contact.depth * (0.5 * p.tyre.vertical_stiffness) * contact.depth;
-                    let tyre =
-                        contact_force(&p.tyre, p.drive, contact, &wheel.velocity, drive_speed);
-                    *normal_sum += tyre.normal_force;
-                    *ground_sum += tyre.force;
-                    *torque_sum += tyre.drive_torque;
-                    if spinning_wheels {
-                        *moment_sum += (contact.point - wheel.centre).cross(&tyre.force);
-                    }
-                    wrench.moment += (contact.point - state.joint_position).cross(&tyre.force);
-                    wrench.force += tyre.force;
-                },
-            );
-            if too_deep {
-                return Err(ChassisError::invalid(
-                    state.time,
-                    "a wheel penetrates deeper than its radius",
-                ));
-            }
-        }
+        // The ground's kind and the drive are fixed per run: one loop for each pair, without
+        // their tests at every wheel and contact.
+        let tyres = (&mut world_wrenches, &mut leg_world_wrenches);
+        let spring_energy = match (
+            self.ground.is_flat(),
+            p.drive == crate::model::tyre::Drive::Torque,
+        ) {
+            (true, false) => self.tyre_wrenches::<T, true, false>(state, inputs, work, tyres),
+            (true, true) => self.tyre_wrenches::<T, true, true>(state, inputs, work, tyres),
+            (false, false) => self.tyre_wrenches::<T, false, false>(state, inputs, work, tyres),
+            (false, true) => self.tyre_wrenches::<T, false, true>(state, inputs, work, tyres),
+        }?;
+        let frames = &work.frames;
         // The torque drive: the wheels' spin accelerations and their reactions on the carriers.
         let leg_drive_wrenches = if force_legs {
             Some(&mut leg_world_wrenches)
@@ -496,6 +425,119 @@ impl Chassis {
         work.accelerations = accelerations;
         work.speed = speed;
         Ok(())
+    }
+
+    /// The six wheels' contacts and tyre forces (MODEL.md §6): per wheel the normal force, the
+    /// ground force, the drive torque and (`SPINNING`: the torque drive) the ground moment about
+    /// its centre, into `work`; each wheel's wrench about J (world) added to its carrier's
+    /// (`tyres.0` = [front, rear]) or, with force-driven legs, to its leg's (`tyres.1`). `FLAT`:
+    /// the paper's flat ground (the planar contact, bit for bit the same as through
+    /// `for_each_contact_on`). Returns Σ ½·k·δ² over the contacts.
+    #[inline(always)]
+    fn tyre_wrenches<T: ChassisScalar, const FLAT: bool, const SPINNING: bool>(
+        &self,
+        state: &Configuration<T>,
+        inputs: &ChassisInputs<T>,
+        work: &mut Evaluation<T>,
+        tyres: (&mut [Force<T>; 2], &mut [Force<T>; LEG_COUNT]),
+    ) -> Result<T, ChassisError> {
+        let p = &self.parameters;
+        let (world_wrenches, leg_world_wrenches) = tyres;
+        let force_legs = p.leg_mode == LegMode::Force;
+        let mut spring_energy = T::zero();
+        let radius = p.tyre.radius;
+        let half_stiffness = 0.5 * p.tyre.vertical_stiffness;
+        let mut too_deep = false;
+        // Each wheel's circumferential speed: the drive speed, or its own spin (torque drive).
+        let drive_speeds = self.drive_speeds(state, inputs);
+        for (
+            index,
+            (((wheel, gaps), ((normal_sum, ground_sum), torque_sum)), (moment_sum, drive_speed)),
+        ) in work
+            .wheels
+            .iter()
+            .zip(work.gaps.iter_mut())
+            .zip(
+                work.normal_forces
+                    .iter_mut()
+                    .zip(work.ground_forces.iter_mut())
+                    .zip(work.drive_torques.iter_mut()),
+            )
+            .zip(work.tyre_moments.iter_mut().zip(drive_speeds))
+            .enumerate()
+        {
+            // On flat ground the obstacle's height alone, inlined as before issue 13 (through
+            // `height_on`, called out of line, it cost 3.5 % of P3's instructions).
+            let (centre_x, centre_y) = (wheel.centre.x.value(), wheel.centre.y.value());
+            let surface = if FLAT {
+                self.terrain.height(centre_x, centre_y)
+            } else {
+                self.terrain.height_on(&self.ground, centre_x, centre_y)
+            };
+            let clearance = wheel.centre.z.value() - surface;
+            if clearance.is_nan() || clearance <= 0.0 {
+                return Err(ChassisError::invalid(
+                    state.time,
+                    "a wheel centre has sunk below the terrain surface",
+                ));
+            }
+            let [front, rear] = &mut *world_wrenches;
+            let leg_slot = if force_legs {
+                index
+                    .checked_sub(2)
+                    .and_then(|leg| leg_world_wrenches.get_mut(leg))
+            } else {
+                None
+            };
+            let wrench = match (leg_slot, wheel.carrier) {
+                (Some(slot), _) => slot,
+                (None, Carrier::Front) => front,
+                (None, Carrier::Rear) => rear,
+            };
+            *normal_sum = T::zero();
+            *ground_sum = Vector3::zeros();
+            *torque_sum = T::zero();
+            *moment_sum = Vector3::zeros();
+            let visit = |contact: &crate::model::terrain::Contact<T>| {
+                too_deep |= contact.depth >= radius;
+                spring_energy += contact.depth * half_stiffness * contact.depth;
+                let tyre = contact_force(&p.tyre, p.drive, contact, &wheel.velocity, drive_speed);
+                *normal_sum += tyre.normal_force;
+                *ground_sum += tyre.force;
+                *torque_sum += tyre.drive_torque;
+                if SPINNING {
+                    *moment_sum += (contact.point - wheel.centre).cross(&tyre.force);
+                }
+                wrench.moment += (contact.point - state.joint_position).cross(&tyre.force);
+                wrench.force += tyre.force;
+            };
+            if FLAT {
+                self.terrain.for_each_contact_with_gaps(
+                    &wheel.centre,
+                    &wheel.heading,
+                    radius,
+                    gaps,
+                    visit,
+                );
+            } else {
+                self.terrain.for_each_contact_on(
+                    &self.ground,
+                    &wheel.centre,
+                    &wheel.heading,
+                    &wheel.axle,
+                    radius,
+                    gaps,
+                    visit,
+                );
+            }
+            if too_deep {
+                return Err(ChassisError::invalid(
+                    state.time,
+                    "a wheel penetrates deeper than its radius",
+                ));
+            }
+        }
+        Ok(spring_energy)
     }
 
     /// ν̇ = (ω̇_R, v̇_J, θ̈_pitch, θ̈_roll) at `state` with the steering joint at rest. Always one
