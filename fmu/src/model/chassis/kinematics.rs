@@ -126,20 +126,47 @@ fn yaw_pitch_roll_matrix<T: Spatial>(
     )
 }
 
+/// Ry(pitch)·Rx(roll): [`yaw_pitch_roll_matrix`] at yaw = 0 without its products by sin 0 and
+/// cos 0 (the same numbers up to the sign of a zero).
+fn pitch_roll_matrix<T: Spatial>(pitch: &AxisRotation<T>, roll: &AxisRotation<T>) -> Matrix3<T> {
+    let (sy, cy) = (pitch.sin, pitch.cos);
+    let (sx, cx) = (roll.sin, roll.cos);
+    Matrix3::new(
+        cy,
+        sx * sy,
+        cx * sy,
+        T::zero(),
+        cx,
+        -sx,
+        -sy,
+        sx * cy,
+        cx * cy,
+    )
+}
+
 pub(crate) fn frames<T: Spatial>(state: &Configuration<T>, yaw_rate: T) -> Frames<T> {
     let rear_rotation = T::rotation_matrix(&state.rear_orientation);
-    let yaw = AxisRotation::new(2, state.joint_yaw);
     let pitch = AxisRotation::new(1, state.joint_pitch);
     let roll = AxisRotation::new(0, state.joint_roll);
-    let joint_rotation = yaw_pitch_roll_matrix(&yaw, &pitch, &roll);
     let rear_velocity = Motion::new(state.rear_angular_velocity, state.joint_velocity);
-    // Featherstone's recursion with constant joint axes in the successor frames.
-    let yaw_motion = Motion::rotation(Vector3::z(), yaw_rate);
-    let yawed = yaw.motion(&rear_velocity) + yaw_motion;
-    let yawed_bias = yawed.cross_motion(&yaw_motion);
     let pitch_motion = Motion::rotation(Vector3::y(), state.joint_pitch_rate);
-    let pitched = pitch.motion(&yawed) + pitch_motion;
-    let pitched_bias = pitch.motion(&yawed_bias) + pitched.cross_motion(&pitch_motion);
+    // Featherstone's recursion with constant joint axes in the successor frames. Without
+    // steering (yaw and its rate exactly 0, a dual number's derivatives included) the yaw
+    // stage is the identity and adds no bias: it is left out (the default runs never steer).
+    let (joint_rotation, pitched, pitched_bias) =
+        if state.joint_yaw.is_exact_zero() && yaw_rate.is_exact_zero() {
+            let pitched = pitch.motion(&rear_velocity) + pitch_motion;
+            let bias = pitched.cross_motion(&pitch_motion);
+            (pitch_roll_matrix(&pitch, &roll), pitched, bias)
+        } else {
+            let yaw = AxisRotation::new(2, state.joint_yaw);
+            let yaw_motion = Motion::rotation(Vector3::z(), yaw_rate);
+            let yawed = yaw.motion(&rear_velocity) + yaw_motion;
+            let yawed_bias = yawed.cross_motion(&yaw_motion);
+            let pitched = pitch.motion(&yawed) + pitch_motion;
+            let bias = pitch.motion(&yawed_bias) + pitched.cross_motion(&pitch_motion);
+            (yaw_pitch_roll_matrix(&yaw, &pitch, &roll), pitched, bias)
+        };
     let roll_motion = Motion::rotation(Vector3::x(), state.joint_roll_rate);
     let front_velocity = roll.motion(&pitched) + roll_motion;
     let front_bias_acceleration =
@@ -219,6 +246,19 @@ mod tests {
 
     #[test]
     fn bias_acceleration_matches_finite_differences_of_the_velocity() {
+        // Steered (the yaw stage) and not (the yaw stage left out).
+        bias_acceleration_matches_finite_differences_at(0.3, 0.35);
+        bias_acceleration_matches_finite_differences_at(0.0, 0.0);
+    }
+
+    #[test]
+    fn the_unsteered_joint_rotation_is_the_yaw_pitch_roll_matrix_at_yaw_zero() {
+        let (pitch, roll) = (AxisRotation::new(1, -0.4), AxisRotation::new(0, 0.25));
+        let general = yaw_pitch_roll_matrix(&AxisRotation::new(2, 0.0), &pitch, &roll);
+        assert_eq!(pitch_roll_matrix(&pitch, &roll), general);
+    }
+
+    fn bias_acceleration_matches_finite_differences_at(joint_yaw: f64, yaw_rate: f64) {
         // For ν̇ = 0 and a prescribed constant yaw rate, the front frame's spatial velocity in its
         // own coordinates changes at the rate A_F⁰ (Featherstone: body-frame derivative).
         use nalgebra::UnitQuaternion;
@@ -226,7 +266,7 @@ mod tests {
             time: 0.0,
             joint_position: Vector3::zeros(),
             rear_orientation: UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
-            joint_yaw: 0.3,
+            joint_yaw,
             joint_pitch: -0.4,
             joint_roll: 0.25,
             rear_angular_velocity: Vector3::new(0.3, -0.5, 0.7),
@@ -238,7 +278,6 @@ mod tests {
             wheel_spins: Default::default(),
             leg_coordinates: Default::default(),
         };
-        let yaw_rate = 0.35;
         let advance = |h: f64| {
             let mut s = base;
             // Integrate the pose only (ν constant): the rear frame's body twist is constant.
