@@ -166,10 +166,11 @@ pub fn contact_force<T: Spatial>(
     let lateral = slip_angle * -tyre.cornering_stiffness;
     // Friction circle: the pair (F_x, F_y) is scaled into μ·F_n.
     let limit = normal_force * tyre.friction;
-    // No overflow to guard against at tyre-force magnitudes: a plain square root.
-    let magnitude = (longitudinal * longitudinal + lateral * lateral).sqrt();
-    let scale = if magnitude > limit && magnitude > 0.0 {
-        limit / magnitude
+    // No overflow to guard against at tyre-force magnitudes: a plain square root, taken only
+    // when the pair lies outside the circle (|F|² > limit², limit > 0 here), the rare case.
+    let magnitude_squared = longitudinal * longitudinal + lateral * lateral;
+    let scale = if magnitude_squared > limit * limit {
+        limit / magnitude_squared.sqrt()
     } else {
         T::one()
     };

@@ -307,7 +307,16 @@ impl Chassis {
         self.update_leg_motions(state, speed, inputs, &mut work.legs, &mut work.poses_valid);
         self.wheels(state, frames, &rear_heading, &work.legs, &mut work.wheels);
 
-        let gravity = constant3::<T>(&Vector3::new(0.0, 0.0, -p.gravity));
+        // g = (0, 0, −g) in each frame's coordinates: Rᵀ·g is −g times R's third row (the
+        // products with g's zeros left out; the same numbers up to the sign of a zero).
+        let minus_g = constant::<T>(-p.gravity);
+        let gravity_in = |rotation: &nalgebra::Matrix3<T>| {
+            Vector3::new(rotation.m31, rotation.m32, rotation.m33) * minus_g
+        };
+        let (rear_gravity, front_gravity) = (
+            gravity_in(&work.frames.rear_rotation),
+            gravity_in(&work.frames.front_rotation),
+        );
         let rear_world_to_body = frames.rear_rotation.transpose();
         let front_world_to_body = frames.front_rotation.transpose();
         // Tyre wrenches about J in world coordinates per carrier (front, rear), rotated into
@@ -347,7 +356,7 @@ impl Chassis {
         let rear_inertia = &self.rear_body_inertia;
         let mut rear_wrench = Force::at_point(
             &constant3(&rear_inertia.com),
-            &(rear_world_to_body * gravity * constant::<T>(rear_inertia.mass)),
+            &(rear_gravity * constant::<T>(rear_inertia.mass)),
         ) + Force::new(
             rear_world_to_body * rear_tyres.moment,
             rear_world_to_body * rear_tyres.force,
@@ -357,7 +366,7 @@ impl Chassis {
         }
         let front_wrench = Force::at_point(
             &constant3(&self.front_inertia.com),
-            &(front_world_to_body * gravity * constant::<T>(self.front_inertia.mass)),
+            &(front_gravity * constant::<T>(self.front_inertia.mass)),
         ) + Force::new(
             front_world_to_body * front_tyres.moment,
             front_world_to_body * front_tyres.force,
@@ -401,7 +410,7 @@ impl Chassis {
                 self,
                 state,
                 frames,
-                &(rear_world_to_body * gravity),
+                &rear_gravity,
                 &inputs.cylinder_forces,
                 &leg_wrenches,
                 &mut work.legs,
