@@ -113,6 +113,19 @@ pub struct Contact<T: Spatial = f64> {
     pub depth: T,
 }
 
+/// Which feature of a section segment is closest to a wheel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Feature {
+    /// Its first vertex.
+    Start,
+    /// Its last vertex.
+    End,
+    /// A point strictly inside.
+    Interior,
+    /// None of these: the section or the wheel is not finite.
+    Undecided,
+}
+
 /// A fixed-capacity list of contacts (no heap).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Contacts {
@@ -562,54 +575,50 @@ impl Terrain {
     ) {
         let count = section.len();
         let wheel = *wheel;
-        for (k, pair) in section.windows(2).enumerate() {
+        // Each segment's closest point to the wheel and which feature it is, found once for
+        // the gaps and the contact rule.
+        let zero = Vector2::new(T::zero(), T::zero());
+        let mut closest = [(zero, Feature::Interior); SEGMENTS];
+        for (k, (pair, slot)) in section.windows(2).zip(closest.iter_mut()).enumerate() {
             if let [a, b] = pair {
                 let d = b - a;
                 let length_squared = d.dot(&d);
                 let along = (wheel - a).dot(&d);
-                let point = if length_squared <= 0.0 || along <= 0.0 {
-                    *a
+                *slot = if length_squared <= 0.0 || along <= 0.0 {
+                    (*a, Feature::Start)
                 } else if along >= length_squared {
-                    *b
+                    (*b, Feature::End)
+                } else if length_squared > 0.0 && along > 0.0 && along < length_squared {
+                    (a + d * (along / length_squared), Feature::Interior)
                 } else {
-                    a + d * (along / length_squared)
+                    // NaN in the section: a point (NaN too), but not the segment's interior.
+                    (a + d * (along / length_squared), Feature::Undecided)
                 };
                 let index = if reversed { count - 2 - k } else { k };
                 if let Some(gap) = gaps.get_mut(index) {
-                    *gap = gap_of(point, &wheel);
+                    *gap = gap_of(slot.0, &wheel);
                 }
             }
         }
+        let closest = closest.get(..count.saturating_sub(1)).unwrap_or(&[]);
         if self.rule == ContactRule::ClosestPointPerSegment {
             let mut last_vertex = None;
-            for (k, pair) in section.windows(2).enumerate() {
-                if let [a, b] = pair {
-                    let d = b - a;
-                    let length_squared = d.dot(&d);
-                    let along = (wheel - a).dot(&d);
-                    let (point, vertex) = if length_squared <= 0.0 || along <= 0.0 {
-                        (*a, Some(k))
-                    } else if along >= length_squared {
-                        (*b, Some(k + 1))
-                    } else {
-                        (a + d * (along / length_squared), None)
-                    };
-                    if vertex.is_none() || vertex != last_vertex {
-                        add(point, &wheel);
-                    }
-                    last_vertex = vertex;
+            for (k, (point, feature)) in closest.iter().enumerate() {
+                let vertex = match feature {
+                    Feature::Start => Some(k),
+                    Feature::End => Some(k + 1),
+                    Feature::Interior | Feature::Undecided => None,
+                };
+                if vertex.is_none() || vertex != last_vertex {
+                    add(*point, &wheel);
                 }
+                last_vertex = vertex;
             }
             return;
         }
-        for pair in section.windows(2) {
-            if let [a, b] = pair {
-                let d = b - a;
-                let length_squared = d.dot(&d);
-                let along = (wheel - a).dot(&d);
-                if length_squared > 0.0 && along > 0.0 && along < length_squared {
-                    add(a + d * (along / length_squared), &wheel);
-                }
+        for (point, feature) in closest {
+            if *feature == Feature::Interior {
+                add(*point, &wheel);
             }
         }
         for triple in section.windows(3) {
