@@ -472,7 +472,7 @@ impl Chassis {
                     .zip(work.ground_forces.iter_mut())
                     .zip(work.drive_torques.iter_mut()),
             )
-            .zip(work.tyre_moments.iter_mut().zip(drive_speeds))
+            .zip(work.tyre_moments.iter_mut().zip(drive_speeds.iter()))
             .enumerate()
         {
             // On flat ground the obstacle's height alone, inlined as before issue 13 (through
@@ -510,7 +510,7 @@ impl Chassis {
             let visit = |contact: &crate::model::terrain::Contact<T>| {
                 too_deep |= contact.depth >= radius;
                 spring_energy += contact.depth * half_stiffness * contact.depth;
-                let tyre = contact_force(&p.tyre, p.drive, contact, &wheel.velocity, drive_speed);
+                let tyre = contact_force(&p.tyre, p.drive, contact, &wheel.velocity, *drive_speed);
                 *normal_sum += tyre.normal_force;
                 *ground_sum += tyre.force;
                 *torque_sum += tyre.drive_torque;
