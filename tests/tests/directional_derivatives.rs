@@ -480,6 +480,20 @@ const CHASSIS_STATES: usize = 49;
 /// Random states per chassis configuration and interface.
 const CHASSIS_SAMPLES: usize = 20;
 
+/// The chassis' continuous states in the order of their derivatives' declarations (the state
+/// vector's).
+fn chassis_state_names(fmu: &Fmu) -> Vec<String> {
+    let names: Vec<String> = fmu
+        .description
+        .variables
+        .iter()
+        .filter_map(|v| v.name.strip_prefix("der(")?.strip_suffix(')'))
+        .map(str::to_owned)
+        .collect();
+    assert_eq!(names.len(), CHASSIS_STATES);
+    names
+}
+
 /// A chassis configuration: its name and the integer, Real and String parameters it sets
 /// before initializing.
 struct Setup {
@@ -752,14 +766,7 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
         ok!(instance, status);
         // The states in the order of their derivatives' declarations (the state vector's),
         // checked against fmi2GetContinuousStates.
-        let state_names: Vec<String> = fmu
-            .description
-            .variables
-            .iter()
-            .filter_map(|v| v.name.strip_prefix("der(")?.strip_suffix(')'))
-            .map(str::to_owned)
-            .collect();
-        assert_eq!(state_names.len(), CHASSIS_STATES);
+        let state_names = chassis_state_names(&fmu);
         let state_refs: Vec<u32> = state_names.iter().map(|n| instance.vr(n)).collect();
         let (status, by_name) = instance.get_real(&state_refs);
         ok!(instance, status);
@@ -890,11 +897,205 @@ fn the_chassis_refuses_what_it_does_not_differentiate_with_the_reason() {
     let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
     let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
     instance.assert_error(status, &["fmi2GetDirectionalDerivative", "legs.mode = 5"]);
-    // Initialization Mode: the start (the equilibrium) depends on the inputs.
+    // Initialization Mode: answered (the start's derivative in the inputs), except with respect
+    // to a parameter, and where the run-time derivatives are refused.
     let mut instance = fmu.instantiate("initialization");
     ok!(instance, instance.setup_experiment(None, 0.0, None));
     ok!(instance, instance.enter_initialization_mode());
     let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
     let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
-    instance.assert_error(status, &["Initialization Mode", "equilibrium"]);
+    ok!(instance, status);
+    let parameter = instance.vr("joint.designHeight");
+    let (status, _) = instance.get_directional_derivative(&[u], &[parameter], &[1.0]);
+    instance.assert_error(
+        status,
+        &["Initialization Mode", "not a known", "parameters"],
+    );
+    let mut instance = fmu.instantiate("initialization");
+    let vr = instance.vr("legs.mode");
+    ok!(instance, instance.set_integer(&[vr], &[5]));
+    ok!(instance, instance.setup_experiment(None, 0.0, None));
+    ok!(instance, instance.enter_initialization_mode());
+    let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
+    instance.assert_error(status, &["fmi2GetDirectionalDerivative", "legs.mode = 5"]);
+}
+
+// ----- ForestryChassis in Initialization Mode ----------------------------------------------
+
+/// The names of the chassis' initial unknowns the test asks for: Model Exchange the state
+/// derivatives, the continuous states and every Real output; Co-Simulation the outputs.
+fn chassis_initial_unknowns(fmu: &Fmu, model_exchange: bool) -> Vec<String> {
+    let (_, _, output_names) = chassis_variables(fmu);
+    let mut names = Vec::new();
+    if model_exchange {
+        let states = chassis_state_names(fmu);
+        names.extend(states.iter().map(|s| format!("der({s})")));
+        names.extend(states);
+    }
+    names.extend(output_names);
+    names
+}
+
+/// The initial unknowns (and the wheels' contact flags) of a fresh instance of `setup` with
+/// the inputs `inputs`, read in Initialization Mode: the whole initialization (the start's
+/// Newton solve) runs again for these inputs.
+fn initial_values(
+    fmu: &std::sync::Arc<Fmu>,
+    setup: &Setup,
+    model_exchange: bool,
+    inputs: &[(u32, f64)],
+    unknown_refs: &[u32],
+) -> (Vec<f64>, Vec<i32>) {
+    let mut instance = if model_exchange {
+        fmu.instantiate_model_exchange("initial values")
+    } else {
+        fmu.instantiate("initial values")
+    };
+    configure(&mut instance, setup);
+    for (vr, value) in inputs {
+        ok!(instance, instance.set_real(&[*vr], &[*value]));
+    }
+    ok!(instance, instance.setup_experiment(None, 0.0, None));
+    ok!(instance, instance.enter_initialization_mode());
+    let (status, values) = instance.get_real(unknown_refs);
+    ok!(instance, status);
+    let contact_refs: Vec<u32> = (1..=6)
+        .map(|i| instance.vr(&format!("wheel[{i}].contact")))
+        .collect();
+    let (status, contacts) = instance.get_boolean(&contact_refs);
+    ok!(instance, status);
+    (values, contacts)
+}
+
+/// The initial test's difference step, relative: h = INITIAL_STEP·max(1, |u|). Wide enough that
+/// the start's Newton convergence (residual below 10⁻⁸ N: a creep start's differences at
+/// h = 10⁻⁴ carry ~10⁻⁶ of it, the bound itself) stays far below the bound, narrow enough that
+/// the stencil's h⁴ error does.
+const INITIAL_STEP: f64 = 1e-3;
+/// At most this share of the entries may straddle a switch (the differences with h and h/2
+/// disagree: a scanner point crossing an obstacle vertex as the steering angle turns the front
+/// frame, a contact's onset).
+const INITIAL_STRADDLING_SHARE: f64 = 0.01;
+
+/// fmi2GetDirectionalDerivative in Initialization Mode against central differences that re-run
+/// the whole initialization at u ± k·h (a fresh instance per point: instantiate, set the
+/// inputs, enter Initialization Mode, read), for every Real input and every initial unknown
+/// (Model Exchange: states, state derivatives and outputs; Co-Simulation: outputs), in the six
+/// configurations of the run-time tests: flat ground (the flat-ground Newton), external legs and
+/// the torque drive (the leg velocities and drive torques in the balance, the spins and the
+/// holding torques following the inputs), the obstacle under the leg wheels, graded and
+/// cross-sloped ground (the steady creep's Newton), rough class C ground and terrain-following
+/// legs. Fourth-order stencil with h = [`INITIAL_STEP`]·max(1, |u|); where a column's entries
+/// miss the bound, the stencil with h/2 is taken too, and an entry whose two differences
+/// disagree by more than a quarter of the bound straddles a switch and is not compared (at most
+/// [`INITIAL_STRADDLING_SHARE`] of them). Bound per column: max |exact − FD| ≤
+/// 10⁻⁶·max(1, ‖FD‖∞) (issue 15).
+fn check_chassis_initial_unknowns(model_exchange: bool, seed: u64) {
+    let fmu = Fmu::open(CHASSIS);
+    let (input_names, _, _) = chassis_variables(&fmu);
+    let mut random = Random(seed);
+    for setup in &CHASSIS_SETUPS {
+        {
+            let interface = if model_exchange { "ME" } else { "CS" };
+            let mut instance = if model_exchange {
+                fmu.instantiate_model_exchange("initial derivatives")
+            } else {
+                fmu.instantiate("initial derivatives")
+            };
+            configure(&mut instance, setup);
+            let names = chassis_initial_unknowns(&fmu, model_exchange);
+            let unknown_refs: Vec<u32> = names.iter().map(|n| instance.vr(n)).collect();
+            let inputs: Vec<(u32, f64)> = input_names
+                .iter()
+                .map(|name| (instance.vr(name), chassis_input(&mut random, name)))
+                .collect();
+            for (vr, value) in &inputs {
+                ok!(instance, instance.set_real(&[*vr], &[*value]));
+            }
+            ok!(instance, instance.setup_experiment(None, 0.0, None));
+            ok!(instance, instance.enter_initialization_mode());
+            let (_, base_contacts) =
+                initial_values(&fmu, setup, model_exchange, &inputs, &unknown_refs);
+            let (mut worst, mut moving, mut compared, mut straddling) = (0.0f64, 0, 0, 0);
+            for (column, (vr, value)) in inputs.iter().enumerate() {
+                let input = &input_names[column];
+                let (status, exact) =
+                    instance.get_directional_derivative(&unknown_refs, &[*vr], &[1.0]);
+                ok!(instance, status);
+                let h = INITIAL_STEP * value.abs().max(1.0);
+                let difference = |step: f64| -> Vec<f64> {
+                    let stencil = [2.0, 1.0, -1.0, -2.0].map(|k| {
+                        let mut moved = inputs.clone();
+                        moved[column].1 = value + k * step;
+                        let (values, contacts) =
+                            initial_values(&fmu, setup, model_exchange, &moved, &unknown_refs);
+                        assert_eq!(
+                            contacts, base_contacts,
+                            "{interface}, {}: {input} moved by {step:e} changes a contact",
+                            setup.name
+                        );
+                        values
+                    });
+                    (0..names.len())
+                        .map(|row| {
+                            let [a, b, c, d] = [0, 1, 2, 3].map(|k| stencil[k][row]);
+                            (-a + 8.0 * b - 8.0 * c + d) / (12.0 * step)
+                        })
+                        .collect()
+                };
+                let coarse = difference(h);
+                let norm = coarse.iter().map(|d| d.abs()).fold(0.0, f64::max);
+                let bound = 1e-6 * norm.max(1.0);
+                let misses = exact
+                    .iter()
+                    .zip(&coarse)
+                    .any(|(e, d)| (e - d).abs() > bound);
+                let fine = if misses {
+                    difference(h / 2.0)
+                } else {
+                    coarse.clone()
+                };
+                for (((e, d), finer), name) in exact.iter().zip(&coarse).zip(&fine).zip(&names) {
+                    if (d - finer).abs() > 0.25 * bound {
+                        straddling += 1;
+                        continue;
+                    }
+                    assert!(
+                        (e - d).abs() <= bound,
+                        "{interface}, {}: ∂{name}/∂{input} exact {e:e}, central difference \
+                         {d:e} (bound {bound:e})",
+                        setup.name
+                    );
+                    worst = worst.max((e - d).abs() / bound);
+                    compared += 1;
+                }
+                moving += usize::from(norm > 1e-6);
+            }
+            let total = compared + straddling;
+            println!(
+                "ForestryChassis {interface} Initialization Mode, {}: {} inputs ({moving} move \
+                 the start) × {} unknowns, {straddling} of {total} entries straddling, worst \
+                 {worst:.3} of the bound",
+                setup.name,
+                inputs.len(),
+                names.len()
+            );
+            assert!(moving >= 3, "{}: the inputs move the start", setup.name);
+            assert!(
+                straddling as f64 <= INITIAL_STRADDLING_SHARE * total as f64,
+                "{interface}, {}: {straddling} of {total} entries straddle a switch",
+                setup.name
+            );
+        }
+    }
+}
+
+#[test]
+fn chassis_initial_unknowns_have_the_derivatives_of_the_start_in_the_inputs_in_model_exchange() {
+    check_chassis_initial_unknowns(true, 0x2545_F491_4F6C_DD1D);
+}
+
+#[test]
+fn chassis_initial_outputs_have_the_derivatives_of_the_start_in_the_inputs_in_co_simulation() {
+    check_chassis_initial_unknowns(false, 0x9E37_79B9_7F4A_7C15);
 }

@@ -9,10 +9,12 @@
 //! * **Co-Simulation** (section 4.2.1): the unknowns are the outputs, the knowns the inputs (the
 //!   derivative at the communication point, with the state held).
 //! * **Initialization Mode** (either interface): the unknowns are the outputs and (Model
-//!   Exchange) the state derivatives among the `<InitialUnknowns>`, at the provisionally
-//!   initialized model; the knowns are the inputs. Derivatives with respect to parameters and
-//!   start values (also initial knowns) are not provided: such a known is refused with a
-//!   message that says so.
+//!   Exchange) the continuous states and state derivatives among the `<InitialUnknowns>`, at
+//!   the provisionally initialized model; the knowns are the inputs. A model whose start depends
+//!   on the inputs answers the total derivative, through its start (ForestryChassis: its
+//!   equilibrium, by the implicit function theorem; docs/chassis-model.md, "Partial
+//!   derivatives"). Derivatives with respect to parameters and start values (also initial
+//!   knowns) are not provided: such a known is refused with a message that says so.
 //!
 //! Any other variable, a non-Real one, an unknown value reference, a NULL array or a seed that is
 //! not finite is refused with fmi2Error and a message naming it. The model then answers for the
@@ -77,6 +79,9 @@ impl Seed {
 pub enum Unknown {
     /// The derivative of the continuous state of this index (in `OdeModel::STATES`).
     Derivative(usize),
+    /// The continuous state of this index itself (Initialization Mode only: an initial unknown
+    /// there, a known elsewhere).
+    State(usize),
     /// The output of this name.
     Output(&'static str),
 }
@@ -85,9 +90,9 @@ pub enum Unknown {
 fn rule(interface: Interface, state: State) -> &'static str {
     match (interface, state) {
         (_, State::InitializationMode) => {
-            "in Initialization Mode the unknowns are the outputs and state derivatives among the \
-             InitialUnknowns and the knowns are the inputs (derivatives with respect to \
-             parameters are not provided) (FMI 2.0 sections 2.1.9, 2.2.8)"
+            "in Initialization Mode the unknowns are the outputs, states and state derivatives \
+             among the InitialUnknowns and the knowns are the inputs (derivatives with respect \
+             to parameters are not provided) (FMI 2.0 sections 2.1.9, 2.2.8)"
         }
         (Interface::ModelExchange, _) => {
             "in Model Exchange the unknowns are the state derivatives and the outputs and the \
@@ -145,9 +150,14 @@ impl<M: FmuModel> Instance<M> {
                 .iter()
                 .position(|s| derivative_name(s.name) == name)
                 .filter(|_| interface == Interface::ModelExchange);
-            let unknown = match (derivative, variable.decl.causality) {
-                (Some(index), _) => Unknown::Derivative(index),
-                (None, Causality::Output) => Unknown::Output(name),
+            let state_index = states
+                .iter()
+                .position(|s| s.name == name)
+                .filter(|_| interface == Interface::ModelExchange && initializing);
+            let unknown = match (derivative, variable.decl.causality, state_index) {
+                (Some(index), _, _) => Unknown::Derivative(index),
+                (None, Causality::Output, _) => Unknown::Output(name),
+                (None, _, Some(index)) => Unknown::State(index),
                 _ => {
                     let message = format!(
                         "{} is not an unknown: {}",

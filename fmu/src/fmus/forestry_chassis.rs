@@ -25,7 +25,7 @@ use crate::model::chassis::SEAT_REACH;
 use crate::model::chassis::{
     integrator_description, scanner_offset, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
-    Scan, ScannerParameters, SolverMode, StopFlags, DEFAULT_SCANNER_RANGE, DEFAULT_SEAT,
+    Scan, ScannerParameters, SolverMode, Start, StopFlags, DEFAULT_SCANNER_RANGE, DEFAULT_SEAT,
     DEFAULT_TOLERANCE, LEG_COUNT, MAX_SCANNER_NOISE, MAX_SCANNER_RANGE, SCANNER_POINTS,
     TOLERANCE_FLOOR, WHEEL_COUNT,
 };
@@ -82,6 +82,10 @@ pub struct ForestryChassis {
     /// `wheel[i].holdingTorque`: the drive torques that hold the start (ports.rs).
     #[serde(default)]
     holding_torques: [f64; WHEEL_COUNT],
+    /// Which start `initialize` took: the equations whose root the start is, which its
+    /// derivative in the inputs differentiates (Initialization Mode, forestry_chassis_partials).
+    #[serde(skip)]
+    start: Option<Start>,
 }
 
 /// The lazily computed scan in an FMU state: written as the `Scan` the state held before issue
@@ -1365,6 +1369,7 @@ impl FmuModel for ForestryChassis {
             outputs_time: 0.0,
             raw_orientation: None,
             holding_torques: [0.0; WHEEL_COUNT],
+            start: None,
         }
     }
 
@@ -1478,6 +1483,7 @@ impl FmuModel for ForestryChassis {
         self.holding_torques = ports::holding_torques(&chassis, &state, &self.inputs);
         self.chassis = Some(chassis);
         self.state = Some(state);
+        self.start = Some(start);
         Ok(())
     }
 

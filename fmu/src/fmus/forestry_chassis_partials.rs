@@ -9,6 +9,12 @@
 //! derivatives are `Chassis::ode_directional_derivative`. At a state on a switching surface (a
 //! contact touching down, a stop, a schedule boundary, the steering rate limit) the derivative
 //! is that of the branch the value takes, as everywhere in the model.
+//!
+//! In Initialization Mode the knowns are the inputs alone and the state is the start, itself a
+//! function of the inputs (an equilibrium that Newton solves at them): the configuration is
+//! then `Chassis::start_tangent`'s, the start with its derivative along the inputs' seed by the
+//! implicit function theorem, and the same evaluation gives the initial unknowns' total
+//! derivatives; the states (initial unknowns too) are its derivative parts.
 
 use super::ForestryChassis;
 use crate::fmi2::ode::OdeModel;
@@ -16,7 +22,7 @@ use crate::fmi2::partials::{Seed, Unknown};
 use crate::fmi2::ModelError;
 use crate::model::chassis::{
     scanner_offset, Chassis, ChassisError, ChassisInputs, Configuration, Cylinders, DualOutputs,
-    FrameOutputs, ScannerParameters, ODE_STATES, SCANNER_POINTS,
+    FrameOutputs, ScannerParameters, ODE_STATES, SCANNER_POINTS, WHEEL_COUNT,
 };
 use crate::model::scalar::{seeded, Dual64, DualNum};
 
@@ -92,24 +98,26 @@ impl ForestryChassis {
                 "the chassis was not initialized".to_owned(),
             ));
         };
-        if seed.initializing() {
-            return Err(ModelError::Invalid(
-                "not provided in Initialization Mode: the chassis' start (its equilibrium) \
-                 depends on the inputs, and its derivatives are not computed; ask after \
-                 fmi2ExitInitializationMode (docs/chassis-model.md, \"Partial derivatives\")"
-                    .to_owned(),
-            ));
-        }
         if let Some(reason) = chassis.partials_refusal() {
             return Err(ModelError::Invalid(format!(
                 "no exact partial derivatives {reason} (docs/chassis-model.md, \"Partial \
                  derivatives\")"
             )));
         }
-        let time = state.configuration.time;
-        let configuration = self.seeded_configuration(seed, time);
         let inputs = seeded_inputs(&self.inputs, seed);
         let discard = |error: ChassisError| ModelError::Discard(error.to_string());
+        let configuration = if seed.initializing() {
+            let Some(start) = self.start else {
+                return Err(ModelError::Invalid(
+                    "the chassis' start was not computed".to_owned(),
+                ));
+            };
+            chassis
+                .start_tangent(state, start, &inputs)
+                .map_err(|error| ModelError::Invalid(error.to_string()))?
+        } else {
+            self.seeded_configuration(seed, state.configuration.time)
+        };
         let wants_derivatives = unknowns.iter().any(|u| matches!(u, Unknown::Derivative(_)));
         let derivatives = if wants_derivatives {
             let derivatives = chassis.ode_directional_derivative(&configuration, &inputs);
@@ -127,12 +135,25 @@ impl ForestryChassis {
         } else {
             None
         };
+        let states = configuration.dual_ode_states();
+        // The holding torques are fixed by the start: constant after it, a function of the
+        // inputs through it in Initialization Mode.
+        let holding = if seed.initializing() {
+            Some(
+                chassis
+                    .dual_holding_torques(&configuration, &inputs)
+                    .map_err(discard)?,
+            )
+        } else {
+            None
+        };
         for (slot, unknown) in out.iter_mut().zip(unknowns) {
             let value = match unknown {
+                Unknown::State(index) => states.get(*index).copied(),
                 Unknown::Derivative(index) => derivatives.and_then(|d| d.get(*index).copied()),
                 Unknown::Output(name) => match outputs
                     .as_ref()
-                    .map(|o| dual_output(chassis, &self.scanner, o, name))
+                    .map(|o| dual_output(chassis, &self.scanner, o, holding.as_ref(), name))
                 {
                     Some(DualOutput::Value(value)) => Some(value),
                     Some(DualOutput::Constant) => Some(D::from(0.0)),
@@ -188,18 +209,21 @@ enum DualOutput {
     /// A function of the present states and inputs, in dual numbers.
     Value(D),
     /// Independent of the present states and inputs: exactly 0 (the vibration measures read
-    /// the meter's history, fed at completed steps; the holding torques are fixed at the start).
+    /// the meter's history, fed at completed steps; after initialization the holding torques
+    /// are fixed at the start).
     Constant,
     /// Not differentiated, and why.
     NotProvided(&'static str),
 }
 
 /// The output `name` in dual numbers: the same field as its getter in the variable table (the
-/// unit test `dual_outputs_are_the_outputs` holds the two together).
+/// unit test `dual_outputs_are_the_outputs` holds the two together). `holding`: in
+/// Initialization Mode, the holding torques of the start in dual numbers.
 fn dual_output(
     chassis: &Chassis,
     scanner: &ScannerParameters,
     outputs: &DualOutputs,
+    holding: Option<&[D; WHEEL_COUNT]>,
     name: &str,
 ) -> DualOutput {
     let frame = |frame: &FrameOutputs<D>, quantity: &str| match quantity {
@@ -236,7 +260,10 @@ fn dual_output(
         })
     } else if let Some((wheel, quantity)) = indexed("wheel[") {
         match (outputs.wheels.get(wheel), quantity) {
-            (Some(_), "holdingTorque") => return DualOutput::Constant,
+            (Some(_), "holdingTorque") => match holding.and_then(|h| h.get(wheel)) {
+                Some(torque) => Some(*torque),
+                None => return DualOutput::Constant,
+            },
             (Some(wheel), "normalForce") => Some(wheel.normal_force),
             (Some(wheel), "angularVelocity") => Some(wheel.angular_velocity),
             (Some(wheel), "groundHeight") => Some(wheel.ground_height),
@@ -323,7 +350,7 @@ mod tests {
                 continue;
             };
             let name = variable.decl.name.as_str();
-            match dual_output(chassis, &model.scanner, &outputs, name) {
+            match dual_output(chassis, &model.scanner, &outputs, None, name) {
                 DualOutput::Value(dual) => {
                     let value = get(&model);
                     assert!(

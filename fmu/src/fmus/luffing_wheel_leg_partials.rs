@@ -127,6 +127,17 @@ impl LuffingWheelLeg {
         };
         for (slot, unknown) in out.iter_mut().zip(unknowns) {
             let value = match unknown {
+                // The states in `OdeModel::STATES`' order (L1, L2, L̇1, L̇2); in Initialization
+                // Mode, where they are unknowns, they start from parameters (the start lengths,
+                // at rest), so their derivative parts are 0 there.
+                Unknown::State(index) => [
+                    motion.lengths.x,
+                    motion.lengths.y,
+                    motion.rates.x,
+                    motion.rates.y,
+                ]
+                .get(*index)
+                .copied(),
                 Unknown::Derivative(index) => derivatives.and_then(|d| d.get(*index).copied()),
                 Unknown::Output(name) => outputs
                     .as_ref()

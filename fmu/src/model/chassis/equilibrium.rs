@@ -2,14 +2,18 @@
 //! on the terrain by Newton's method on z_J and the rear frame's roll and pitch and the joint's
 //! pitch and roll (x, y and heading kept), then moving forward at the drive speed.
 
-use nalgebra::{SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
-use super::dynamics::Evaluation;
+use super::dynamics::{ChassisScalar, Evaluation};
 use super::model::{Chassis, LEG_COUNT};
-use super::state::{ChassisInputs, ChassisState, Configuration, Cylinders};
+use super::state::{ChassisInputs, ChassisState, Configuration, Cylinders, LegCoordinates};
 use super::ChassisError;
+use crate::model::scalar::Real;
+use pose_scalar::PoseScalar;
 
+mod pose_scalar;
 mod rest;
+mod tangent;
 
 type Unknowns = SVector<f64, 5>;
 
@@ -65,60 +69,84 @@ impl Start {
 
 /// The net generalized force of an equilibrium candidate: force and moment about J in world
 /// axes, and the two passive joint torques (N, N·m).
-struct Balance {
-    force: Vector3<f64>,
-    moment: Vector3<f64>,
-    pitch_torque: f64,
-    roll_torque: f64,
+struct Balance<T: Real = f64> {
+    force: Vector3<T>,
+    moment: Vector3<T>,
+    pitch_torque: T,
+    roll_torque: T,
+}
+
+impl<T: ChassisScalar> Balance<T> {
+    /// The rear frame's wrench about J in world axes and the joint torques of an evaluation.
+    fn of(evaluation: &Evaluation<T>) -> Self {
+        let q = &evaluation.generalized_forces;
+        let rotation = &evaluation.frames.rear_rotation;
+        let [_, _, _, _, _, _, pitch_torque, roll_torque]: [T; 8] = (*q).into();
+        Self {
+            force: rotation * q.fixed_rows::<3>(3),
+            moment: rotation * q.fixed_rows::<3>(0),
+            pitch_torque,
+            roll_torque,
+        }
+    }
 }
 
 impl Chassis {
     /// The state at rest on the terrain for unknowns (z_J, rear roll, rear pitch, joint pitch,
     /// joint roll), moving forward horizontally at the drive speed.
     fn pose_state(&self, inputs: &ChassisInputs, unknowns: &Unknowns) -> ChassisState {
+        ChassisState::at(self.pose_configuration(inputs, unknowns))
+    }
+
+    /// [`Chassis::pose_state`]'s configuration in the scalar `T` (for `Dual64`: with the
+    /// derivative parts of the unknowns and the inputs, that of the pose, `tangent.rs`).
+    fn pose_configuration<T: PoseScalar>(
+        &self,
+        inputs: &ChassisInputs<T>,
+        unknowns: &SVector<T, 5>,
+    ) -> Configuration<T> {
         let p = &self.parameters;
-        let [z, roll, pitch, joint_pitch, joint_roll]: [f64; 5] = (*unknowns).into();
-        let orientation = UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
-        let world_velocity = Vector3::new(inputs.drive_speed, 0.0, 0.0);
-        ChassisState::at(Configuration {
+        let [z, roll, pitch, joint_pitch, joint_roll]: [T; 5] = (*unknowns).into();
+        let zero = T::zero();
+        let orientation = T::level_orientation(roll, pitch);
+        let world_velocity = Vector3::new(inputs.drive_speed, zero, zero);
+        Configuration {
             time: 0.0,
-            joint_position: Vector3::new(self.initial_joint_x, 0.0, z),
+            joint_position: Vector3::new(T::from(self.initial_joint_x), zero, z),
             rear_orientation: orientation,
             joint_yaw: inputs.steering_angle,
             joint_pitch,
             joint_roll,
-            rear_angular_velocity: Vector3::zeros(),
-            joint_velocity: orientation.inverse_transform_vector(&world_velocity),
-            joint_pitch_rate: 0.0,
-            joint_roll_rate: 0.0,
+            rear_angular_velocity: Vector3::from_element(zero),
+            joint_velocity: T::to_body(&orientation, &world_velocity),
+            joint_pitch_rate: zero,
+            joint_roll_rate: zero,
             cylinders: [Cylinders {
-                lift: p.neutral_lift_length,
-                drop: p.neutral_drop_length,
+                lift: T::from(p.neutral_lift_length),
+                drop: T::from(p.neutral_drop_length),
             }; LEG_COUNT],
-            distance: 0.0,
+            distance: zero,
             wheel_spins: self.initial_wheel_spins(inputs),
-            leg_coordinates: self.neutral_leg_coordinates(),
-        })
+            leg_coordinates: self.neutral_leg_coordinates().map(|leg| LegCoordinates {
+                theta1: T::from(leg.theta1),
+                phi: T::from(leg.phi),
+                theta1_rate: T::from(leg.theta1_rate),
+                phi_rate: T::from(leg.phi_rate),
+            }),
+        }
     }
 
-    /// The net generalized force at `state` at rest (velocities as the state has them), the
-    /// rear frame's wrench about J in world axes: what both equilibrium residuals balance.
-    fn balance(
+    /// The net generalized force at `configuration` at rest (velocities as the configuration
+    /// has them), the rear frame's wrench about J in world axes: what both equilibrium
+    /// residuals balance.
+    fn balance<T: ChassisScalar>(
         &self,
-        state: &ChassisState,
-        inputs: &ChassisInputs,
-    ) -> Result<Balance, ChassisError> {
+        configuration: &Configuration<T>,
+        inputs: &ChassisInputs<T>,
+    ) -> Result<Balance<T>, ChassisError> {
         let mut evaluation = Evaluation::blank(self);
-        self.evaluate(&state.configuration, 0.0, inputs, &mut evaluation)?;
-        let q = &evaluation.generalized_forces;
-        let rotation = &evaluation.frames.rear_rotation;
-        let [_, _, _, _, _, _, pitch_torque, roll_torque]: [f64; 8] = (*q).into();
-        Ok(Balance {
-            force: rotation * q.fixed_rows::<3>(3),
-            moment: rotation * q.fixed_rows::<3>(0),
-            pitch_torque,
-            roll_torque,
-        })
+        self.evaluate(configuration, T::zero(), inputs, &mut evaluation)?;
+        Ok(Balance::of(&evaluation))
     }
 
     /// Vertical force, roll and pitch moments about J (world axes) and the joint torques.
@@ -127,14 +155,23 @@ impl Chassis {
         inputs: &ChassisInputs,
         unknowns: &Unknowns,
     ) -> Result<Unknowns, ChassisError> {
-        let state = self.pose_state(inputs, unknowns);
+        self.residual_of(inputs, unknowns)
+    }
+
+    /// [`Chassis::residual`] in the scalar `T`: F(x, u) of the flat-ground Newton.
+    fn residual_of<T: PoseScalar>(
+        &self,
+        inputs: &ChassisInputs<T>,
+        unknowns: &SVector<T, 5>,
+    ) -> Result<SVector<T, 5>, ChassisError> {
+        let configuration = self.pose_configuration(inputs, unknowns);
         let Balance {
             force,
             moment,
             pitch_torque,
             roll_torque,
-        } = self.balance(&state, inputs)?;
-        Ok(Unknowns::new(
+        } = self.balance(&configuration, inputs)?;
+        Ok(SVector::<T, 5>::new(
             force.z,
             moment.x,
             moment.y,
@@ -299,13 +336,22 @@ impl Chassis {
     /// The state for creep unknowns: the pose as [`Chassis::pose_state`], moving at
     /// (v + c_x)·(1, 0, ∂z/∂x) + c_y·(0, 1, ∂z/∂y), along the ground at J.
     fn creep_state(&self, inputs: &ChassisInputs, unknowns: &CreepUnknowns) -> ChassisState {
-        let pose = Unknowns::from_iterator(unknowns.iter().take(5).copied());
-        let mut state = self.pose_state(inputs, &pose);
-        let [_, _, _, _, _, forward, sideways]: [f64; 7] = (*unknowns).into();
-        let configuration = &mut state.configuration;
+        ChassisState::at(self.creep_configuration(inputs, unknowns))
+    }
+
+    /// [`Chassis::creep_state`]'s configuration in the scalar `T`.
+    fn creep_configuration<T: PoseScalar>(
+        &self,
+        inputs: &ChassisInputs<T>,
+        unknowns: &SVector<T, 7>,
+    ) -> Configuration<T> {
+        let pose = SVector::<T, 5>::from_iterator(unknowns.iter().take(5).copied());
+        let mut configuration = self.pose_configuration(inputs, &pose);
+        let [_, _, _, _, _, forward, sideways]: [T; 7] = (*unknowns).into();
+        // J's x and y are no unknowns: the ground's slopes there are constants.
         let at_joint = self.ground.sample(
-            configuration.joint_position.x,
-            configuration.joint_position.y,
+            configuration.joint_position.x.value(),
+            configuration.joint_position.y.value(),
         );
         let along = inputs.drive_speed + forward;
         let world_velocity = Vector3::new(
@@ -313,10 +359,8 @@ impl Chassis {
             sideways,
             along * at_joint.slope_x + sideways * at_joint.slope_y,
         );
-        configuration.joint_velocity = configuration
-            .rear_orientation
-            .inverse_transform_vector(&world_velocity);
-        state
+        configuration.joint_velocity = T::to_body(&configuration.rear_orientation, &world_velocity);
+        configuration
     }
 
     /// The force (world), the roll and pitch moments about J (world axes) and the joint torques.
@@ -325,14 +369,23 @@ impl Chassis {
         inputs: &ChassisInputs,
         unknowns: &CreepUnknowns,
     ) -> Result<CreepUnknowns, ChassisError> {
-        let state = self.creep_state(inputs, unknowns);
+        self.creep_residual_of(inputs, unknowns)
+    }
+
+    /// [`Chassis::creep_residual`] in the scalar `T`: F(x, u) of the creep Newton.
+    fn creep_residual_of<T: PoseScalar>(
+        &self,
+        inputs: &ChassisInputs<T>,
+        unknowns: &SVector<T, 7>,
+    ) -> Result<SVector<T, 7>, ChassisError> {
+        let configuration = self.creep_configuration(inputs, unknowns);
         let Balance {
             force,
             moment,
             pitch_torque,
             roll_torque,
-        } = self.balance(&state, inputs)?;
-        Ok(CreepUnknowns::from([
+        } = self.balance(&configuration, inputs)?;
+        Ok(SVector::<T, 7>::from([
             force.x,
             force.y,
             force.z,

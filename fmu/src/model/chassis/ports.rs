@@ -129,10 +129,13 @@ impl Chassis {
 
     /// The wheel spins at the start: slip-free rolling at the drive speed with the torque drive
     /// (the equilibrium moves at `drive.speed`), zero otherwise (unused there).
-    pub(crate) fn initial_wheel_spins(&self, inputs: &ChassisInputs) -> [f64; WHEEL_COUNT] {
+    pub(crate) fn initial_wheel_spins<T: Spatial>(
+        &self,
+        inputs: &ChassisInputs<T>,
+    ) -> [T; WHEEL_COUNT] {
         match self.parameters.drive {
             Drive::Torque => [inputs.drive_speed / self.parameters.tyre.radius; WHEEL_COUNT],
-            Drive::SpeedControlled | Drive::FreeRolling => [0.0; WHEEL_COUNT],
+            Drive::SpeedControlled | Drive::FreeRolling => [T::zero(); WHEEL_COUNT],
         }
     }
 

@@ -155,14 +155,15 @@ pub struct Configuration<T: Real = f64> {
     pub leg_coordinates: [LegCoordinates<T>; LEG_COUNT],
 }
 
-impl Configuration {
-    /// The integrated part as one vector (quaternion as w, i, j, k).
-    pub(crate) fn pack(&self) -> Packed {
+impl<T: Real> Configuration<T> {
+    /// The integrated part as one vector (quaternion as w, i, j, k), in the scalar `T` (for
+    /// `Dual64`: the start's states with their derivative in the inputs, `equilibrium/tangent.rs`).
+    pub(crate) fn pack(&self) -> [T; PACKED] {
         let w = &self.rear_angular_velocity;
         let v = &self.joint_velocity;
         assemble(
             &self.joint_position,
-            self.rear_orientation.quaternion(),
+            self.rear_orientation.as_ref(),
             [self.joint_pitch, self.joint_roll],
             [
                 w.x,
@@ -180,7 +181,9 @@ impl Configuration {
             &self.leg_coordinates,
         )
     }
+}
 
+impl Configuration {
     /// The configuration with the integrated part `y` (the quaternion is normalized).
     pub(crate) fn from_packed(y: &Packed, time: f64, joint_yaw: f64) -> Self {
         Self::from_packed_with(y, time, joint_yaw, UnitQuaternion::from_quaternion)

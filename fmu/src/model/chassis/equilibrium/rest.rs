@@ -12,14 +12,18 @@
 //! That energy is continuously differentiable across touch-down and lift-off, and a damped
 //! (Levenberg–Marquardt) Newton step that lowers it always exists away from a minimum.
 
-use nalgebra::{SMatrix, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
-use super::{supported_stably, CreepUnknowns, Start, Unknowns, CREEP_TRUST_ANGLE, MAX_ITERATIONS};
+use super::pose_scalar::PoseScalar;
+use super::{
+    supported_stably, Balance, CreepUnknowns, Start, Unknowns, CREEP_TRUST_ANGLE, MAX_ITERATIONS,
+};
 use super::{MAX_HEIGHT_STEP, TOLERANCE};
 use crate::model::chassis::dynamics::Evaluation;
 use crate::model::chassis::model::{Chassis, WHEEL_COUNT};
 use crate::model::chassis::state::{ChassisInputs, ChassisState};
 use crate::model::chassis::ChassisError;
+use crate::model::scalar::Spatial;
 
 /// Attempts of the Levenberg–Marquardt damping per iteration (the damping grows ×10 each).
 const DAMPING_ATTEMPTS: usize = 16;
@@ -36,7 +40,39 @@ struct Rest {
     normal_forces: [f64; WHEEL_COUNT],
 }
 
+/// −∂E/∂q: the generalized forces conjugate to the pose unknowns (z_J, rear roll, rear pitch,
+/// joint pitch, joint roll) of the rear frame's wrench `balance` at rear pitch `pitch`.
+fn rest_residual<T: Spatial>(balance: &Balance<T>, pitch: T) -> SVector<T, 5> {
+    // R = Ry(pitch)·Rx(roll): a change of roll turns the vehicle about Ry(pitch)·x, a change of
+    // pitch about the world y, so those are the moments' conjugate components.
+    let roll_axis = Vector3::new(pitch.cos(), T::zero(), -pitch.sin());
+    SVector::<T, 5>::new(
+        balance.force.z,
+        balance.moment.dot(&roll_axis),
+        balance.moment.y,
+        balance.pitch_torque,
+        balance.roll_torque,
+    )
+}
+
 impl Chassis {
+    /// The rest pose's residual (`Rest::residual`) in the scalar `T`: F(x, u) of the pose at
+    /// rest, at the inputs at rest (no drive speed).
+    pub(super) fn rest_residual_of<T: PoseScalar>(
+        &self,
+        inputs: &ChassisInputs<T>,
+        unknowns: &SVector<T, 5>,
+    ) -> Result<SVector<T, 5>, ChassisError> {
+        let resting = ChassisInputs {
+            drive_speed: T::zero(),
+            ..*inputs
+        };
+        let configuration = self.pose_configuration(&resting, unknowns);
+        let balance = self.balance(&configuration, &resting)?;
+        let [_, _, pitch, _, _]: [T; 5] = (*unknowns).into();
+        Ok(rest_residual(&balance, pitch))
+    }
+
     /// The inputs at rest: no drive speed (so no tangential tyre force at zero velocity), the
     /// rest as given.
     fn resting(inputs: &ChassisInputs) -> ChassisInputs {
@@ -57,23 +93,12 @@ impl Chassis {
         let configuration = &state.configuration;
         let mut evaluation = Evaluation::blank(self);
         self.evaluate(configuration, 0.0, &resting, &mut evaluation)?;
-        let q = &evaluation.generalized_forces;
         let frames = &evaluation.frames;
         let rotation = &frames.rear_rotation;
-        let force = rotation * q.fixed_rows::<3>(3);
-        let moment = rotation * q.fixed_rows::<3>(0);
+        let balance = Balance::of(&evaluation);
+        let force = balance.force;
         let [_, _, pitch, _, _]: [f64; 5] = (*unknowns).into();
-        let [_, _, _, _, _, _, pitch_torque, roll_torque]: [f64; 8] = (*q).into();
-        // R = Ry(pitch)·Rx(roll): a change of roll turns the vehicle about Ry(pitch)·x, a
-        // change of pitch about the world y, so those are the moments' conjugate components.
-        let roll_axis = Vector3::new(pitch.cos(), 0.0, -pitch.sin());
-        let residual = Unknowns::new(
-            force.z,
-            moment.dot(&roll_axis),
-            moment.y,
-            pitch_torque,
-            roll_torque,
-        );
+        let residual = rest_residual(&balance, pitch);
         let p = &self.parameters;
         let joint = &configuration.joint_position;
         let height =

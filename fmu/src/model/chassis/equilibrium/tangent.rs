@@ -1,0 +1,198 @@
+//! The start's derivative in the inputs: fmi2GetDirectionalDerivative in Initialization Mode
+//! (FMI 2.0.4 sections 2.1.9 and 2.2.8: the initial unknowns with respect to the inputs), for
+//! every [`Start`] (docs/chassis-model.md, "Partial derivatives").
+//!
+//! Each start is the root x of residual equations F(x, u) = 0 that one of the Newton solves of
+//! this module found at the inputs u: the flat-ground balance (`Chassis::residual`, five pose
+//! unknowns; also the level-ground pose), the steady creep (`Chassis::creep_residual`, the pose
+//! and two creep velocities) or the pose at rest (`Chassis::rest_residual_of`, −∂E/∂q at no
+//! drive speed). By the implicit function theorem its derivative along the inputs' direction du
+//! is dx = −F_x⁻¹·F_u·du. F_x is taken exactly, a column per unknown by one dual evaluation of
+//! the same residual the Newton solves (the Newton's own Jacobian is a finite difference), and
+//! F_u·du by one more with the inputs seeded. The start's configuration is then built in dual
+//! numbers from (x + ε·dx, u + ε·du) by the same function the Newton's state comes from, so that
+//! the derivative parts of everything evaluated at it (outputs, state derivatives, the states
+//! themselves) are the total derivatives d/du = ∂/∂x·dx/du + ∂/∂u, the explicit dependencies
+//! included (the joint's yaw is the steering angle, the velocity follows the drive speed, the
+//! torque drive's wheel spins too).
+//!
+//! The derivative is that of the root Newton converged to (residual below 10⁻⁸ N): its error
+//! from the exact root's derivative is of the order of that residual times F's curvature, far
+//! below the directional derivatives' test bound.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use super::{Start, Unknowns};
+use crate::model::chassis::dynamics::Evaluation;
+use crate::model::chassis::model::Chassis;
+use crate::model::chassis::model::WHEEL_COUNT;
+use crate::model::chassis::state::{ChassisInputs, ChassisState, Configuration, Cylinders, PACKED};
+use crate::model::chassis::ChassisError;
+use crate::model::chassis::ODE_STATES;
+use crate::model::scalar::{seeded, Dual64};
+use crate::model::tyre::Drive;
+
+type D = Dual64;
+
+/// The inputs' values with no derivative parts: the knowns held while F_x is taken.
+fn values_of(inputs: &ChassisInputs<D>) -> ChassisInputs<D> {
+    let value = |d: D| D::from(d.re);
+    let cylinders = |c: &Cylinders<D>| Cylinders {
+        lift: value(c.lift),
+        drop: value(c.drop),
+    };
+    ChassisInputs {
+        drive_speed: value(inputs.drive_speed),
+        steering_angle: value(inputs.steering_angle),
+        cylinder_velocities: inputs.cylinder_velocities.map(|c| cylinders(&c)),
+        crane_force: inputs.crane_force.map(value),
+        crane_torque: inputs.crane_torque.map(value),
+        drive_torques: inputs.drive_torques.map(value),
+        cylinder_forces: inputs.cylinder_forces.map(|c| cylinders(&c)),
+    }
+}
+
+/// The pose unknowns (z_J, rear roll, rear pitch, joint pitch, joint roll) of a start's
+/// configuration (`Chassis::pose_state` read back).
+fn pose_unknowns(configuration: &Configuration) -> Unknowns {
+    let (roll, pitch, _) = configuration.rear_orientation.euler_angles();
+    Unknowns::new(
+        configuration.joint_position.z,
+        roll,
+        pitch,
+        configuration.joint_pitch,
+        configuration.joint_roll,
+    )
+}
+
+/// The creep unknowns of a start's configuration (`Chassis::creep_state` read back): the pose
+/// and the creep velocity along x and y relative to the drive speed.
+fn creep_unknowns(configuration: &Configuration, drive_speed: f64) -> SVector<f64, 7> {
+    let world: Vector3<f64> = configuration.rear_orientation * configuration.joint_velocity;
+    let pose = pose_unknowns(configuration);
+    SVector::<f64, 7>::from_iterator(pose.iter().copied().chain([world.x - drive_speed, world.y]))
+}
+
+/// F_x at a root of F(·, u) = 0 and F_u·du.
+type ImplicitSystem<const N: usize> = (SMatrix<f64, N, N>, SVector<f64, N>);
+
+/// F_x at the root `root` and F_u·du, exactly (`residual` is F in dual numbers; `inputs` carry
+/// du, `values` none): N + 1 dual evaluations.
+fn implicit_system<const N: usize>(
+    root: &SVector<f64, N>,
+    values: &ChassisInputs<D>,
+    inputs: &ChassisInputs<D>,
+    residual: impl Fn(&ChassisInputs<D>, &SVector<D, N>) -> Result<SVector<D, N>, ChassisError>,
+) -> Result<ImplicitSystem<N>, ChassisError> {
+    let along = |column: Option<usize>| {
+        root.map_with_location(|row, _, value| {
+            seeded(value, if Some(row) == column { 1.0 } else { 0.0 })
+        })
+    };
+    let mut jacobian = SMatrix::<f64, N, N>::zeros();
+    for column in 0..N {
+        let derivative = residual(values, &along(Some(column)))?.map(|d| d.eps);
+        jacobian.set_column(column, &derivative);
+    }
+    let forcing = residual(inputs, &along(None))?.map(|d| d.eps);
+    Ok((jacobian, forcing))
+}
+
+/// The root moved along the inputs' direction: x + ε·dx, where `change` is
+/// dx = −F_x⁻¹·F_u·du (`None`: F_x is singular).
+fn moved_root<const N: usize>(
+    root: &SVector<f64, N>,
+    change: Option<SVector<f64, N>>,
+) -> Result<SVector<D, N>, ChassisError> {
+    match change {
+        Some(change) if change.iter().all(|c| c.is_finite()) => Ok(root.zip_map(&change, seeded)),
+        _ => Err(ChassisError::Equilibrium(
+            "the start's residual Jacobian F_x is singular there (a pose that no load fixes): \
+             its derivative in the inputs is not defined"
+                .to_owned(),
+        )),
+    }
+}
+
+/// x + ε·dx for the five pose unknowns.
+fn pose_tangent(root: &Unknowns, system: ImplicitSystem<5>) -> Result<SVector<D, 5>, ChassisError> {
+    let (jacobian, forcing) = system;
+    moved_root(root, jacobian.lu().solve(&-forcing))
+}
+
+impl Chassis {
+    /// The start `state` (which `start` took, [`Chassis::start`] at the values of `inputs`) in
+    /// dual numbers whose derivative parts are its derivative along the inputs' seed (the
+    /// derivative parts of `inputs`): module documentation.
+    pub(crate) fn start_tangent(
+        &self,
+        state: &ChassisState,
+        start: Start,
+        inputs: &ChassisInputs<D>,
+    ) -> Result<Configuration<D>, ChassisError> {
+        let values = values_of(inputs);
+        let configuration = &state.configuration;
+        let flat_balance = |root: &Unknowns| {
+            let system = implicit_system(root, &values, inputs, |u, x| self.residual_of(u, x))?;
+            Ok(self.pose_configuration(inputs, &pose_tangent(root, system)?))
+        };
+        match start {
+            Start::Balanced if self.ground.is_flat() => flat_balance(&pose_unknowns(configuration)),
+            Start::LevelGroundPose => flat_balance(&pose_unknowns(configuration)),
+            Start::Balanced | Start::RestPoseThenCreep => {
+                let root = creep_unknowns(configuration, inputs.drive_speed.re);
+                let (jacobian, forcing) =
+                    implicit_system(&root, &values, inputs, |u, x| self.creep_residual_of(u, x))?;
+                let creep = moved_root(&root, jacobian.lu().solve(&-forcing))?;
+                Ok(self.creep_configuration(inputs, &creep))
+            }
+            Start::RestPose => {
+                let root = pose_unknowns(configuration);
+                let system =
+                    implicit_system(&root, &values, inputs, |u, x| self.rest_residual_of(u, x))?;
+                let pose = pose_tangent(&root, system)?;
+                // Moving at the drive speed along the ground at J, no creep velocity
+                // (`Chassis::rest_start`).
+                let creep = SVector::<D, 7>::from_iterator(
+                    pose.iter().copied().chain([D::from(0.0), D::from(0.0)]),
+                );
+                Ok(self.creep_configuration(inputs, &creep))
+            }
+        }
+    }
+}
+
+impl Chassis {
+    /// With the torque drive, the drive torques that hold the start `configuration` (the
+    /// speed-controlled drive's, evaluated as the outputs are, with the steering joint at rest:
+    /// `wheel[i].holdingTorque`, fixed by `initialize`) in dual numbers; 0 in the other drive
+    /// modes.
+    pub(crate) fn dual_holding_torques(
+        &self,
+        configuration: &Configuration<D>,
+        inputs: &ChassisInputs<D>,
+    ) -> Result<[D; WHEEL_COUNT], ChassisError> {
+        if self.parameters.drive != Drive::Torque {
+            return Ok([D::from(0.0); WHEEL_COUNT]);
+        }
+        let mut ideal = self.clone();
+        ideal.parameters.drive = Drive::SpeedControlled;
+        let mut evaluation = Evaluation::blank(&ideal);
+        ideal.evaluate(configuration, D::from(0.0), inputs, &mut evaluation)?;
+        Ok(evaluation.drive_torques)
+    }
+}
+
+impl Configuration<D> {
+    /// The ODE form's state vector (`Configuration::ode_states`) in dual numbers: for the start
+    /// of [`Chassis::start_tangent`], the states' derivatives in the inputs (the states are
+    /// initial unknowns, FMI 2.0.4 section 2.2.8).
+    pub(crate) fn dual_ode_states(&self) -> [D; ODE_STATES] {
+        let packed = self.pack();
+        std::array::from_fn(|index| match packed.get(index) {
+            Some(value) => *value,
+            None if index == PACKED => self.joint_yaw,
+            None => D::from(0.0),
+        })
+    }
+}
