@@ -196,3 +196,137 @@ impl Configuration<D> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::chassis::tests::rough::{rough_chassis, STALLED_STARTS};
+    use crate::model::chassis::ChassisParameters;
+
+    /// The inputs moved: the drive speed (0), the crane's vertical force (1), the steering
+    /// angle (2), by `delta`.
+    fn moved(inputs: &ChassisInputs, input: usize, delta: f64) -> ChassisInputs {
+        let mut moved = *inputs;
+        match input {
+            0 => moved.drive_speed += delta,
+            1 => moved.crane_force.z += delta,
+            _ => moved.steering_angle += delta,
+        }
+        moved
+    }
+
+    /// The inputs in dual numbers, seeded along input `input` (as [`moved`] numbers them).
+    fn seeded_along(inputs: &ChassisInputs, input: usize) -> ChassisInputs<D> {
+        let seed = |on: bool, value: f64| seeded(value, if on { 1.0 } else { 0.0 });
+        let constant = |value: f64| D::from(value);
+        let cylinders = |c: &Cylinders| Cylinders {
+            lift: constant(c.lift),
+            drop: constant(c.drop),
+        };
+        ChassisInputs {
+            drive_speed: seed(input == 0, inputs.drive_speed),
+            steering_angle: seed(input == 2, inputs.steering_angle),
+            cylinder_velocities: inputs.cylinder_velocities.map(|c| cylinders(&c)),
+            crane_force: Vector3::new(
+                constant(inputs.crane_force.x),
+                constant(inputs.crane_force.y),
+                seed(input == 1, inputs.crane_force.z),
+            ),
+            crane_torque: inputs.crane_torque.map(constant),
+            drive_torques: inputs.drive_torques.map(constant),
+            cylinder_forces: inputs.cylinder_forces.map(|c| cylinders(&c)),
+        }
+    }
+
+    /// The start's ODE states at `inputs`, and which start it took.
+    fn start_states(chassis: &Chassis, inputs: &ChassisInputs) -> (Vec<f64>, Start) {
+        let (state, start) = chassis
+            .start(inputs)
+            .unwrap_or_else(|e| panic!("{inputs:?}: {e}"));
+        (state.configuration.ode_states().to_vec(), start)
+    }
+
+    /// The start's derivative (its ODE states') along the drive speed, the crane's vertical
+    /// force and the steering angle against fourth-order central differences of the whole start
+    /// (`Chassis::start` at u ± h, ± 2h), for every kind of start: the flat ground's balance,
+    /// the steady creep on a slope, and the starts from the pose at rest on rough ground where
+    /// no creep is found directly (issue 13's stalled starts: the pose at rest, or the creep
+    /// Newton from it). An entry whose differences with h and h/2 disagree (a tyre touching or
+    /// lifting within the stencil: the rest pose of a rigid frame on four wheels can lie on
+    /// such a kink) is not compared; at most one in ten.
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+    fn the_start_tangent_is_the_derivative_of_the_start() {
+        let friction = ChassisParameters::default().tyre.friction;
+        let mut graded = ChassisParameters::default();
+        graded.terrain_plane.grade = 0.1;
+        graded.terrain_plane.cross_slope = 0.05;
+        let mut cases = vec![
+            (
+                "flat".to_owned(),
+                Chassis::new(&ChassisParameters::default()).unwrap_or_else(|e| panic!("{e}")),
+            ),
+            (
+                "graded".to_owned(),
+                Chassis::new(&graded).unwrap_or_else(|e| panic!("{e}")),
+            ),
+        ];
+        for (class, seed) in &STALLED_STARTS {
+            cases.push((
+                format!("rough {class:?} {seed}"),
+                rough_chassis(*class, *seed, friction),
+            ));
+        }
+        let mut inputs = ChassisInputs::driving(1.0);
+        inputs.crane_force = Vector3::new(0.0, 0.0, -2000.0);
+        inputs.steering_angle = 0.02;
+        let steps = [1e-3, 1.0, 1e-3];
+        let (mut compared, mut straddling) = (0, 0);
+        for (name, chassis) in &cases {
+            let (state, start) = chassis
+                .start(&inputs)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            for (input, step) in steps.iter().enumerate() {
+                let tangent = chassis
+                    .start_tangent(&state, start, &seeded_along(&inputs, input))
+                    .unwrap_or_else(|e| panic!("{name}: {e}"))
+                    .dual_ode_states();
+                let difference = |h: f64| -> Vec<f64> {
+                    let [a, b, c, d] = [2.0, 1.0, -1.0, -2.0].map(|k| {
+                        let (states, moved_start) =
+                            start_states(chassis, &moved(&inputs, input, k * h));
+                        assert_eq!(moved_start, start, "{name}: input {input} ± {h}");
+                        states
+                    });
+                    (0..a.len())
+                        .map(|i| (-a[i] + 8.0 * b[i] - 8.0 * c[i] + d[i]) / (12.0 * h))
+                        .collect()
+                };
+                let (coarse, fine) = (difference(*step), difference(step / 2.0));
+                let norm = coarse.iter().map(|d| d.abs()).fold(0.0, f64::max);
+                let bound = 1e-6 * norm.max(1.0);
+                for (index, ((exact, d), finer)) in
+                    tangent.iter().zip(&coarse).zip(&fine).enumerate()
+                {
+                    if (d - finer).abs() > 0.25 * bound {
+                        straddling += 1;
+                        continue;
+                    }
+                    assert!(
+                        (exact.eps - d).abs() <= bound,
+                        "{name} ({start:?}), input {input}, state {index}: exact {:e}, central \
+                         difference {d:e} (bound {bound:e})",
+                        exact.eps
+                    );
+                    compared += 1;
+                }
+            }
+            println!("{name}: {start:?}");
+        }
+        println!("{compared} entries compared, {straddling} straddling");
+        assert!(
+            straddling * 10 <= compared,
+            "{straddling} of {compared} straddle"
+        );
+    }
+}
