@@ -936,6 +936,36 @@ fn chassis_initial_unknowns(fmu: &Fmu, model_exchange: bool) -> Vec<String> {
     names
 }
 
+/// The `<InitialUnknowns>` declared dependencies of the variable `name`: the names of the
+/// initial knowns it depends on, `None` where the attribute is absent (every known).
+fn declared_initial_dependencies(fmu: &Fmu, name: &str) -> Option<Vec<String>> {
+    let index = fmu
+        .description
+        .variables
+        .iter()
+        .position(|v| v.name == name)?
+        + 1;
+    let unknown = fmu
+        .description
+        .root
+        .child("ModelStructure")?
+        .child("InitialUnknowns")?
+        .children_named("Unknown")
+        .find(|u| u.attribute("index") == Some(index.to_string().as_str()));
+    let Some(unknown) = unknown else {
+        panic!("{name} is not declared an initial unknown");
+    };
+    let dependencies = unknown.attribute("dependencies")?;
+    Some(
+        dependencies
+            .split_whitespace()
+            .filter_map(|i| i.parse::<usize>().ok())
+            .filter_map(|i| fmu.description.variables.get(i - 1))
+            .map(|v| v.name.clone())
+            .collect(),
+    )
+}
+
 /// The initial unknowns (and the wheels' contact flags) of a fresh instance of `setup` with
 /// the inputs `inputs`, read in Initialization Mode: the whole initialization (the start's
 /// Newton solve) runs again for these inputs.
@@ -1004,6 +1034,10 @@ fn check_chassis_initial_unknowns(model_exchange: bool, seed: u64) {
             };
             configure(&mut instance, setup);
             let names = chassis_initial_unknowns(&fmu, model_exchange);
+            let declared: std::collections::HashMap<&String, Option<Vec<String>>> = names
+                .iter()
+                .map(|name| (name, declared_initial_dependencies(&fmu, name)))
+                .collect();
             let unknown_refs: Vec<u32> = names.iter().map(|n| instance.vr(n)).collect();
             let inputs: Vec<(u32, f64)> = input_names
                 .iter()
@@ -1017,6 +1051,7 @@ fn check_chassis_initial_unknowns(model_exchange: bool, seed: u64) {
             let (_, base_contacts) =
                 initial_values(&fmu, setup, model_exchange, &inputs, &unknown_refs);
             let (mut worst, mut moving, mut compared, mut straddling) = (0.0f64, 0, 0, 0);
+            let mut checked_against_declaration = 0;
             for (column, (vr, value)) in inputs.iter().enumerate() {
                 let input = &input_names[column];
                 let (status, exact) =
@@ -1056,6 +1091,19 @@ fn check_chassis_initial_unknowns(model_exchange: bool, seed: u64) {
                     coarse.clone()
                 };
                 for (((e, d), finer), name) in exact.iter().zip(&coarse).zip(&fine).zip(&names) {
+                    // What is differentiated agrees with the declaration: a nonzero entry is
+                    // a declared initial dependency.
+                    if *e != 0.0 {
+                        if let Some(declared) = &declared[name] {
+                            assert!(
+                                declared.contains(input),
+                                "{interface}, {}: ∂{name}/∂{input} = {e:e}, but {input} is not \
+                                 among {name}'s declared <InitialUnknowns> dependencies",
+                                setup.name
+                            );
+                            checked_against_declaration += 1;
+                        }
+                    }
                     if (d - finer).abs() > 0.25 * bound {
                         straddling += 1;
                         continue;
@@ -1075,7 +1123,8 @@ fn check_chassis_initial_unknowns(model_exchange: bool, seed: u64) {
             println!(
                 "ForestryChassis {interface} Initialization Mode, {}: {} inputs ({moving} move \
                  the start) × {} unknowns, {straddling} of {total} entries straddling, worst \
-                 {worst:.3} of the bound",
+                 {worst:.3} of the bound; {checked_against_declaration} nonzero entries, each a \
+                 declared initial dependency",
                 setup.name,
                 inputs.len(),
                 names.len()
