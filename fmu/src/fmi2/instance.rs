@@ -491,41 +491,43 @@ impl<M: FmuModel> Instance<M> {
         // One table lookup for the whole call (the table is a `OnceLock`), not one per value.
         let table = M::variables();
         let model = self.readable_model();
-        let mut refusal = None;
         for (vr, slot) in vrs.iter().zip(values.iter_mut()) {
-            let Some(variable) = table.get(*vr) else {
-                refusal = Some(format!("unknown value reference {vr}"));
-                break;
-            };
-            match read(&variable.access, model) {
+            match table
+                .get(*vr)
+                .and_then(|variable| read(&variable.access, model))
+            {
                 Some(value) => *slot = value,
-                None => {
-                    refusal = Some(format!(
-                        "{} is a {} variable, not {wanted}",
-                        describe(variable),
-                        type_name(&variable.decl.ty)
-                    ));
-                    break;
-                }
+                None => return self.refuse_read(call, wanted, *vr),
             }
         }
-        match refusal {
-            Some(message) => self.fail(call, &message),
-            None => fmi2Status::OK,
+        fmi2Status::OK
+    }
+
+    /// The Real values of `vrs` (issue 16: the per-value path is the table's `read_reals`, a
+    /// load for a field output; the refusal is worded out of the loop).
+    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> fmi2Status {
+        self.refresh_outputs();
+        let table = M::variables();
+        let model = self.readable_model();
+        match table.read_reals(model, vrs, values) {
+            Ok(()) => fmi2Status::OK,
+            Err(vr) => self.refuse_read(Call::GetReal, "Real", vr),
         }
     }
 
-    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> fmi2Status {
-        self.get_values(
-            Call::GetReal,
-            "Real",
-            vrs,
-            values,
-            |access, model| match access {
-                Access::Real(get, _) => Some(get(model)),
-                _ => None,
-            },
-        )
+    /// A getter's refusal of `vr`: no such variable, or one of another type than `wanted`.
+    #[cold]
+    #[inline(never)]
+    fn refuse_read(&mut self, call: Call, wanted: &str, vr: u32) -> fmi2Status {
+        let message = match self.variable(vr) {
+            None => format!("unknown value reference {vr}"),
+            Some(variable) => format!(
+                "{} is a {} variable, not {wanted}",
+                describe(variable),
+                type_name(&variable.decl.ty)
+            ),
+        };
+        self.fail(call, &message)
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> fmi2Status {

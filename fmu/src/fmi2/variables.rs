@@ -11,6 +11,9 @@ use std::sync::Mutex;
 
 use super::state::SettableStates;
 
+mod field_path;
+pub use field_path::FieldPath;
+
 use modeldescription::{
     BooleanAttributes, Causality, Dependencies, EnumerationAttributes, Initial, IntegerAttributes,
     RealAttributes, ScalarType, StringAttributes, Variability, VariableDecl,
@@ -185,12 +188,23 @@ where
 /// All variables of a model, indexed by value reference.
 pub struct VariableTable<M> {
     variables: Vec<Variable<M>>,
+    /// How `fmi2GetReal` reads each variable, by value reference: the byte offset of a plain
+    /// `f64` field in the model (a [`FieldPath`]), or [`THROUGH_GETTER`] or [`NOT_REAL`].
+    /// Beside `variables` and 4 bytes a value, so that the shell's loop reads a word a value,
+    /// not a row of ≈ 300 bytes (issue 16).
+    real_reads: Vec<u32>,
 }
+
+/// In `real_reads`: a Real read through its getter.
+const THROUGH_GETTER: u32 = u32::MAX;
+/// In `real_reads`: not a Real variable.
+const NOT_REAL: u32 = u32::MAX - 1;
 
 impl<M> Default for VariableTable<M> {
     fn default() -> Self {
         Self {
             variables: Vec::new(),
+            real_reads: Vec::new(),
         }
     }
 }
@@ -262,6 +276,28 @@ impl<M> VariableTable<M> {
         self.variables.get(vr as usize)
     }
 
+    /// The values of the Real variables `vrs` in `model` into `values` (pairwise); `Err(vr)`
+    /// for the first `vr` that is no variable or not a Real (the values before it are
+    /// written). A field output is a load at its offset, any other through its getter.
+    #[inline]
+    pub fn read_reals(&self, model: &M, vrs: &[u32], values: &mut [f64]) -> Result<(), u32> {
+        let reads = self.real_reads.as_slice();
+        for (vr, slot) in vrs.iter().zip(values.iter_mut()) {
+            let read = reads.get(*vr as usize).copied().unwrap_or(NOT_REAL);
+            *slot = if read < NOT_REAL {
+                // SAFETY: offsets (values below `NOT_REAL`) are written only by
+                // `real_output_field`, from a `FieldPath<M, f64>` of this table's `M`.
+                unsafe { field_path::read_f64_at(model, read as usize) }
+            } else {
+                match self.variables.get(*vr as usize).map(|v| &v.access) {
+                    Some(Access::Real(get, _)) => get(model),
+                    _ => return Err(*vr),
+                }
+            };
+        }
+        Ok(())
+    }
+
     /// The variable named `name`.
     pub fn by_name(&self, name: &str) -> Option<&Variable<M>> {
         self.variables.iter().find(|v| v.decl.name == name)
@@ -309,6 +345,10 @@ impl<M> VariableTable<M> {
             derivative_of: None,
         };
         let checks = SetterChecks::of(&decl, &access);
+        self.real_reads.push(match access {
+            Access::Real(..) => THROUGH_GETTER,
+            _ => NOT_REAL,
+        });
         self.variables.push(Variable {
             decl,
             access,
@@ -467,6 +507,34 @@ impl<M> VariableTable<M> {
             dependencies.into(),
             Access::Real(Box::new(get), None),
         )
+    }
+
+    /// [`Self::real_output`] of a plain `f64` field of the model: `fmi2GetReal` reads it at its
+    /// offset (see [`FieldPath`]); every other reader uses the getter made from the same path.
+    pub fn real_output_field(
+        &mut self,
+        name: &str,
+        description: &str,
+        attributes: RealAttributes,
+        dependencies: impl Into<OutputDependencies>,
+        field: FieldPath<M, f64>,
+    ) -> u32
+    where
+        M: 'static,
+    {
+        let vr = self.real_output(name, description, attributes, dependencies, move |m| {
+            field.read(m)
+        });
+        // A model of 4 GiB or more keeps reading through the getter.
+        if let (Some(read), Ok(offset)) = (
+            self.real_reads.get_mut(vr as usize),
+            u32::try_from(field.offset()),
+        ) {
+            if offset < NOT_REAL {
+                *read = offset;
+            }
+        }
+        vr
     }
 
     /// A discrete Boolean output (`initial="calculated"`).

@@ -16,8 +16,9 @@ use modeldescription::{Causality, Dependencies, ModelInfo, RealAttributes, Varia
 use serde::{Deserialize, Serialize};
 
 use super::info::{enumeration, project_model_info};
+use crate::field_path;
 use crate::fmi2::variables::{
-    dependencies, depends_on, depends_on_groups, real, real_unset, OutputDependencies,
+    dependencies, depends_on, depends_on_groups, real, real_unset, FieldPath, OutputDependencies,
     RealAttributesExt, TableCell,
 };
 use crate::fmi2::{Diagnostics, FmuModel, ModelError, VariableTable};
@@ -25,11 +26,11 @@ use crate::model::chassis::SEAT_REACH;
 use crate::model::chassis::{
     integrator_description, scanner_offset, Chassis, ChassisError, ChassisInputs, ChassisOutputs,
     ChassisParameters, ChassisState, EndStop, FrameOutputs, FrameParameters, LegClock, LegMode,
-    Scan, ScannerParameters, SolverMode, StopFlags, DEFAULT_SCANNER_RANGE, DEFAULT_SEAT,
-    DEFAULT_TOLERANCE, LEG_COUNT, MAX_SCANNER_NOISE, MAX_SCANNER_RANGE, SCANNER_POINTS,
-    TOLERANCE_FLOOR, WHEEL_COUNT,
+    LegOutputs, Scan, ScannerParameters, SolverMode, StopFlags, WheelOutputs,
+    DEFAULT_SCANNER_RANGE, DEFAULT_SEAT, DEFAULT_TOLERANCE, LEG_COUNT, MAX_SCANNER_NOISE,
+    MAX_SCANNER_RANGE, SCANNER_POINTS, TOLERANCE_FLOOR, WHEEL_COUNT,
 };
-use crate::model::comfort::MeterValues;
+use crate::model::comfort::{ChannelValues, MeterValues};
 use crate::model::terrain::{
     resolve_terrain_file, ContactRule, GridPlacement, LayerSpec, ObstacleShape, RoughnessClass,
     MAX_SLOPE,
@@ -753,86 +754,84 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
         &'static str,
         &'static str,
         RealAttributes,
-        fn(&FrameOutputs) -> f64,
+        FieldPath<FrameOutputs, f64>,
     );
     for (prefix, what) in [("frontFrame", "front frame"), ("rearFrame", "rear frame")] {
-        let front = prefix == "frontFrame";
-        let frame = move |m: &ForestryChassis| {
-            if front {
-                m.outputs.front_frame
-            } else {
-                m.outputs.rear_frame
-            }
+        // Plain fields, read by the shell at their offsets (issue 16).
+        let frame = if prefix == "frontFrame" {
+            field_path!(ForestryChassis, outputs.front_frame)
+        } else {
+            field_path!(ForestryChassis, outputs.rear_frame)
         };
         let fields: [FrameField; 3] = [
             (
                 "x",
                 "World x of the barycentre",
                 real_unset().unit("m", "mm"),
-                |f| f.x,
+                field_path!(FrameOutputs, x),
             ),
             (
                 "y",
                 "World y of the barycentre",
                 real_unset().unit("m", "mm"),
-                |f| f.y,
+                field_path!(FrameOutputs, y),
             ),
             (
                 "z",
                 "World z of the barycentre (Fig. 6: its change from t = 0)",
                 real_unset().unit("m", "mm"),
-                |f| f.z,
+                field_path!(FrameOutputs, z),
             ),
         ];
-        for (name, description, attributes, get) in fields {
-            table.real_output(
+        for (name, description, attributes, field) in fields {
+            table.real_output_field(
                 &format!("{prefix}.{name}"),
                 &format!("{description} of the {what}"),
                 attributes,
                 depends.pose(),
-                move |m| get(&frame(m)),
+                frame.then(field),
             );
         }
-        table.real_output(
+        table.real_output_field(
             &format!("{prefix}.az"),
             &format!(
                 "Vertical acceleration of the {what}'s barycentre, gravity not included (Fig. 9)"
             ),
             real_unset().unit_only("m/s2"),
             depends.accelerations(),
-            move |m| frame(m).az,
+            frame.then(field_path!(FrameOutputs, az)),
         );
         let angles: [FrameField; 3] = [
             (
                 "roll",
                 "Roll angle (z-y-x Euler; positive = left side up)",
                 real_unset().unit("rad", "deg"),
-                |f| f.roll,
+                field_path!(FrameOutputs, roll),
             ),
             (
                 "pitch",
                 "Pitch angle (z-y-x Euler; positive = nose down)",
                 real_unset().unit("rad", "deg"),
-                |f| f.pitch,
+                field_path!(FrameOutputs, pitch),
             ),
             (
                 "yaw",
                 "Yaw angle (z-y-x Euler; positive = to the left)",
                 real_unset().unit("rad", "deg"),
-                |f| f.yaw,
+                field_path!(FrameOutputs, yaw),
             ),
         ];
-        for (name, description, attributes, get) in angles {
-            table.real_output(
+        for (name, description, attributes, field) in angles {
+            table.real_output_field(
                 &format!("{prefix}.{name}"),
                 &format!("{description} of the {what}"),
                 attributes,
                 depends.pose(),
-                move |m| get(&frame(m)),
+                frame.then(field),
             );
         }
     }
-    table.real_output(
+    table.real_output_field(
         "joint.yaw",
         "Articulation joint yaw (steering) angle",
         real_unset().unit("rad", "deg"),
@@ -841,62 +840,63 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
             depends_on(&["state.joint.yaw"]),
             depends_on(&["steering.angle"]),
         ),
-        |m| m.outputs.joint_yaw,
+        field_path!(ForestryChassis, outputs.joint_yaw),
     );
-    table.real_output("joint.pitch", "Articulation joint pitch angle, front relative to rear frame, positive = front nose down; the paper's Fig. 7 angle is -joint.pitch", real_unset().unit("rad", "deg"), depends.pose(), |m| m.outputs.joint_pitch);
-    table.real_output("joint.roll", "Articulation joint roll angle, front relative to rear frame, positive = front left side up", real_unset().unit("rad", "deg"), depends.pose(), |m| m.outputs.joint_roll);
-    table.real_output(
+    table.real_output_field("joint.pitch", "Articulation joint pitch angle, front relative to rear frame, positive = front nose down; the paper's Fig. 7 angle is -joint.pitch", real_unset().unit("rad", "deg"), depends.pose(), field_path!(ForestryChassis, outputs.joint_pitch));
+    table.real_output_field("joint.roll", "Articulation joint roll angle, front relative to rear frame, positive = front left side up", real_unset().unit("rad", "deg"), depends.pose(), field_path!(ForestryChassis, outputs.joint_roll));
+    table.real_output_field(
         "speed",
         "Forward speed of the articulation joint along the rear frame's heading",
         real_unset().unit("m/s", "mm/s"),
         depends.pose(),
-        |m| m.outputs.speed,
+        field_path!(ForestryChassis, outputs.speed),
     );
-    table.real_output(
+    table.real_output_field(
         "distance",
         "Distance travelled by the articulation joint since t = 0",
         real_unset().unit("m", "mm"),
         // 0 at t0, whatever the parameters and inputs.
         dependencies(depends_on(&["state.distance"]), depends_on(&[])),
-        |m| m.outputs.distance,
+        field_path!(ForestryChassis, outputs.distance),
     );
-    table.real_output("legs.scheduleTime", "Time on the leg schedule's clock (paper time, or 3.8 s + distance since first contact / legs.referenceSpeed)", real_unset().unit_only("s"), depends.parameters_then_state(), |m| m.outputs.schedule_time);
-    for (leg, name) in LEG_NAMES.iter().enumerate() {
+    table.real_output_field("legs.scheduleTime", "Time on the leg schedule's clock (paper time, or 3.8 s + distance since first contact / legs.referenceSpeed)", real_unset().unit_only("s"), depends.parameters_then_state(), field_path!(ForestryChassis, outputs.schedule_time));
+    let leg_fields = field_path!(ForestryChassis, outputs.legs).each();
+    for ((leg, name), fields) in LEG_NAMES.iter().enumerate().zip(leg_fields) {
         let index = leg + 1;
-        let get = move |m: &ForestryChassis| m.outputs.legs.get(leg).copied().unwrap_or_default();
-        table.real_output(
+        table.real_output_field(
             &format!("leg[{index}].liftCylinder.length"),
             &format!("Length L1 of the lifting cylinder of leg {index} ({name})"),
             real_unset().unit("m", "mm"),
             depends.parameters_then_state(),
-            move |m| get(m).lift_length,
+            fields.then(field_path!(LegOutputs, lift_length)),
         );
-        table.real_output(
+        table.real_output_field(
             &format!("leg[{index}].dropCylinder.length"),
             &format!("Length L2 of the dropping cylinder of leg {index} ({name})"),
             real_unset().unit("m", "mm"),
             depends.parameters_then_state(),
-            move |m| get(m).drop_length,
+            fields.then(field_path!(LegOutputs, drop_length)),
         );
-        table.real_output(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing); in legs.mode = 5 the force that holds the leg still relative to the rear frame (at t0 the static holding force to apply)"), real_unset().unit_only("N"), depends.leg_force(leg), move |m| get(m).lift_force);
-        table.real_output(
+        table.real_output_field(&format!("leg[{index}].liftCylinder.force"), &format!("Force in the lifting cylinder of leg {index} from its tyre load and the leg's weight (MODEL.md §4.4; positive = pushing); in legs.mode = 5 the force that holds the leg still relative to the rear frame (at t0 the static holding force to apply)"), real_unset().unit_only("N"), depends.leg_force(leg), fields.then(field_path!(LegOutputs, lift_force)));
+        table.real_output_field(
             &format!("leg[{index}].dropCylinder.force"),
             &format!(
                 "Force in the dropping cylinder of leg {index} (MODEL.md §4.4; positive = pushing); in legs.mode = 5 the force that holds the leg still relative to the rear frame (at t0 the static holding force to apply)"
             ),
             real_unset().unit_only("N"),
             depends.leg_force(leg),
-            move |m| get(m).drop_force,
+            fields.then(field_path!(LegOutputs, drop_force)),
         );
     }
-    for (wheel, name) in WHEEL_NAMES.iter().enumerate() {
+    let wheel_fields = field_path!(ForestryChassis, outputs.wheels).each();
+    for ((wheel, name), fields) in WHEEL_NAMES.iter().enumerate().zip(wheel_fields) {
         let index = wheel + 1;
-        table.real_output(
+        table.real_output_field(
             &format!("wheel[{index}].normalForce"),
             &format!("Normal force of wheel {index}, {name}: sum over its contacts"),
             real_unset().unit_only("N"),
             depends.normal_force(wheel),
-            move |m| m.outputs.wheels.get(wheel).map_or(0.0, |w| w.normal_force),
+            fields.then(field_path!(WheelOutputs, normal_force)),
         );
         table.boolean_output(
             &format!("wheel[{index}].contact"),
@@ -907,19 +907,19 @@ fn declare_outputs(table: &mut VariableTable<ForestryChassis>) -> ChassisDepende
         );
     }
     // Declared last so that the value references above keep their numbers.
-    table.real_output(
+    table.real_output_field(
         "rearFrame.vz",
         "Vertical velocity of the rear frame's barycentre (for a leveling controller)",
         real_unset().unit("m/s", "mm/s"),
         depends.pose(),
-        |m| m.outputs.rear_frame.vz,
+        field_path!(ForestryChassis, outputs.rear_frame.vz),
     );
-    table.real_output(
+    table.real_output_field(
         "frontFrame.vz",
         "Vertical velocity of the front frame's barycentre",
         real_unset().unit("m/s", "mm/s"),
         depends.pose(),
-        |m| m.outputs.front_frame.vz,
+        field_path!(ForestryChassis, outputs.front_frame.vz),
     );
     depends
 }
@@ -949,24 +949,34 @@ fn declare_comfort(table: &mut VariableTable<ForestryChassis>) {
     }
     // 0 at t0 whatever the knowns: the measures start with the run.
     let history = || dependencies(depends_on(&[]), depends_on(&[]));
-    type Reading = fn(&MeterValues) -> f64;
+    // Plain fields, read by the shell at their offsets (issue 16).
+    type Reading = FieldPath<MeterValues, f64>;
+    let [seat_x, seat_y, seat_z] = field_path!(MeterValues, seat).each();
+    let [front, rear] = field_path!(MeterValues, vertical).each();
+    let rms = field_path!(ChannelValues, rms);
+    let mtvv = field_path!(ChannelValues, mtvv);
     let acceleration = || real_unset().unit("m/s2", "mm/s2");
     let rows: [(&str, String, RealAttributes, Reading); 10] = [
-        ("comfort.seat.awx", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's x axis since the start, Wd (ISO 2631-1 §6.1, §6.4)".to_owned(), acceleration(), |v| v.seat[0].rms),
-        ("comfort.seat.awy", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's y axis since the start, Wd (ISO 2631-1)".to_owned(), acceleration(), |v| v.seat[1].rms),
-        ("comfort.seat.awz", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's z axis since the start, Wk (ISO 2631-1)".to_owned(), acceleration(), |v| v.seat[2].rms),
-        ("comfort.seat.av", "Vibration total value at the seat: sqrt((1.4 awx)^2 + (1.4 awy)^2 + awz^2) (ISO 2631-1 §7.2.3)".to_owned(), acceleration(), |v| v.seat_vector_sum),
-        ("comfort.seat.vdvz", "Vibration dose value at the seat along z since the start, (integral of awz^4 dt)^(1/4), in m/s^1.75 (ISO 2631-1 §6.3.2; no unit attribute: FMI 2.0 base units take integer exponents)".to_owned(), real_unset(), |v| v.seat[2].vdv),
-        ("comfort.seat.mtvvz", running("the seat along the front frame's z axis"), acceleration(), |v| v.seat[2].mtvv),
-        ("comfort.frontFrame.awz", "Overall Wk-weighted r.m.s. acceleration of the front frame's barycentre along the front frame's z axis since the start (ISO 2631-1)".to_owned(), acceleration(), |v| v.vertical[0].rms),
-        ("comfort.rearFrame.awz", "Overall Wk-weighted r.m.s. acceleration of the rear frame's barycentre along the rear frame's z axis since the start (ISO 2631-1)".to_owned(), acceleration(), |v| v.vertical[1].rms),
-        ("comfort.frontFrame.mtvvz", running("the front frame's barycentre along its z axis"), acceleration(), |v| v.vertical[0].mtvv),
-        ("comfort.rearFrame.mtvvz", running("the rear frame's barycentre along its z axis"), acceleration(), |v| v.vertical[1].mtvv),
+        ("comfort.seat.awx", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's x axis since the start, Wd (ISO 2631-1 §6.1, §6.4)".to_owned(), acceleration(), seat_x.then(rms)),
+        ("comfort.seat.awy", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's y axis since the start, Wd (ISO 2631-1)".to_owned(), acceleration(), seat_y.then(rms)),
+        ("comfort.seat.awz", "Overall frequency-weighted r.m.s. acceleration at the seat along the front frame's z axis since the start, Wk (ISO 2631-1)".to_owned(), acceleration(), seat_z.then(rms)),
+        ("comfort.seat.av", "Vibration total value at the seat: sqrt((1.4 awx)^2 + (1.4 awy)^2 + awz^2) (ISO 2631-1 §7.2.3)".to_owned(), acceleration(), field_path!(MeterValues, seat_vector_sum)),
+        ("comfort.seat.vdvz", "Vibration dose value at the seat along z since the start, (integral of awz^4 dt)^(1/4), in m/s^1.75 (ISO 2631-1 §6.3.2; no unit attribute: FMI 2.0 base units take integer exponents)".to_owned(), real_unset(), seat_z.then(field_path!(ChannelValues, vdv))),
+        ("comfort.seat.mtvvz", running("the seat along the front frame's z axis"), acceleration(), seat_z.then(mtvv)),
+        ("comfort.frontFrame.awz", "Overall Wk-weighted r.m.s. acceleration of the front frame's barycentre along the front frame's z axis since the start (ISO 2631-1)".to_owned(), acceleration(), front.then(rms)),
+        ("comfort.rearFrame.awz", "Overall Wk-weighted r.m.s. acceleration of the rear frame's barycentre along the rear frame's z axis since the start (ISO 2631-1)".to_owned(), acceleration(), rear.then(rms)),
+        ("comfort.frontFrame.mtvvz", running("the front frame's barycentre along its z axis"), acceleration(), front.then(mtvv)),
+        ("comfort.rearFrame.mtvvz", running("the rear frame's barycentre along its z axis"), acceleration(), rear.then(mtvv)),
     ];
-    for (name, description, attributes, read) in rows {
-        table.real_output(name, &description, attributes, history(), move |m| {
-            read(&m.outputs.comfort)
-        });
+    let comfort = field_path!(ForestryChassis, outputs.comfort);
+    for (name, description, attributes, field) in rows {
+        table.real_output_field(
+            name,
+            &description,
+            attributes,
+            history(),
+            comfort.then(field),
+        );
     }
 }
 
@@ -1060,22 +1070,23 @@ fn declare_terrain(table: &mut VariableTable<ForestryChassis>) {
         |m| &mut m.terrain.placement,
     );
     let depends = ChassisDependencies::of(table);
-    for (wheel, name) in WHEEL_NAMES.iter().enumerate() {
+    let wheel_fields = field_path!(ForestryChassis, outputs.wheels).each();
+    for ((wheel, name), fields) in WHEEL_NAMES.iter().enumerate().zip(wheel_fields) {
         let index = wheel + 1;
-        table.real_output(
+        table.real_output_field(
             &format!("wheel[{index}].groundHeight"),
             &format!("Height of the surface (every terrain layer and the obstacle) directly below the centre of wheel {index}, {name}"),
             real_unset().unit("m", "mm"),
             depends.pose(),
-            move |m| m.outputs.wheels.get(wheel).map_or(0.0, |w| w.ground_height),
+            fields.then(field_path!(WheelOutputs, ground_height)),
         );
     }
-    table.real_output(
+    table.real_output_field(
         "stability.lateralLoadTransfer",
         "Lateral load transfer (sum N_left - sum N_right) / sum N over the six tyres, left = wheels 1, 3, 5 (+1: all load on the left wheels, the right side lifting); 0 while no tyre touches",
         real_unset().unit_only("1"),
         depends.all_normal_forces(),
-        |m| m.outputs.lateral_load_transfer,
+        field_path!(ForestryChassis, outputs.lateral_load_transfer),
     );
 }
 
@@ -1574,3 +1585,7 @@ mod comfort_tests;
 #[cfg(test)]
 #[path = "forestry_chassis_scanner_tests.rs"]
 mod scanner_tests;
+
+#[cfg(test)]
+#[path = "forestry_chassis_field_tests.rs"]
+mod field_tests;

@@ -6,11 +6,12 @@
 use modeldescription::Variability;
 
 use super::{metres, ChassisDependencies, ForestryChassis, LEG_NAMES, WHEEL_NAMES};
+use crate::field_path;
 use crate::fmi2::variables::{real, real_unset, RealAttributesExt};
 use crate::fmi2::VariableTable;
 use crate::model::chassis::{
-    Chassis, ChassisInputs, ChassisParameters, ChassisState, LEG_COUNT, MAX_CRANE_MOUNT_REACH,
-    WHEEL_COUNT,
+    Chassis, ChassisInputs, ChassisParameters, ChassisState, LegOutputs, WheelOutputs, LEG_COUNT,
+    MAX_CRANE_MOUNT_REACH, WHEEL_COUNT,
 };
 use crate::model::tyre::Drive;
 
@@ -105,22 +106,23 @@ fn declare_force_legs(table: &mut VariableTable<ForestryChassis>, depends: &Chas
             },
         );
     }
-    for (leg, name) in LEG_NAMES.iter().enumerate() {
+    // Plain fields, read by the shell at their offsets (issue 16).
+    let leg_fields = field_path!(ForestryChassis, outputs.legs).each();
+    for ((leg, name), fields) in LEG_NAMES.iter().enumerate().zip(leg_fields) {
         let index = leg + 1;
-        let get = move |m: &ForestryChassis| m.outputs.legs.get(leg).copied().unwrap_or_default();
-        table.real_output(
+        table.real_output_field(
             &format!("leg[{index}].liftCylinder.lengthRate"),
             &format!("Rate dL1/dt of the lifting cylinder of leg {index} ({name}), positive extending: the velocity conjugate to leg[{index}].liftCylinder.appliedForce"),
             real_unset().unit("m/s", "mm/s"),
             depends.leg_rates(leg),
-            move |m| get(m).lift_rate,
+            fields.then(field_path!(LegOutputs, lift_rate)),
         );
-        table.real_output(
+        table.real_output_field(
             &format!("leg[{index}].dropCylinder.lengthRate"),
             &format!("Rate dL2/dt of the dropping cylinder of leg {index} ({name}), positive extending: the velocity conjugate to leg[{index}].dropCylinder.appliedForce"),
             real_unset().unit("m/s", "mm/s"),
             depends.leg_rates(leg),
-            move |m| get(m).drop_rate,
+            fields.then(field_path!(LegOutputs, drop_rate)),
         );
     }
 }
@@ -247,14 +249,15 @@ pub(super) fn declare_ports(
             },
         );
     }
-    for (wheel, name) in WHEEL_NAMES.iter().enumerate() {
+    let wheel_fields = field_path!(ForestryChassis, outputs.wheels).each();
+    for ((wheel, name), fields) in WHEEL_NAMES.iter().enumerate().zip(wheel_fields) {
         let index = wheel + 1;
-        table.real_output(
+        table.real_output_field(
             &format!("wheel[{index}].angularVelocity"),
             &format!("Spin of wheel {index} ({name}) relative to its carrier frame, positive rolling forward (drive.mode = torque; 0 otherwise)"),
             real_unset().unit("rad/s", "deg/s"),
             depends.pose(),
-            move |m| m.outputs.wheels.get(wheel).map_or(0.0, |w| w.angular_velocity),
+            fields.then(field_path!(WheelOutputs, angular_velocity)),
         );
     }
     // Declared last, so that the value references of every earlier variable keep their numbers.

@@ -108,9 +108,11 @@ impl DerivativeCache {
 
     /// Whether this cache belongs to `state` evaluated with `yaw_rate` and `inputs`.
     pub fn matches(&self, state: &ChassisState, yaw_rate: f64, inputs: &ChassisInputs) -> bool {
-        self.yaw_rate == yaw_rate
+        // The configuration first: at a served point it differs in its first field, the time,
+        // where the inputs (≈ 130 instructions to compare) usually do not.
+        self.configuration == state.configuration
+            && self.yaw_rate == yaw_rate
             && self.inputs == *inputs
-            && self.configuration == state.configuration
     }
 }
 
