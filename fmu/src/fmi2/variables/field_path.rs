@@ -7,7 +7,7 @@
 //! A [`FieldPath<M, F>`] says "an `F` lives `offset` bytes into every `M`". It is made only by
 //! [`field_path!`](crate::field_path), which takes the offset from `core::mem::offset_of!` (plain
 //! fields only: no method, index, deref or enum variant, so the offset holds for every value of
-//! `M`) and the type `F` from the same path written as a field access; and it is composed only
+//! `M`; meant for struct fields, not a union's) and the type `F` from the same path written as a field access; and it is composed only
 //! by [`FieldPath::then`] and [`FieldPath::each`], which keep that true (a field of a field; the
 //! elements of an array at multiples of the element size, the layout Rust guarantees for
 //! arrays). The one `unsafe` read rests on that.
@@ -86,8 +86,9 @@ impl<M> FieldPath<M, f64> {
 /// The `f64` `offset` bytes into `model`.
 ///
 /// # Safety
-/// An initialized, aligned `f64` lies `offset` bytes into every `M`: `offset` is that of a
-/// `FieldPath<M, f64>`.
+/// An initialized `f64` lies `offset` bytes into every `M`: `offset` is that of a
+/// `FieldPath<M, f64>`. (Read unaligned, so that a field of a packed struct is no exception; on
+/// x86-64 the load is the same instruction.)
 #[inline]
 pub(super) unsafe fn read_f64_at<M>(model: &M, offset: usize) -> f64 {
     // SAFETY: the caller's contract; the field lies inside the borrowed `model`.
@@ -96,7 +97,7 @@ pub(super) unsafe fn read_f64_at<M>(model: &M, offset: usize) -> f64 {
             .cast::<u8>()
             .add(offset)
             .cast::<f64>()
-            .read()
+            .read_unaligned()
     }
 }
 
