@@ -600,6 +600,66 @@ mod tests {
     use super::*;
     use nalgebra::UnitQuaternion;
 
+    /// A measurement, not a check: the output trace hash (every output's shortest round-trip
+    /// digits at every 7.5 ms point) of 6 s of force-driven legs at 0.42 m/s onto the paper's
+    /// obstacle, the cylinders driven by the holding-force outputs plus a weak position loop
+    /// (5000 N/m, 150 N·s/m about the start's lengths, as the `force_legs` bench's master), to
+    /// compare a build before and after a refactor that must keep the results bit-identical.
+    /// Run: `cargo test --release -p fmu --lib force_mode_output_trace_hash -- --ignored
+    /// --nocapture`.
+    #[test]
+    #[ignore = "a measurement: prints a force-mode output trace hash"]
+    fn force_mode_output_trace_hash() {
+        use std::hash::{DefaultHasher, Hash, Hasher};
+        let speed = 0.42;
+        let parameters = ChassisParameters {
+            leg_mode: LegMode::Force,
+            obstacle: crate::model::terrain::Obstacle {
+                height: 0.1,
+                start_x: speed * 3.8 + 0.0478,
+                ..crate::model::terrain::Obstacle::default()
+            },
+            ..ChassisParameters::default()
+        };
+        let chassis = Chassis::new(&parameters).unwrap_or_else(|e| panic!("{e}"));
+        let mut inputs = super::super::state::ChassisInputs::driving(speed);
+        let mut state = chassis
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let first = chassis
+            .outputs(&state, &inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let mut out = first;
+        let mut hasher = DefaultHasher::new();
+        let mut peak: f64 = 0.0;
+        for _ in 0..800 {
+            for ((applied, now), start) in inputs
+                .cylinder_forces
+                .iter_mut()
+                .zip(&out.legs)
+                .zip(&first.legs)
+            {
+                applied.lift = now.lift_force + 5000.0 * (start.lift_length - now.lift_length)
+                    - 150.0 * now.lift_rate;
+                applied.drop = now.drop_force + 5000.0 * (start.drop_length - now.drop_length)
+                    - 150.0 * now.drop_rate;
+            }
+            chassis
+                .advance(&mut state, &inputs, 0.0075)
+                .unwrap_or_else(|e| panic!("{e}"));
+            out = chassis
+                .outputs(&state, &inputs)
+                .unwrap_or_else(|e| panic!("{e}"));
+            format!("{out:?}").hash(&mut hasher);
+            peak = peak.max((out.joint_pitch - first.joint_pitch).abs());
+        }
+        println!(
+            "force-mode trace hash {:016x}, peak pitch {:.6} deg",
+            hasher.finish(),
+            peak.to_degrees()
+        );
+    }
+
     #[test]
     fn the_legs_taken_out_leave_the_vehicle_as_the_other_modes_have_it() {
         let parameters = ChassisParameters {
