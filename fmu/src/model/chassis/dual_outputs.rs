@@ -79,6 +79,18 @@ impl Chassis {
             .rear_rotation
             .tr_mul(&constant3(&Vector3::new(0.0, 0.0, -p.gravity)));
         let zero = D::from(0.0);
+        // Force-driven legs report the holding forces (`Chassis::outputs`).
+        let force_legs = p.leg_mode == super::super::parameters::LegMode::Force;
+        let holding = if force_legs {
+            self.holding_forces(
+                frames,
+                &evaluation.legs,
+                &evaluation.leg_dynamics,
+                &evaluation.generalized_forces,
+            )
+        } else {
+            None
+        };
         let legs = std::array::from_fn(|leg| {
             let motion = evaluation.legs.get(leg).copied();
             let (Some(mount), Some(motion)) = (self.legs.get(leg), motion) else {
@@ -91,6 +103,20 @@ impl Chassis {
                     drop_rate: zero,
                 };
             };
+            if force_legs {
+                let nan = D::from(f64::NAN);
+                let force = holding
+                    .and_then(|forces| forces.get(leg).copied())
+                    .unwrap_or(Vector2::new(nan, nan));
+                return DualLegOutputs {
+                    lift_length: motion.lengths.lift,
+                    drop_length: motion.lengths.drop,
+                    lift_force: force.x,
+                    drop_force: force.y,
+                    lift_rate: motion.rates.lift,
+                    drop_rate: motion.rates.drop,
+                };
+            }
             let ground = evaluation
                 .ground_forces
                 .get(leg + 2)

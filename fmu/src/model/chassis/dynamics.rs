@@ -27,9 +27,8 @@ pub(crate) type Velocities<T = f64> = SVector<T, 8>;
 
 /// The scalar the chassis evaluation runs on: `f64` for the simulation, `Dual64` for its exact
 /// partial derivatives. Its items are where the two differ: the `f64` evaluation keeps its pose
-/// cache and its nalgebra calls bit for bit; the dual one computes every pose, and refuses the
-/// blocks it does not differentiate (force-driven legs: the partial derivatives refuse that
-/// mode before they evaluate, `forestry_chassis_partials`).
+/// cache and its nalgebra calls bit for bit; the dual one computes every pose (the force-driven
+/// legs' items: the same generic code, its linear solves in `force_legs/solve.rs`).
 pub(crate) trait ChassisScalar: GroundScalar {
     /// A leg at rest in the neutral pose.
     fn neutral_leg_motion(chassis: &Chassis) -> LegMotion<Self>;
@@ -63,7 +62,7 @@ pub(crate) trait ChassisScalar: GroundScalar {
         applied: &[Cylinders<Self>; LEG_COUNT],
         leg_wrenches: &[Force<Self>; LEG_COUNT],
         legs: &mut [LegMotion<Self>; LEG_COUNT],
-        dynamics: &mut [LegDynamics; LEG_COUNT],
+        dynamics: &mut [LegDynamics<Self>; LEG_COUNT],
         vehicle: &mut Velocities<Self>,
     ) -> Option<Velocities<Self>>;
 }
@@ -172,23 +171,35 @@ impl ChassisScalar for Dual64 {
         Quaternion::new(-v.dot(omega) * half, imaginary.x, imaginary.y, imaginary.z)
     }
     fn force_leg_motions(
-        _chassis: &Chassis,
-        _state: &Configuration<Dual64>,
-        _legs: &mut [LegMotion<Dual64>; LEG_COUNT],
+        chassis: &Chassis,
+        state: &Configuration<Dual64>,
+        legs: &mut [LegMotion<Dual64>; LEG_COUNT],
     ) {
+        chassis.force_leg_motions(state, legs);
     }
     fn force_leg_dynamics(
-        _chassis: &Chassis,
-        _state: &Configuration<Dual64>,
-        _frames: &Frames<Dual64>,
-        _gravity_rear: &Vector3<Dual64>,
-        _applied: &[Cylinders<Dual64>; LEG_COUNT],
-        _leg_wrenches: &[Force<Dual64>; LEG_COUNT],
-        _legs: &mut [LegMotion<Dual64>; LEG_COUNT],
-        _dynamics: &mut [LegDynamics; LEG_COUNT],
-        _vehicle: &mut Velocities<Dual64>,
+        chassis: &Chassis,
+        state: &Configuration<Dual64>,
+        frames: &Frames<Dual64>,
+        gravity_rear: &Vector3<Dual64>,
+        applied: &[Cylinders<Dual64>; LEG_COUNT],
+        leg_wrenches: &[Force<Dual64>; LEG_COUNT],
+        legs: &mut [LegMotion<Dual64>; LEG_COUNT],
+        dynamics: &mut [LegDynamics<Dual64>; LEG_COUNT],
+        vehicle: &mut Velocities<Dual64>,
     ) -> Option<Velocities<Dual64>> {
-        None
+        // The generic articulated-body elimination (force_legs.rs), its 8×8 solve the exact
+        // derivative of nalgebra's f64 Cholesky solve (force_legs/solve.rs).
+        chassis.force_leg_dynamics(
+            state,
+            frames,
+            gravity_rear,
+            applied,
+            leg_wrenches,
+            legs,
+            dynamics,
+            vehicle,
+        )
     }
 }
 
@@ -223,9 +234,8 @@ pub(crate) struct Evaluation<T: Spatial = f64> {
     pub generalized_forces: Velocities<T>,
     /// ν̇.
     pub accelerations: Velocities<T>,
-    /// The force-driven legs' dynamics (`legs.mode` = force; default otherwise; `f64` only:
-    /// the dual evaluation does not provide force-driven legs).
-    pub leg_dynamics: [LegDynamics; LEG_COUNT],
+    /// The force-driven legs' dynamics (`legs.mode` = force; zero otherwise).
+    pub leg_dynamics: [LegDynamics<T>; LEG_COUNT],
     /// Forward speed of J along the rear frame's heading (m/s).
     pub speed: T,
 }
@@ -537,8 +547,8 @@ impl Chassis {
             super::state::LegCoordinates {
                 theta1: coordinates.theta1_rate,
                 phi: coordinates.phi_rate,
-                theta1_rate: constant(dynamics.accelerations.x),
-                phi_rate: constant(dynamics.accelerations.y),
+                theta1_rate: dynamics.accelerations.x,
+                phi_rate: dynamics.accelerations.y,
             }
         });
         assemble(

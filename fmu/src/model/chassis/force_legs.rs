@@ -32,43 +32,61 @@
 //! pose are taken out of it, so that the vehicle's total mass, centre of mass and inertia at the
 //! neutral pose are those of the other modes.
 
-use nalgebra::{Complex, Matrix2, Matrix3, SMatrix, Vector2, Vector3};
+mod body;
+mod solve;
 
+use nalgebra::{Complex, Matrix2, Matrix3, Vector2, Vector3};
+
+pub(crate) use self::solve::ForceLegScalar;
 use super::dynamics::Velocities;
 use super::legs::LegMotion;
 use super::model::{Chassis, LegMount, LEG_COUNT};
 use super::parameters::{ChassisParameters, CylinderStops, ParameterError};
 use super::state::{Configuration, Cylinders, LegCoordinates};
 use crate::model::leg::{LegGeometry, LegInertia, LegPose, LengthMap};
-use crate::model::spatial::{Force, Motion, RigidBodyInertia};
+use crate::model::scalar::{constant, Real};
+use crate::model::spatial::{constant3, Force, Motion, RigidBodyInertia};
+use body::LegBodyInertia;
 
 /// One leg body's spatial inertia and joint axis, rear-frame coordinates about J.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct LegBody {
-    pub inertia: RigidBodyInertia,
+pub(crate) struct LegBody<T: Real = f64> {
+    pub inertia: LegBodyInertia<T>,
     /// s_b: unit rotation about the pivot (angular n, linear p × n at J).
-    pub axis: Motion,
+    pub axis: Motion<T>,
 }
 
 /// What the dynamics found for one force-driven leg at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct LegDynamics {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LegDynamics<T: Real = f64> {
     /// ∂L/∂q (rows L1, L2; columns θ1, φ; m/rad).
-    pub length_jacobian: Matrix2<f64>,
+    pub length_jacobian: Matrix2<T>,
     /// The end stops' forces on the cylinders (lift, drop; N, push > 0).
-    pub stop_forces: Vector2<f64>,
+    pub stop_forces: Vector2<T>,
     /// The generalized forces on (θ1, φ) other than the applied cylinder forces: gravity, the
     /// tyre, the velocity terms and the end stops (N·m).
-    pub passive_forces: Vector2<f64>,
+    pub passive_forces: Vector2<T>,
     /// (θ̈1, φ̈) (rad/s²).
-    pub accelerations: Vector2<f64>,
+    pub accelerations: Vector2<T>,
 }
 
-fn scaled(motion: &Motion, factor: f64) -> Motion {
+impl<T: Real> Default for LegDynamics<T> {
+    fn default() -> Self {
+        let zero = Vector2::from_element(T::zero());
+        Self {
+            length_jacobian: Matrix2::from_element(T::zero()),
+            stop_forces: zero,
+            passive_forces: zero,
+            accelerations: zero,
+        }
+    }
+}
+
+fn scaled<T: Real>(motion: &Motion<T>, factor: T) -> Motion<T> {
     Motion::new(motion.angular * factor, motion.linear * factor)
 }
 
-fn force_vector(force: &Force) -> nalgebra::Vector6<f64> {
+fn force_vector<T: Real>(force: &Force<T>) -> nalgebra::Vector6<T> {
     nalgebra::Vector6::new(
         force.moment.x,
         force.moment.y,
@@ -79,21 +97,22 @@ fn force_vector(force: &Force) -> nalgebra::Vector6<f64> {
     )
 }
 
-/// The force of one end stop on a cylinder at `length`, `rate` (zero inside the stroke).
-pub(crate) fn end_stop_force(
+/// The force of one end stop on a cylinder at `length`, `rate` (zero inside the stroke; the
+/// smooth spring-damper law on either side of the stroke end, differentiated as it is).
+pub(crate) fn end_stop_force<T: Real>(
     stops: &CylinderStops,
     stroke: &crate::model::leg::Stroke,
-    length: f64,
-    rate: f64,
-) -> f64 {
+    length: T,
+    rate: T,
+) -> T {
     let beyond = if length > stroke.max {
         length - stroke.max
     } else if length < stroke.min {
         length - stroke.min
     } else {
-        return 0.0;
+        return T::zero();
     };
-    -stops.stiffness * beyond - stops.damping * rate
+    beyond * -stops.stiffness - rate * stops.damping
 }
 
 /// How far (m) a force-driven cylinder must run past a stroke end before its stop counts as
@@ -128,30 +147,36 @@ pub(crate) fn end_stop_energy_and_dissipation(
 }
 
 /// The two bodies of the leg on `mount` at `pose` (rotary structure, leg): spatial inertias in
-/// rear-frame coordinates about J and joint axes.
-pub(crate) fn leg_bodies(
+/// rear-frame coordinates about J and joint axes. Generic over the scalar: the centres of mass
+/// follow the pose; the axes, the masses and the inertias about the centres are constants.
+pub(crate) fn leg_bodies<T: Real>(
     geometry: &LegGeometry,
     inertia: &LegInertia,
     mount: &LegMount,
-    pose: &LegPose,
-) -> [LegBody; 2] {
+    pose: &LegPose<T>,
+) -> [LegBody<T>; 2] {
     let axis = mount
         .to_frame_vector(&Vector2::x())
         .cross(&mount.to_frame_vector(&Vector2::y()));
     let planar = axis * axis.transpose();
     let d = geometry.point_d();
     let c = geometry.point_c();
-    let rotary_centre = d + (pose.e - d) * (inertia.rotary_cg_from_d / geometry.rotary_arm_de);
-    let leg_centre = c + pose.along_leg * inertia.leg_cg_from_c;
+    let (d_t, c_t) = (
+        crate::model::scalar::constant_vector::<T>(d),
+        crate::model::scalar::constant_vector::<T>(c),
+    );
+    let rotary_centre =
+        d_t + (pose.e - d_t) * constant::<T>(inertia.rotary_cg_from_d / geometry.rotary_arm_de);
+    let leg_centre = c_t + pose.along_leg * constant::<T>(inertia.leg_cg_from_c);
     let body = |mass: f64, pivot_inertia: f64, arm: f64, centre, pivot| {
         let pivot = mount.to_frame(&pivot);
         LegBody {
-            inertia: RigidBodyInertia {
+            inertia: LegBodyInertia {
                 mass,
                 com: mount.to_frame(&centre),
                 inertia_at_com: planar * (pivot_inertia - mass * arm * arm).max(0.0),
             },
-            axis: Motion::new(axis, pivot.cross(&axis)),
+            axis: Motion::new(constant3(&axis), constant3(&pivot.cross(&axis))),
         }
     };
     [
@@ -223,7 +248,7 @@ pub(crate) fn rear_body(
                 mount,
                 neutral,
             )
-            .map(|body| body.inertia)
+            .map(|body| body.inertia.rigid())
         })
         .collect();
     without(rear, &parts).ok_or(ParameterError {
@@ -361,10 +386,10 @@ impl Chassis {
     /// cylinders are on an end stop (`pushing_stop`, for the notices; the rates follow in
     /// [`Chassis::force_leg_dynamics`]; the Jacobian of the length-driven modes is not used in
     /// this mode and keeps its neutral value).
-    pub(crate) fn force_leg_motions(
+    pub(crate) fn force_leg_motions<T: ForceLegScalar>(
         &self,
-        state: &Configuration,
-        legs: &mut [LegMotion; LEG_COUNT],
+        state: &Configuration<T>,
+        legs: &mut [LegMotion<T>; LEG_COUNT],
     ) {
         for (motion, coordinates) in legs.iter_mut().zip(&state.leg_coordinates) {
             let (pose, lift, drop) = self
@@ -374,8 +399,8 @@ impl Chassis {
             motion.lengths = Cylinders { lift, drop };
             let geometry = &self.parameters.leg_geometry;
             motion.pushing_stop = (
-                engaged(&geometry.lift_stroke, lift),
-                engaged(&geometry.drop_stroke, drop),
+                engaged(&geometry.lift_stroke, lift.value()),
+                engaged(&geometry.drop_stroke, drop.value()),
             );
         }
     }
@@ -388,24 +413,29 @@ impl Chassis {
     /// `leg_wrenches` are the tyre (and drive) wrenches on each leg's wheel, rear-frame
     /// coordinates about J. Returns ν̇, or `None` when the mass matrix is not positive definite.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn force_leg_dynamics(
+    pub(crate) fn force_leg_dynamics<T: ForceLegScalar>(
         &self,
-        state: &Configuration,
-        frames: &super::kinematics::Frames,
-        gravity_rear: &Vector3<f64>,
-        applied: &[Cylinders; LEG_COUNT],
-        leg_wrenches: &[Force; LEG_COUNT],
-        legs: &mut [LegMotion; LEG_COUNT],
-        dynamics: &mut [LegDynamics; LEG_COUNT],
-        vehicle: &mut Velocities,
-    ) -> Option<Velocities> {
+        state: &Configuration<T>,
+        frames: &super::kinematics::Frames<T>,
+        gravity_rear: &Vector3<T>,
+        applied: &[Cylinders<T>; LEG_COUNT],
+        leg_wrenches: &[Force<T>; LEG_COUNT],
+        legs: &mut [LegMotion<T>; LEG_COUNT],
+        dynamics: &mut [LegDynamics<T>; LEG_COUNT],
+        vehicle: &mut Velocities<T>,
+    ) -> Option<Velocities<T>> {
         let p = &self.parameters;
         let geometry = &p.leg_geometry;
         let mut mass = self.mass_matrix_with(&self.rear_body_inertia, frames);
         let mut right = *vehicle;
         let rear_velocity = &frames.rear_velocity;
+        let zero = T::zero();
+        let no_cylinder_force = Cylinders {
+            lift: zero,
+            drop: zero,
+        };
         // Per body: (h_b, d_b, u_b) for the back-substitution.
-        let mut eliminated = [[(Force::default(), 0.0, 0.0); 2]; LEG_COUNT];
+        let mut eliminated = [[(Force::zero(), zero, zero); 2]; LEG_COUNT];
         for (leg, (((mount, motion), coordinates), (dynamic, slot))) in self
             .legs
             .iter()
@@ -426,13 +456,13 @@ impl Chassis {
                 end_stop_force(&p.cylinder_stops, &geometry.lift_stroke, lengths.x, rates.x),
                 end_stop_force(&p.cylinder_stops, &geometry.drop_stroke, lengths.y, rates.y),
             );
-            let applied = applied.get(leg).copied().unwrap_or_default();
+            let applied = applied.get(leg).copied().unwrap_or(no_cylinder_force);
             let applied = Vector2::new(applied.lift, applied.drop);
             let cylinder_stops = map.jacobian.transpose() * stop_forces;
             let cylinder_applied = map.jacobian.transpose() * applied;
             let bodies = leg_bodies(geometry, &p.leg_inertia, mount, &motion.pose);
-            let wheel_wrench = leg_wrenches.get(leg).copied().unwrap_or_default();
-            let mut passive = Vector2::zeros();
+            let wheel_wrench = leg_wrenches.get(leg).copied().unwrap_or(Force::zero());
+            let mut passive = Vector2::from_element(zero);
             for (index, (body, eliminated)) in bodies.iter().zip(slot.iter_mut()).enumerate() {
                 let rate = if index == 0 {
                     angle_rates.x
@@ -441,8 +471,10 @@ impl Chassis {
                 };
                 let velocity = *rear_velocity + scaled(&body.axis, rate);
                 let bias = scaled(&rear_velocity.cross_motion(&body.axis), rate);
-                let mut external =
-                    Force::at_point(&body.inertia.com, &(gravity_rear * body.inertia.mass));
+                let mut external = Force::at_point(
+                    &body.inertia.com,
+                    &(gravity_rear * constant::<T>(body.inertia.mass)),
+                );
                 if index == 1 {
                     external += wheel_wrench;
                 }
@@ -468,7 +500,7 @@ impl Chassis {
                 } else {
                     passive.y = own;
                 }
-                if d.is_nan() || d <= 0.0 {
+                if d.value().is_nan() || d <= 0.0 {
                     return None;
                 }
                 // The whole vehicle's base rows: the leg body's wrench.
@@ -476,12 +508,12 @@ impl Chassis {
                 let h_vector = force_vector(&h);
                 for row in 0..6 {
                     if let Some(v) = vehicle.get_mut(row) {
-                        *v += net_vector.get(row).copied().unwrap_or(0.0);
+                        *v += net_vector.get(row).copied().unwrap_or(zero);
                     }
                 }
                 // The articulated-body step: its inertia less what its own joint takes.
                 let articulated =
-                    body.inertia.matrix() - h_vector * h_vector.transpose() * (1.0 / d);
+                    body.inertia.matrix() - h_vector * h_vector.transpose() * (T::one() / d);
                 let mut block = mass.fixed_view_mut::<6, 6>(0, 0);
                 block += articulated;
                 let mut base_rows = right.fixed_rows_mut::<6>(0);
@@ -492,7 +524,7 @@ impl Chassis {
             dynamic.stop_forces = stop_forces;
             dynamic.passive_forces = passive;
         }
-        let accelerations = mass.cholesky()?.solve(&right);
+        let accelerations = T::solve_positive_definite(mass, &right)?;
         let base = Motion::new(
             accelerations.fixed_rows::<3>(0).into_owned(),
             accelerations.fixed_rows::<3>(3).into_owned(),
@@ -510,17 +542,17 @@ impl Chassis {
     /// with the leg bodies rigid, solved for the whole vehicle's generalized forces), then the
     /// forces that give q̈ = 0 in each leg's two equations. At a static start these are the
     /// static holding forces (`leg[i].*Cylinder.force` in force mode).
-    pub(crate) fn holding_forces(
+    pub(crate) fn holding_forces<T: ForceLegScalar>(
         &self,
-        frames: &super::kinematics::Frames,
-        legs: &[LegMotion; LEG_COUNT],
-        dynamics: &[LegDynamics; LEG_COUNT],
-        vehicle: &Velocities,
-    ) -> Option<[Vector2<f64>; LEG_COUNT]> {
+        frames: &super::kinematics::Frames<T>,
+        legs: &[LegMotion<T>; LEG_COUNT],
+        dynamics: &[LegDynamics<T>; LEG_COUNT],
+        vehicle: &Velocities<T>,
+    ) -> Option<[Vector2<T>; LEG_COUNT]> {
         let p = &self.parameters;
-        let mut mass: SMatrix<f64, 8, 8> = self.mass_matrix_with(&self.rear_body_inertia, frames);
+        let mut mass = self.mass_matrix_with(&self.rear_body_inertia, frames);
         // Fixed-size (no allocation on the output path).
-        let all_bodies: [Option<[LegBody; 2]>; LEG_COUNT] = std::array::from_fn(|leg| {
+        let all_bodies: [Option<[LegBody<T>; 2]>; LEG_COUNT] = std::array::from_fn(|leg| {
             let (mount, motion) = (self.legs.get(leg)?, legs.get(leg)?);
             Some(leg_bodies(
                 &p.leg_geometry,
@@ -533,12 +565,12 @@ impl Chassis {
             let mut block = mass.fixed_view_mut::<6, 6>(0, 0);
             block += body.inertia.matrix();
         }
-        let locked = mass.cholesky()?.solve(vehicle);
+        let locked = T::solve_positive_definite(mass, vehicle)?;
         let base = Motion::new(
             locked.fixed_rows::<3>(0).into_owned(),
             locked.fixed_rows::<3>(3).into_owned(),
         );
-        let mut forces = [Vector2::zeros(); LEG_COUNT];
+        let mut forces = [Vector2::from_element(T::zero()); LEG_COUNT];
         for ((force, bodies), dynamic) in forces.iter_mut().zip(&all_bodies).zip(dynamics) {
             let [rotary, leg] = bodies.as_ref()?;
             // d_b·q̈_b = u_b − h_bᵀ·a_R = 0 with u_b = passive_b + ((∂L/∂q)ᵀ·F)_b.
@@ -546,7 +578,7 @@ impl Chassis {
                 base.dot(&rotary.inertia.momentum(&rotary.axis)),
                 base.dot(&leg.inertia.momentum(&leg.axis)),
             ) - dynamic.passive_forces;
-            *force = dynamic.length_jacobian.transpose().try_inverse()? * needed;
+            *force = T::solve_transposed(&dynamic.length_jacobian, &needed)?;
         }
         Some(forces)
     }
@@ -572,8 +604,8 @@ impl Chassis {
                 };
                 let velocity = frames.rear_velocity + scaled(&body.axis, rate);
                 let height = (state.joint_position + frames.rear_rotation * body.inertia.com).z;
-                energy +=
-                    body.inertia.kinetic_energy(&velocity) + p.gravity * body.inertia.mass * height;
+                energy += body.inertia.rigid().kinetic_energy(&velocity)
+                    + p.gravity * body.inertia.mass * height;
             }
             let (lift, _) = end_stop_energy_and_dissipation(
                 &p.cylinder_stops,
@@ -598,7 +630,7 @@ mod tests {
     use super::super::kinematics::frames;
     use super::super::parameters::{ChassisParameters, LegMode};
     use super::*;
-    use nalgebra::UnitQuaternion;
+    use nalgebra::{SMatrix, UnitQuaternion};
 
     /// A measurement, not a check: the output trace hash (every output's shortest round-trip
     /// digits at every 7.5 ms point) of 6 s of force-driven legs at 0.42 m/s onto the paper's
@@ -678,7 +710,7 @@ mod tests {
                     mount,
                     &neutral,
                 )
-                .map(|b| b.inertia)
+                .map(|b| b.inertia.rigid())
             })
             .collect();
         parts.push(chassis.rear_body_inertia);

@@ -211,13 +211,14 @@ impl Chassis {
     }
 
     /// M(q) of the two frames with the rear frame's inertia `rear`, from the definition
-    /// J_Rᵀ·I_R·J_R + J_Fᵀ·I_F·J_F (the force-driven legs add their bodies to it).
-    pub(crate) fn mass_matrix_with(
+    /// J_Rᵀ·I_R·J_R + J_Fᵀ·I_F·J_F (the force-driven legs add their bodies to it). Generic over
+    /// the scalar (the force-driven legs' partial derivatives; `f64`: the same operations).
+    pub(crate) fn mass_matrix_with<T: Spatial>(
         &self,
         rear: &RigidBodyInertia,
-        frames: &Frames,
-    ) -> nalgebra::SMatrix<f64, 8, 8> {
-        let mut jacobian = nalgebra::SMatrix::<f64, 6, 8>::zeros();
+        frames: &Frames<T>,
+    ) -> nalgebra::SMatrix<T, 8, 8> {
+        let mut jacobian = nalgebra::SMatrix::<T, 6, 8>::from_element(T::zero());
         let rear_to_front = frames.joint_rotation.transpose();
         jacobian
             .fixed_view_mut::<3, 3>(0, 0)
@@ -230,10 +231,11 @@ impl Chassis {
             .copy_from(&frames.pitch_axis);
         jacobian
             .fixed_view_mut::<3, 1>(0, 7)
-            .copy_from(&Vector3::x());
-        let mut mass = jacobian.transpose() * self.front_inertia.matrix() * jacobian;
+            .copy_from(&constant3::<T>(&Vector3::x()));
+        let mut mass =
+            jacobian.transpose() * self.front_inertia.matrix().map(constant::<T>) * jacobian;
         let mut base = mass.fixed_view_mut::<6, 6>(0, 0);
-        base += rear.matrix();
+        base += rear.matrix().map(constant::<T>);
         mass
     }
 }

@@ -171,12 +171,6 @@ impl Chassis {
     /// provided for this chassis, if they are not: the blocks the dual evaluation does not
     /// differentiate.
     pub fn partials_refusal(&self) -> Option<&'static str> {
-        if self.parameters.leg_mode == LegMode::Force {
-            return Some(
-                "with force-driven legs (legs.mode = 5): their articulated-body dynamics is not \
-                 differentiated",
-            );
-        }
         if !self.ground.provides_curvature() {
             return Some(
                 "on a measured terrain grid (terrain.file): the grid gives no second \

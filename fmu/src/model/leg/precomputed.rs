@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::geometry::{clamped_acos, cross, LegGeometry, ACOS_CLAMP};
 use super::jacobian::LegJacobian;
 use super::kinematics::{LegPoints, LegPose};
-use crate::model::scalar::{constant_vector, Real};
+use crate::model::scalar::{constant_vector, Real, Spatial};
 
 /// One mechanism's constants.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -151,22 +151,27 @@ impl LegKinematics {
     /// directly, the cylinder lengths as |E − O| and |A − B|. `lift_length` and `drop_length`
     /// are returned with it (no arccos: the inverse of [`pose_and_jacobian`](Self::pose_and_jacobian)'s
     /// construction).
-    pub fn pose_at_angles(&self, theta1: f64, phi: f64) -> (LegPose, f64, f64) {
+    ///
+    /// Generic over the scalar (the force-driven legs' exact partial derivatives); the `f64`
+    /// instantiation is the plain `f64` code (its `sin_cos`, `atan2` and nalgebra's `norm`).
+    pub fn pose_at_angles<T: Spatial>(&self, theta1: T, phi: T) -> (LegPose<T>, T, T) {
         let g = &self.geometry;
+        let (c, d) = (constant_vector::<T>(self.c), constant_vector::<T>(self.d));
         let (sin_theta1, cos_theta1) = theta1.sin_cos();
-        let e = self.d - g.rotary_arm_de * Vector2::new(cos_theta1, sin_theta1);
+        let e = d - Vector2::new(cos_theta1, sin_theta1) * T::from(g.rotary_arm_de);
         let cos_psi = cos_theta1 * self.cos_bde - sin_theta1 * self.sin_bde;
         let sin_psi = sin_theta1 * self.cos_bde + cos_theta1 * self.sin_bde;
-        let b = self.d - g.rotary_arm_db * Vector2::new(cos_psi, sin_psi);
+        let b = d - Vector2::new(cos_psi, sin_psi) * T::from(g.rotary_arm_db);
         let (sin_phi, cos_phi) = phi.sin_cos();
         let along_leg = Vector2::new(cos_phi, sin_phi);
-        let a = self.c + g.leg_ca * along_leg;
-        let c_to_b = b - self.c;
-        let alpha = -cross(&self.c_to_d, &c_to_b).atan2(self.c_to_d.dot(&c_to_b));
+        let a = c + along_leg * T::from(g.leg_ca);
+        let c_to_b = b - c;
+        let c_to_d = constant_vector::<T>(self.c_to_d);
+        let alpha = -cross(&c_to_d, &c_to_b).atan2(c_to_d.dot(&c_to_b));
         let gamma = phi - self.direction_cd;
         let pose = LegPose {
             theta1,
-            lbc: c_to_b.norm(),
+            lbc: T::norm2(&c_to_b),
             alpha,
             beta: gamma + alpha,
             gamma,
@@ -174,10 +179,10 @@ impl LegKinematics {
             e,
             b,
             a,
-            wheel: self.c + g.leg_cf * along_leg,
+            wheel: c + along_leg * T::from(g.leg_cf),
             along_leg,
         };
-        (pose, e.norm(), (a - b).norm())
+        (pose, T::norm2(&e), T::norm2(&(a - b)))
     }
 
     /// The pose and its Jacobians for cylinder lengths `lift_length` (L1) and `drop_length`
