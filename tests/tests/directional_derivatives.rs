@@ -496,8 +496,9 @@ struct Setup {
 /// on its polyline: the section contacts' dual path), the base plane tilted (grade and cross
 /// slope), ISO 8608 class C rough ground, and terrain-following legs previewing the obstacle
 /// 0.3 m ahead (Model Exchange: the front wheel's preview anywhere from its ramp to its far
-/// edge's arc, 0 to 0.45 m past its start; Co-Simulation: the 20 samples' 1.5 s drive over it).
-const CHASSIS_SETUPS: [Setup; 6] = [
+/// edge's arc, 0 to 0.45 m past its start; Co-Simulation: the 20 samples' 1.5 s drive over it),
+/// and force-driven legs (`force_legs_near_holding`).
+const CHASSIS_SETUPS: [Setup; 7] = [
     Setup {
         name: "flat, scheduled legs",
         integers: &[],
@@ -543,7 +544,70 @@ const CHASSIS_SETUPS: [Setup; 6] = [
         strings: &[],
         distances: Some((0.3, 0.75)),
     },
+    Setup {
+        name: "force-driven legs",
+        integers: &[("legs.mode", 5)],
+        reals: &[],
+        strings: &[],
+        distances: None,
+    },
 ];
+
+/// Whether `setup` drives the legs by the applied cylinder forces (legs.mode = 5).
+fn force_driven(setup: &Setup) -> bool {
+    setup.integers.contains(&("legs.mode", 5))
+}
+
+/// With force-driven legs: each applied cylinder force (`inputs`, in the order of
+/// `input_names`) the holding force the chassis reports now plus up to ±300 N, so the legs
+/// work as a master holding them would make them (the inputs' 0 would let them fold onto their
+/// stops).
+fn force_legs_near_holding(
+    instance: &mut Instance,
+    input_names: &[String],
+    inputs: &mut [f64],
+    random: &mut Random,
+) {
+    for (name, value) in input_names.iter().zip(inputs.iter_mut()) {
+        if let Some(leg_cylinder) = name.strip_suffix(".appliedForce") {
+            let holding = instance.vr(&format!("{leg_cylinder}.force"));
+            let (status, held) = instance.get_real(&[holding]);
+            ok!(instance, status);
+            *value = held[0] + random.between(-300.0, 300.0);
+        }
+    }
+}
+
+/// With force-driven legs (Model Exchange): the legs' coordinates (states 32 + 4·leg: θ1, φ,
+/// θ̇1, φ̇) moved off the start, whose lift cylinders rest exactly on their stroke end (the
+/// default neutral L1 = 0.25 m, a switching surface of the end stop): θ1 by one Newton step
+/// on L1(θ1) to 1 to 5 mm inside the stroke, leg 3's lift cylinder 0.2 to 0.5 mm onto its stop
+/// (the stop's spring-damper law differentiated), φ by ±0.01 rad, the rates ±0.05 rad/s.
+fn move_force_legs(instance: &mut Instance, x: &mut [f64], random: &mut Random) {
+    const LIFT_STROKE_END: f64 = 0.25;
+    for leg in 0..4 {
+        let theta1 = 32 + 4 * leg;
+        let length = instance.vr(&format!("leg[{}].liftCylinder.length", leg + 1));
+        let lift_at = |instance: &mut Instance, x: &[f64], offset: f64| {
+            let mut probe = x.to_vec();
+            probe[theta1] += offset;
+            ok!(instance, instance.set_continuous_states(&probe));
+            let (status, value) = instance.get_real(&[length]);
+            ok!(instance, status);
+            value[0]
+        };
+        let slope = (lift_at(instance, x, 1e-5) - lift_at(instance, x, -1e-5)) / 2e-5;
+        let target = if leg == 2 {
+            LIFT_STROKE_END + random.between(0.2e-3, 0.5e-3)
+        } else {
+            LIFT_STROKE_END - random.between(1e-3, 5e-3)
+        };
+        x[theta1] += (target - lift_at(instance, x, 0.0)) / slope;
+        x[theta1 + 1] += random.between(-0.01, 0.01);
+        x[theta1 + 2] = random.between(-0.05, 0.05);
+        x[theta1 + 3] = random.between(-0.05, 0.05);
+    }
+}
 
 fn configure(instance: &mut Instance, setup: &Setup) {
     for (name, value) in setup.integers {
@@ -785,11 +849,17 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
             if let Some((low, high)) = setup.distances {
                 x[25] = random.between(low, high);
             }
+            if force_driven(setup) {
+                move_force_legs(&mut instance, &mut x, &mut random);
+            }
             ok!(instance, instance.set_continuous_states(&x));
-            let inputs: Vec<f64> = input_names
+            let mut inputs: Vec<f64> = input_names
                 .iter()
                 .map(|name| chassis_input(&mut random, name))
                 .collect();
+            if force_driven(setup) {
+                force_legs_near_holding(&mut instance, &input_names, &mut inputs, &mut random);
+            }
             let input_refs: Vec<u32> = input_names.iter().map(|n| instance.vr(n)).collect();
             ok!(instance, instance.set_real(&input_refs, &inputs));
             let mut knowns: Vec<(Option<usize>, u32, f64)> = state_names
@@ -839,10 +909,13 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
         let mut time = 0.0;
         for sample in 0..CHASSIS_SAMPLES {
             // Each sample at another communication point: 10 steps of 7.5 ms with its inputs.
-            let inputs: Vec<f64> = input_names
+            let mut inputs: Vec<f64> = input_names
                 .iter()
                 .map(|name| chassis_input(&mut random, name))
                 .collect();
+            if force_driven(setup) {
+                force_legs_near_holding(&mut instance, &input_names, &mut inputs, &mut random);
+            }
             ok!(instance, instance.set_real(&input_refs, &inputs));
             for _ in 0..10 {
                 ok!(instance, instance.do_step(time, 0.0075));
@@ -883,13 +956,6 @@ fn the_chassis_refuses_what_it_does_not_differentiate_with_the_reason() {
     let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
     let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
     instance.assert_error(status, &["fmi2GetDirectionalDerivative", "terrain.file"]);
-    let mut instance = fmu.instantiate_model_exchange("refusals");
-    let vr = instance.vr("legs.mode");
-    ok!(instance, instance.set_integer(&[vr], &[5]));
-    instance.initialize(None);
-    let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
-    let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
-    instance.assert_error(status, &["fmi2GetDirectionalDerivative", "legs.mode = 5"]);
     // Initialization Mode: the start (the equilibrium) depends on the inputs.
     let mut instance = fmu.instantiate("initialization");
     ok!(instance, instance.setup_experiment(None, 0.0, None));

@@ -9,7 +9,7 @@
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 
-use super::force_legs::LegDynamics;
+use super::force_legs::{ForceLegScalar, LegDynamics};
 use super::kinematics::{frames, Carrier, Frames, Wheel};
 use super::legs::LegMotion;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
@@ -27,9 +27,10 @@ pub(crate) type Velocities<T = f64> = SVector<T, 8>;
 
 /// The scalar the chassis evaluation runs on: `f64` for the simulation, `Dual64` for its exact
 /// partial derivatives. Its items are where the two differ: the `f64` evaluation keeps its pose
-/// cache and its nalgebra calls bit for bit; the dual one computes every pose (the force-driven
-/// legs' items: the same generic code, its linear solves in `force_legs/solve.rs`).
-pub(crate) trait ChassisScalar: GroundScalar {
+/// cache and its nalgebra calls bit for bit; the dual one computes every pose. (The force-driven
+/// legs are the same generic code for both; where they differ, their linear solves, is
+/// `ForceLegScalar`, `force_legs/solve.rs`.)
+pub(crate) trait ChassisScalar: GroundScalar + ForceLegScalar {
     /// A leg at rest in the neutral pose.
     fn neutral_leg_motion(chassis: &Chassis) -> LegMotion<Self>;
     /// The leg's pose and Jacobian for cylinder lengths.
@@ -45,26 +46,6 @@ pub(crate) trait ChassisScalar: GroundScalar {
     );
     /// q̇ = q ⊗ (0, ω)/2 for the rear frame's body angular velocity ω.
     fn quaternion_rate(q: &UnitQuaternion<Self>, omega: &Vector3<Self>) -> Quaternion<Self>;
-    /// `Chassis::force_leg_motions`: the force-driven legs' poses from their coordinates.
-    fn force_leg_motions(
-        chassis: &Chassis,
-        state: &Configuration<Self>,
-        legs: &mut [LegMotion<Self>; LEG_COUNT],
-    );
-    /// `Chassis::force_leg_dynamics`: ν̇ and the legs' accelerations (`None`: the mass matrix
-    /// is not positive definite, or the scalar does not provide force-driven legs).
-    #[allow(clippy::too_many_arguments)]
-    fn force_leg_dynamics(
-        chassis: &Chassis,
-        state: &Configuration<Self>,
-        frames: &Frames<Self>,
-        gravity_rear: &Vector3<Self>,
-        applied: &[Cylinders<Self>; LEG_COUNT],
-        leg_wrenches: &[Force<Self>; LEG_COUNT],
-        legs: &mut [LegMotion<Self>; LEG_COUNT],
-        dynamics: &mut [LegDynamics<Self>; LEG_COUNT],
-        vehicle: &mut Velocities<Self>,
-    ) -> Option<Velocities<Self>>;
 }
 
 impl ChassisScalar for f64 {
@@ -90,37 +71,6 @@ impl ChassisScalar for f64 {
     #[inline(always)]
     fn quaternion_rate(q: &UnitQuaternion<f64>, omega: &Vector3<f64>) -> Quaternion<f64> {
         (q.quaternion() * Quaternion::from_imag(*omega)) * 0.5
-    }
-    #[inline(always)]
-    fn force_leg_motions(
-        chassis: &Chassis,
-        state: &Configuration,
-        legs: &mut [LegMotion; LEG_COUNT],
-    ) {
-        chassis.force_leg_motions(state, legs);
-    }
-    #[inline(always)]
-    fn force_leg_dynamics(
-        chassis: &Chassis,
-        state: &Configuration,
-        frames: &Frames,
-        gravity_rear: &Vector3<f64>,
-        applied: &[Cylinders; LEG_COUNT],
-        leg_wrenches: &[Force; LEG_COUNT],
-        legs: &mut [LegMotion; LEG_COUNT],
-        dynamics: &mut [LegDynamics; LEG_COUNT],
-        vehicle: &mut Velocities,
-    ) -> Option<Velocities> {
-        chassis.force_leg_dynamics(
-            state,
-            frames,
-            gravity_rear,
-            applied,
-            leg_wrenches,
-            legs,
-            dynamics,
-            vehicle,
-        )
     }
 }
 
@@ -169,37 +119,6 @@ impl ChassisScalar for Dual64 {
         let half = Dual64::from(0.5);
         let imaginary = (omega * w + v.cross(omega)) * half;
         Quaternion::new(-v.dot(omega) * half, imaginary.x, imaginary.y, imaginary.z)
-    }
-    fn force_leg_motions(
-        chassis: &Chassis,
-        state: &Configuration<Dual64>,
-        legs: &mut [LegMotion<Dual64>; LEG_COUNT],
-    ) {
-        chassis.force_leg_motions(state, legs);
-    }
-    fn force_leg_dynamics(
-        chassis: &Chassis,
-        state: &Configuration<Dual64>,
-        frames: &Frames<Dual64>,
-        gravity_rear: &Vector3<Dual64>,
-        applied: &[Cylinders<Dual64>; LEG_COUNT],
-        leg_wrenches: &[Force<Dual64>; LEG_COUNT],
-        legs: &mut [LegMotion<Dual64>; LEG_COUNT],
-        dynamics: &mut [LegDynamics<Dual64>; LEG_COUNT],
-        vehicle: &mut Velocities<Dual64>,
-    ) -> Option<Velocities<Dual64>> {
-        // The generic articulated-body elimination (force_legs.rs), its 8×8 solve the exact
-        // derivative of nalgebra's f64 Cholesky solve (force_legs/solve.rs).
-        chassis.force_leg_dynamics(
-            state,
-            frames,
-            gravity_rear,
-            applied,
-            leg_wrenches,
-            legs,
-            dynamics,
-            vehicle,
-        )
     }
 }
 
@@ -478,8 +397,7 @@ impl Chassis {
                     rear_world_to_body * wrench.force,
                 )
             });
-            T::force_leg_dynamics(
-                self,
+            self.force_leg_dynamics(
                 state,
                 frames,
                 &(rear_world_to_body * gravity),

@@ -692,6 +692,76 @@ mod tests {
         );
     }
 
+    /// The dual outputs of force-driven legs (lengths, rates, holding forces) carry the
+    /// simulation's values: the dual evaluation runs the same code.
+    #[test]
+    fn the_dual_leg_outputs_are_the_outputs() {
+        use super::super::state::ChassisInputs;
+        use crate::model::scalar::Dual64;
+        let chassis = Chassis::new(&ChassisParameters {
+            leg_mode: LegMode::Force,
+            ..ChassisParameters::default()
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+        let mut inputs = ChassisInputs {
+            crane_force: Vector3::new(300.0, -100.0, -2000.0),
+            ..ChassisInputs::driving(0.3)
+        };
+        for (leg, applied) in inputs.cylinder_forces.iter_mut().enumerate() {
+            applied.lift = 4000.0 + 100.0 * leg as f64;
+            applied.drop = 2000.0;
+        }
+        let mut state = chassis
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        // Off the start: the legs moving and a little into their strokes.
+        for (leg, coordinates) in state.configuration.leg_coordinates.iter_mut().enumerate() {
+            coordinates.theta1 += 0.01;
+            coordinates.phi -= 0.005 * leg as f64;
+            coordinates.theta1_rate = 0.05;
+            coordinates.phi_rate = -0.02 * leg as f64;
+        }
+        state.cache = None;
+        let outputs = chassis
+            .outputs(&state, &inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let x = state.configuration.ode_states();
+        let dual_x = x.map(Dual64::from);
+        let configuration = Configuration::from_ode_states_of(&dual_x, state.configuration.time);
+        let constant_pair = |c: &Cylinders| Cylinders {
+            lift: Dual64::from(c.lift),
+            drop: Dual64::from(c.drop),
+        };
+        let dual_inputs = ChassisInputs {
+            drive_speed: Dual64::from(inputs.drive_speed),
+            steering_angle: Dual64::from(inputs.steering_angle),
+            cylinder_velocities: inputs.cylinder_velocities.map(|c| constant_pair(&c)),
+            crane_force: inputs.crane_force.map(Dual64::from),
+            crane_torque: inputs.crane_torque.map(Dual64::from),
+            drive_torques: inputs.drive_torques.map(Dual64::from),
+            cylinder_forces: inputs.cylinder_forces.map(|c| constant_pair(&c)),
+        };
+        let dual = chassis
+            .dual_outputs(&configuration, &dual_inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        for (leg, (value, dual)) in outputs.legs.iter().zip(&dual.legs).enumerate() {
+            for (name, value, dual) in [
+                ("lift length", value.lift_length, dual.lift_length),
+                ("drop length", value.drop_length, dual.drop_length),
+                ("lift rate", value.lift_rate, dual.lift_rate),
+                ("drop rate", value.drop_rate, dual.drop_rate),
+                ("lift force", value.lift_force, dual.lift_force),
+                ("drop force", value.drop_force, dual.drop_force),
+            ] {
+                assert!(
+                    (dual.re - value).abs() <= 1e-9 * value.abs().max(1.0),
+                    "leg {leg} {name}: {} vs {value}",
+                    dual.re
+                );
+            }
+        }
+    }
+
     #[test]
     fn the_legs_taken_out_leave_the_vehicle_as_the_other_modes_have_it() {
         let parameters = ChassisParameters {

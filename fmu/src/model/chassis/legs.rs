@@ -110,7 +110,7 @@ impl Chassis {
         poses_valid: &mut bool,
     ) {
         if self.parameters.leg_mode == LegMode::Force {
-            T::force_leg_motions(self, state, legs);
+            self.force_leg_motions(state, legs);
             *poses_valid = true;
             return;
         }

@@ -402,7 +402,7 @@ fn stroke_indicators(to_max: f64, to_min: f64, held: bool) -> [f64; 2] {
 mod partials_tests {
     use super::*;
     use crate::model::chassis::parameters::ChassisParameters;
-    use crate::model::chassis::state::Cylinders;
+    use crate::model::chassis::state::{Cylinders, BASE_PACKED, LEG_STRIDE};
     use crate::model::scalar::seeded;
     use crate::model::terrain::{LayerSpec, RoughnessClass};
     use crate::model::tyre::Drive;
@@ -421,7 +421,7 @@ mod partials_tests {
 
     fn dual_inputs(inputs: &ChassisInputs, seed: Option<usize>) -> ChassisInputs<Dual64> {
         // Inputs in a fixed order: drive speed, steering, 8 cylinder velocities, crane force
-        // and torque, 6 drive torques.
+        // and torque, 6 drive torques, 8 applied cylinder forces.
         let mut index = 0;
         let mut next = |value: f64| {
             let dual = seeded(value, if seed == Some(index) { 1.0 } else { 0.0 });
@@ -438,8 +438,8 @@ mod partials_tests {
         let crane_torque = inputs.crane_torque.map(&mut next);
         let drive_torques = inputs.drive_torques.map(&mut next);
         let cylinder_forces = inputs.cylinder_forces.map(|c| Cylinders {
-            lift: Dual64::from(c.lift),
-            drop: Dual64::from(c.drop),
+            lift: next(c.lift),
+            drop: next(c.drop),
         });
         ChassisInputs {
             drive_speed,
@@ -461,12 +461,16 @@ mod partials_tests {
         slots.extend(inputs.crane_force.iter_mut());
         slots.extend(inputs.crane_torque.iter_mut());
         slots.extend(inputs.drive_torques.iter_mut());
+        for c in inputs.cylinder_forces.iter_mut() {
+            slots.push(&mut c.lift);
+            slots.push(&mut c.drop);
+        }
         if let Some(slot) = slots.into_iter().nth(index) {
             *slot += delta;
         }
     }
 
-    const INPUT_COUNT: usize = 2 + 8 + 6 + 6;
+    const INPUT_COUNT: usize = 2 + 8 + 6 + 6 + 8;
 
     /// Compares every column of dx/dt's Jacobian (states and inputs) with central differences.
     fn check(
@@ -580,6 +584,60 @@ mod partials_tests {
         x
     }
 
+    /// Force-driven legs (legs.mode = 5) on flat ground, the cylinders pushing with the start's
+    /// holding forces plus a few hundred newtons, the crane loaded.
+    fn force_legs_case() -> (&'static str, Chassis, ChassisInputs) {
+        let chassis = Chassis::new(&ChassisParameters {
+            leg_mode: crate::model::chassis::parameters::LegMode::Force,
+            ..ChassisParameters::default()
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+        let mut inputs = ChassisInputs {
+            crane_force: nalgebra::Vector3::new(100.0, -50.0, -2000.0),
+            ..ChassisInputs::driving(0.42)
+        };
+        let state = chassis
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let outputs = chassis
+            .outputs(&state, &inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        for (leg, (applied, held)) in inputs
+            .cylinder_forces
+            .iter_mut()
+            .zip(&outputs.legs)
+            .enumerate()
+        {
+            applied.lift = held.lift_force + 150.0 * leg as f64;
+            applied.drop = held.drop_force - 200.0 + 100.0 * leg as f64;
+        }
+        ("force-driven legs", chassis, inputs)
+    }
+
+    /// The force-driven legs' coordinates moved off the start (the neutral L1 is the lift
+    /// stroke's end, a switching surface of the end stop): θ1 a little into the stroke, φ and
+    /// the rates random; every third leg's lift cylinder on its stop, 0.2 to 0.5 mm past it.
+    fn move_force_legs(chassis: &Chassis, x: &mut OdeStates, random: &mut Random) {
+        let geometry = &chassis.parameters.leg_geometry;
+        let lift_at = |theta1: f64, phi: f64| chassis.leg_kinematics.pose_at_angles(theta1, phi).1;
+        for leg in 0..LEG_COUNT {
+            let base = BASE_PACKED + WHEEL_COUNT + LEG_STRIDE * leg;
+            let (theta1, phi) = (x[base], x[base + 1]);
+            // dL1/dθ1 by a difference (only its sign and size matter here).
+            let slope = (lift_at(theta1 + 1e-6, phi) - lift_at(theta1 - 1e-6, phi)) / 2e-6;
+            let overtravel = if leg == 2 {
+                random.between(0.2e-3, 0.5e-3)
+            } else {
+                -random.between(1e-3, 5e-3)
+            };
+            let target = geometry.lift_stroke.max + overtravel;
+            x[base] = theta1 + (target - lift_at(theta1, phi)) / slope;
+            x[base + 1] = phi + random.between(-0.01, 0.01);
+            x[base + 2] = random.between(-0.05, 0.05);
+            x[base + 3] = random.between(-0.05, 0.05);
+        }
+    }
+
     #[test]
     fn dual_state_derivatives_match_central_differences() {
         let mut random = Random(0x9E37_79B9_7F4A_7C15);
@@ -635,11 +693,15 @@ mod partials_tests {
             .unwrap_or_else(|e| panic!("{e}")),
             ChassisInputs::driving(0.42),
         ));
+        cases.push(force_legs_case());
         for (name, chassis, inputs) in &cases {
             let mut straddled = 0;
             let mut worst: f64 = 0.0;
             for sample in 0..3 {
                 let mut x = perturbed(chassis, inputs, &mut random);
+                if name.starts_with("force-driven") {
+                    move_force_legs(chassis, &mut x, &mut random);
+                }
                 if name.starts_with("terrain-following") {
                     // The distance clock (state 25) with the preview of the front wheel
                     // (samples 0, 2: the legs drop) or of the first middle leg's wheel (sample
@@ -674,7 +736,7 @@ mod partials_cost {
 
     /// A measurement, not a check: the median cost of one `ode_derivatives` and of one dual
     /// evaluation (one directional derivative of dx/dt, and of the outputs) at P3's start, and
-    /// at the start with terrain-following legs (legs.mode = 4).
+    /// at the start with terrain-following legs (legs.mode = 4) and force-driven legs (5).
     /// Run: `cargo test --release -p fmu --lib partials_cost -- --ignored --nocapture`.
     #[test]
     #[ignore = "a measurement: prints the cost of a directional derivative"]
@@ -684,6 +746,10 @@ mod partials_cost {
             (
                 "terrain-following legs",
                 crate::model::chassis::parameters::LegMode::TerrainFollowing,
+            ),
+            (
+                "force-driven legs",
+                crate::model::chassis::parameters::LegMode::Force,
             ),
         ] {
             let parameters = ChassisParameters {
