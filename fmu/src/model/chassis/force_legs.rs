@@ -31,6 +31,12 @@
 //! (MODEL.md A20, as every other mode lumps them); in force mode the leg bodies at their neutral
 //! pose are taken out of it, so that the vehicle's total mass, centre of mass and inertia at the
 //! neutral pose are those of the other modes.
+//!
+//! The dynamics and the holding forces are generic over the scalar (`f64` for the simulation,
+//! `Dual64` for fmi2GetDirectionalDerivative, docs/chassis-model.md "Partial derivatives"): the
+//! leg bodies' moving centres are `body.rs`, the linear solves, where the two scalars differ,
+//! `solve.rs`; with `f64` every operation is the one the `f64`-only code did (trace hash
+//! `force_mode_output_trace_hash`).
 
 mod body;
 mod solve;
