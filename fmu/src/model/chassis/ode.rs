@@ -584,16 +584,19 @@ mod partials_tests {
         x
     }
 
-    /// Force-driven legs (legs.mode = 5) on flat ground, the cylinders pushing with the start's
-    /// holding forces plus a few hundred newtons, the crane loaded.
-    fn force_legs_case() -> (&'static str, Chassis, ChassisInputs) {
+    /// Force-driven legs (legs.mode = 5) on flat ground with the drive `drive`, the cylinders
+    /// pushing with the start's holding forces plus a few hundred newtons, the crane loaded
+    /// (with the torque drive, a leg wheel's drive reaction acts on its leg body).
+    fn force_legs_case(name: &'static str, drive: Drive) -> (&'static str, Chassis, ChassisInputs) {
         let chassis = Chassis::new(&ChassisParameters {
             leg_mode: crate::model::chassis::parameters::LegMode::Force,
+            drive,
             ..ChassisParameters::default()
         })
         .unwrap_or_else(|e| panic!("{e}"));
         let mut inputs = ChassisInputs {
             crane_force: nalgebra::Vector3::new(100.0, -50.0, -2000.0),
+            drive_torques: [5.0; 6],
             ..ChassisInputs::driving(0.42)
         };
         let state = chassis
@@ -611,7 +614,7 @@ mod partials_tests {
             applied.lift = held.lift_force + 150.0 * leg as f64;
             applied.drop = held.drop_force - 200.0 + 100.0 * leg as f64;
         }
-        ("force-driven legs", chassis, inputs)
+        (name, chassis, inputs)
     }
 
     /// The force-driven legs' coordinates moved off the start (the neutral L1 is the lift
@@ -693,7 +696,11 @@ mod partials_tests {
             .unwrap_or_else(|e| panic!("{e}")),
             ChassisInputs::driving(0.42),
         ));
-        cases.push(force_legs_case());
+        cases.push(force_legs_case("force-driven legs", Drive::SpeedControlled));
+        cases.push(force_legs_case(
+            "force-driven legs, torque drive",
+            Drive::Torque,
+        ));
         for (name, chassis, inputs) in &cases {
             let mut straddled = 0;
             let mut worst: f64 = 0.0;
