@@ -741,8 +741,13 @@ mod partials_cost {
     use crate::model::scalar::seeded;
     use std::time::Instant;
 
-    /// A measurement, not a check: the median cost of one `ode_derivatives` and of one dual
-    /// evaluation (one directional derivative of dx/dt, and of the outputs) at P3's start, and
+    /// Calls per timed batch and batches per call kind (`measure`).
+    const BATCH: usize = 100;
+    const ROUNDS: usize = 151;
+
+    /// A measurement, not a check: the median (and the fastest) of `ROUNDS` interleaved batches
+    /// of `BATCH` calls of one `ode_derivatives` and of one dual evaluation (one directional
+    /// derivative of dx/dt, and of the outputs) at P3's start, and
     /// at the start with terrain-following legs (legs.mode = 4) and force-driven legs (5).
     /// Run: `cargo test --release -p fmu --lib partials_cost -- --ignored --nocapture`.
     #[test]
@@ -793,39 +798,54 @@ mod partials_cost {
                 drop: Dual64::from(0.0),
             }; 4],
         };
-        let median = |f: &mut dyn FnMut()| {
-            let mut times: Vec<f64> = (0..15)
-                .map(|_| {
-                    let start = Instant::now();
-                    for _ in 0..1000 {
-                        f();
-                    }
-                    start.elapsed().as_secs_f64() / 1000.0 * 1e6
-                })
-                .collect();
-            times.sort_by(f64::total_cmp);
-            times[7]
-        };
         let mut dx = [0.0; ODE_STATES];
-        let f64_cost = median(&mut || {
+        let mut f64_call = || {
             let configuration = Configuration::from_ode_states(&x, 0.0);
             if let Some(configuration) = configuration {
                 let _ = chassis.ode_derivatives(&configuration, &inputs, &mut dx);
             }
             std::hint::black_box(&dx);
-        });
-        let derivative_cost = median(&mut || {
+        };
+        let mut derivative_call = || {
             let result = chassis.ode_directional_derivative(&dual_configuration, &dual_inputs);
             std::hint::black_box(&result);
-        });
-        let outputs_cost = median(&mut || {
+        };
+        let mut outputs_call = || {
             let result = chassis.dual_outputs(&dual_configuration, &dual_inputs);
             std::hint::black_box(&result);
+        };
+        // Wall time of short batches (≤ 1 ms), the three calls interleaved: on the shared
+        // machine a batch longer than the scheduler's slice is preempted and its wall time
+        // counts the other processes' turns. Batches of 1000 (2.6 ms of dual work at P3) gave
+        // 6.6 µs per directional derivative at load ≈ 10 and 2.7 µs at load ≈ 6, while the
+        // 1 ms f64 batches stayed at 0.93 µs; under callgrind the ratio is 2.9x.
+        let batch = |f: &mut dyn FnMut()| {
+            let start = Instant::now();
+            for _ in 0..BATCH {
+                f();
+            }
+            start.elapsed().as_secs_f64() / BATCH as f64 * 1e6
+        };
+        let mut samples: [Vec<f64>; 3] = Default::default();
+        for _ in 0..ROUNDS {
+            samples[0].push(batch(&mut f64_call));
+            samples[1].push(batch(&mut derivative_call));
+            samples[2].push(batch(&mut outputs_call));
+        }
+        let [f64_cost, derivative_cost, outputs_cost] = samples.map(|mut times| {
+            times.sort_by(f64::total_cmp);
+            (times[ROUNDS / 2], times[0])
         });
         println!(
-            "one fmi2GetDerivatives evaluation {f64_cost:.2} µs; one directional derivative of \
-             dx/dt {derivative_cost:.2} µs ({:.2}x), of the outputs {outputs_cost:.2} µs",
-            derivative_cost / f64_cost
+            "one fmi2GetDerivatives evaluation {:.2} µs (min {:.2}); one directional derivative \
+             of dx/dt {:.2} µs (min {:.2}; {:.2}x), of the outputs {:.2} µs (min {:.2})",
+            f64_cost.0,
+            f64_cost.1,
+            derivative_cost.0,
+            derivative_cost.1,
+            derivative_cost.0 / f64_cost.0,
+            outputs_cost.0,
+            outputs_cost.1
         );
     }
 }
