@@ -619,7 +619,7 @@ mod partials_tests {
 
     /// The force-driven legs' coordinates moved off the start (the neutral L1 is the lift
     /// stroke's end, a switching surface of the end stop): θ1 a little into the stroke, φ and
-    /// the rates random; every third leg's lift cylinder on its stop, 0.2 to 0.5 mm past it.
+    /// the rates random; the third leg's lift cylinder on its stop, 0.2 to 0.5 mm past it.
     fn move_force_legs(chassis: &Chassis, x: &mut OdeStates, random: &mut Random) {
         let geometry = &chassis.parameters.leg_geometry;
         let lift_at = |theta1: f64, phi: f64| chassis.leg_kinematics.pose_at_angles(theta1, phi).1;
@@ -723,7 +723,7 @@ mod partials_tests {
                 let entry_wise = !name.starts_with("rough");
                 worst = worst.max(check(chassis, &x, inputs, name, entry_wise, &mut straddled));
             }
-            // 3 × 71 columns: a switch within 1 µm is rare.
+            // 3 × 79 columns (49 states, 30 inputs): a switch within 1 µm is rare.
             assert!(
                 straddled <= 6,
                 "{name}: {straddled} columns straddle a switch"
