@@ -81,16 +81,7 @@ impl Chassis {
         let zero = D::from(0.0);
         // Force-driven legs report the holding forces (`Chassis::outputs`).
         let force_legs = p.leg_mode == super::super::parameters::LegMode::Force;
-        let holding = if force_legs {
-            self.holding_forces(
-                frames,
-                &evaluation.legs,
-                &evaluation.leg_dynamics,
-                &evaluation.generalized_forces,
-            )
-        } else {
-            None
-        };
+        let holding = self.evaluated_holding_forces(&evaluation);
         let legs = std::array::from_fn(|leg| {
             let motion = evaluation.legs.get(leg).copied();
             let (Some(mount), Some(motion)) = (self.legs.get(leg), motion) else {

@@ -543,6 +543,24 @@ impl Chassis {
         Some(accelerations)
     }
 
+    /// The holding forces at `evaluation` with force-driven legs (`leg[i].*Cylinder.force`, in
+    /// both scalars' outputs); `None` in the other modes, or where
+    /// [`Chassis::holding_forces`] finds no solution.
+    pub(crate) fn evaluated_holding_forces<T: ForceLegScalar>(
+        &self,
+        evaluation: &super::dynamics::Evaluation<T>,
+    ) -> Option<[Vector2<T>; LEG_COUNT]> {
+        if self.parameters.leg_mode != super::parameters::LegMode::Force {
+            return None;
+        }
+        self.holding_forces(
+            &evaluation.frames,
+            &evaluation.legs,
+            &evaluation.leg_dynamics,
+            &evaluation.generalized_forces,
+        )
+    }
+
     /// The cylinder forces that hold each force-driven leg still relative to the rear frame at
     /// this instant (N, push > 0): the legs-locked motion of the vehicle (the base block of M
     /// with the leg bodies rigid, solved for the whole vehicle's generalized forces), then the

@@ -246,16 +246,7 @@ impl Chassis {
         let geometry = &p.leg_geometry;
         let gravity_world = Vector3::new(0.0, 0.0, -p.gravity);
         let gravity_rear = frames.rear_rotation.tr_mul(&gravity_world);
-        let holding = if p.leg_mode == super::parameters::LegMode::Force {
-            self.holding_forces(
-                frames,
-                &evaluation.legs,
-                &evaluation.leg_dynamics,
-                &evaluation.generalized_forces,
-            )
-        } else {
-            None
-        };
+        let holding = self.evaluated_holding_forces(evaluation);
         let legs = std::array::from_fn(|leg| {
             let (Some(mount), Some(motion)) = (self.legs.get(leg), evaluation.legs.get(leg)) else {
                 return LegOutputs::default();
