@@ -5,9 +5,11 @@
 //! `f64` calls nalgebra as the simulation always did (its Cholesky factorization, its 2×2
 //! inverse). Nalgebra's factorizations need `ComplexField`, which num-dual's `Dual64` has only
 //! through its `nalgebra` feature, built for another nalgebra release than ours, so the dual
-//! solve is the exact derivative of the `f64` one instead: with M = A + ε·B and r = a + ε·b,
-//! x = A⁻¹·a and ẋ = A⁻¹·(b − B·x) (differentiating M·x = r), both with nalgebra's one factor
-//! of A. No hand-written factorization, and the value part is the `f64` solution bit for bit.
+//! solve is the exact derivative of the `f64` one instead: with M = A + ε·B, r = a + ε·b and
+//! x = x₀ + ε·x₁ (ε² = 0: A·x₀ = a and A·x₁ + B·x₀ = b), x₀ = A⁻¹·a and x₁ = A⁻¹·(b − B·x₀),
+//! both with nalgebra's one factor of A (its Cholesky reads A's lower triangle; B is symmetric
+//! as A is, up to rounding). No hand-written factorization, and the value part is the `f64`
+//! solution bit for bit.
 
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
