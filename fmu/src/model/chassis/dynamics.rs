@@ -9,7 +9,7 @@
 
 use nalgebra::{Quaternion, SVector, UnitQuaternion, Vector3};
 
-use super::force_legs::LegDynamics;
+use super::force_legs::{ForceLegScalar, LegDynamics};
 use super::kinematics::{frames, Carrier, Frames, Wheel};
 use super::legs::LegMotion;
 use super::model::{Chassis, LEG_COUNT, WHEEL_COUNT};
@@ -27,10 +27,10 @@ pub(crate) type Velocities<T = f64> = SVector<T, 8>;
 
 /// The scalar the chassis evaluation runs on: `f64` for the simulation, `Dual64` for its exact
 /// partial derivatives. Its items are where the two differ: the `f64` evaluation keeps its pose
-/// cache and its nalgebra calls bit for bit; the dual one computes every pose, and refuses the
-/// blocks it does not differentiate (force-driven legs: the partial derivatives refuse that
-/// mode before they evaluate, `forestry_chassis_partials`).
-pub(crate) trait ChassisScalar: GroundScalar {
+/// cache and its nalgebra calls bit for bit; the dual one computes every pose. (The force-driven
+/// legs are the same generic code for both; where they differ, their linear solves, is
+/// `ForceLegScalar`, `force_legs/solve.rs`.)
+pub(crate) trait ChassisScalar: GroundScalar + ForceLegScalar {
     /// A leg at rest in the neutral pose.
     fn neutral_leg_motion(chassis: &Chassis) -> LegMotion<Self>;
     /// The leg's pose and Jacobian for cylinder lengths.
@@ -46,26 +46,6 @@ pub(crate) trait ChassisScalar: GroundScalar {
     );
     /// q̇ = q ⊗ (0, ω)/2 for the rear frame's body angular velocity ω.
     fn quaternion_rate(q: &UnitQuaternion<Self>, omega: &Vector3<Self>) -> Quaternion<Self>;
-    /// `Chassis::force_leg_motions`: the force-driven legs' poses from their coordinates.
-    fn force_leg_motions(
-        chassis: &Chassis,
-        state: &Configuration<Self>,
-        legs: &mut [LegMotion<Self>; LEG_COUNT],
-    );
-    /// `Chassis::force_leg_dynamics`: ν̇ and the legs' accelerations (`None`: the mass matrix
-    /// is not positive definite, or the scalar does not provide force-driven legs).
-    #[allow(clippy::too_many_arguments)]
-    fn force_leg_dynamics(
-        chassis: &Chassis,
-        state: &Configuration<Self>,
-        frames: &Frames<Self>,
-        gravity_rear: &Vector3<Self>,
-        applied: &[Cylinders<Self>; LEG_COUNT],
-        leg_wrenches: &[Force<Self>; LEG_COUNT],
-        legs: &mut [LegMotion<Self>; LEG_COUNT],
-        dynamics: &mut [LegDynamics; LEG_COUNT],
-        vehicle: &mut Velocities<Self>,
-    ) -> Option<Velocities<Self>>;
 }
 
 impl ChassisScalar for f64 {
@@ -91,37 +71,6 @@ impl ChassisScalar for f64 {
     #[inline(always)]
     fn quaternion_rate(q: &UnitQuaternion<f64>, omega: &Vector3<f64>) -> Quaternion<f64> {
         (q.quaternion() * Quaternion::from_imag(*omega)) * 0.5
-    }
-    #[inline(always)]
-    fn force_leg_motions(
-        chassis: &Chassis,
-        state: &Configuration,
-        legs: &mut [LegMotion; LEG_COUNT],
-    ) {
-        chassis.force_leg_motions(state, legs);
-    }
-    #[inline(always)]
-    fn force_leg_dynamics(
-        chassis: &Chassis,
-        state: &Configuration,
-        frames: &Frames,
-        gravity_rear: &Vector3<f64>,
-        applied: &[Cylinders; LEG_COUNT],
-        leg_wrenches: &[Force; LEG_COUNT],
-        legs: &mut [LegMotion; LEG_COUNT],
-        dynamics: &mut [LegDynamics; LEG_COUNT],
-        vehicle: &mut Velocities,
-    ) -> Option<Velocities> {
-        chassis.force_leg_dynamics(
-            state,
-            frames,
-            gravity_rear,
-            applied,
-            leg_wrenches,
-            legs,
-            dynamics,
-            vehicle,
-        )
     }
 }
 
@@ -171,25 +120,6 @@ impl ChassisScalar for Dual64 {
         let imaginary = (omega * w + v.cross(omega)) * half;
         Quaternion::new(-v.dot(omega) * half, imaginary.x, imaginary.y, imaginary.z)
     }
-    fn force_leg_motions(
-        _chassis: &Chassis,
-        _state: &Configuration<Dual64>,
-        _legs: &mut [LegMotion<Dual64>; LEG_COUNT],
-    ) {
-    }
-    fn force_leg_dynamics(
-        _chassis: &Chassis,
-        _state: &Configuration<Dual64>,
-        _frames: &Frames<Dual64>,
-        _gravity_rear: &Vector3<Dual64>,
-        _applied: &[Cylinders<Dual64>; LEG_COUNT],
-        _leg_wrenches: &[Force<Dual64>; LEG_COUNT],
-        _legs: &mut [LegMotion<Dual64>; LEG_COUNT],
-        _dynamics: &mut [LegDynamics; LEG_COUNT],
-        _vehicle: &mut Velocities<Dual64>,
-    ) -> Option<Velocities<Dual64>> {
-        None
-    }
 }
 
 /// Everything computed at one instant: kinematics, contacts, forces and accelerations. It is
@@ -223,9 +153,8 @@ pub(crate) struct Evaluation<T: Spatial = f64> {
     pub generalized_forces: Velocities<T>,
     /// ν̇.
     pub accelerations: Velocities<T>,
-    /// The force-driven legs' dynamics (`legs.mode` = force; default otherwise; `f64` only:
-    /// the dual evaluation does not provide force-driven legs).
-    pub leg_dynamics: [LegDynamics; LEG_COUNT],
+    /// The force-driven legs' dynamics (`legs.mode` = force; zero otherwise).
+    pub leg_dynamics: [LegDynamics<T>; LEG_COUNT],
     /// Forward speed of J along the rear frame's heading (m/s).
     pub speed: T,
 }
@@ -406,8 +335,7 @@ impl Chassis {
                     rear_world_to_body * wrench.force,
                 )
             });
-            T::force_leg_dynamics(
-                self,
+            self.force_leg_dynamics(
                 state,
                 frames,
                 &rear_gravity,
@@ -588,8 +516,8 @@ impl Chassis {
             super::state::LegCoordinates {
                 theta1: coordinates.theta1_rate,
                 phi: coordinates.phi_rate,
-                theta1_rate: constant(dynamics.accelerations.x),
-                phi_rate: constant(dynamics.accelerations.y),
+                theta1_rate: dynamics.accelerations.x,
+                phi_rate: dynamics.accelerations.y,
             }
         });
         assemble(

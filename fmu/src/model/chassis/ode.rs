@@ -171,12 +171,6 @@ impl Chassis {
     /// provided for this chassis, if they are not: the blocks the dual evaluation does not
     /// differentiate.
     pub fn partials_refusal(&self) -> Option<&'static str> {
-        if self.parameters.leg_mode == LegMode::Force {
-            return Some(
-                "with force-driven legs (legs.mode = 5): their articulated-body dynamics is not \
-                 differentiated",
-            );
-        }
         if !self.ground.provides_curvature() {
             return Some(
                 "on a measured terrain grid (terrain.file): the grid gives no second \
@@ -408,7 +402,7 @@ fn stroke_indicators(to_max: f64, to_min: f64, held: bool) -> [f64; 2] {
 mod partials_tests {
     use super::*;
     use crate::model::chassis::parameters::ChassisParameters;
-    use crate::model::chassis::state::Cylinders;
+    use crate::model::chassis::state::{Cylinders, BASE_PACKED, LEG_STRIDE};
     use crate::model::scalar::seeded;
     use crate::model::terrain::{LayerSpec, RoughnessClass};
     use crate::model::tyre::Drive;
@@ -427,7 +421,7 @@ mod partials_tests {
 
     fn dual_inputs(inputs: &ChassisInputs, seed: Option<usize>) -> ChassisInputs<Dual64> {
         // Inputs in a fixed order: drive speed, steering, 8 cylinder velocities, crane force
-        // and torque, 6 drive torques.
+        // and torque, 6 drive torques, 8 applied cylinder forces.
         let mut index = 0;
         let mut next = |value: f64| {
             let dual = seeded(value, if seed == Some(index) { 1.0 } else { 0.0 });
@@ -444,8 +438,8 @@ mod partials_tests {
         let crane_torque = inputs.crane_torque.map(&mut next);
         let drive_torques = inputs.drive_torques.map(&mut next);
         let cylinder_forces = inputs.cylinder_forces.map(|c| Cylinders {
-            lift: Dual64::from(c.lift),
-            drop: Dual64::from(c.drop),
+            lift: next(c.lift),
+            drop: next(c.drop),
         });
         ChassisInputs {
             drive_speed,
@@ -467,12 +461,16 @@ mod partials_tests {
         slots.extend(inputs.crane_force.iter_mut());
         slots.extend(inputs.crane_torque.iter_mut());
         slots.extend(inputs.drive_torques.iter_mut());
+        for c in inputs.cylinder_forces.iter_mut() {
+            slots.push(&mut c.lift);
+            slots.push(&mut c.drop);
+        }
         if let Some(slot) = slots.into_iter().nth(index) {
             *slot += delta;
         }
     }
 
-    const INPUT_COUNT: usize = 2 + 8 + 6 + 6;
+    const INPUT_COUNT: usize = 2 + 8 + 6 + 6 + 8;
 
     /// Compares every column of dx/dt's Jacobian (states and inputs) with central differences.
     fn check(
@@ -586,6 +584,63 @@ mod partials_tests {
         x
     }
 
+    /// Force-driven legs (legs.mode = 5) on flat ground with the drive `drive`, the cylinders
+    /// pushing with the start's holding forces plus a few hundred newtons, the crane loaded
+    /// (with the torque drive, a leg wheel's drive reaction acts on its leg body).
+    fn force_legs_case(name: &'static str, drive: Drive) -> (&'static str, Chassis, ChassisInputs) {
+        let chassis = Chassis::new(&ChassisParameters {
+            leg_mode: crate::model::chassis::parameters::LegMode::Force,
+            drive,
+            ..ChassisParameters::default()
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+        let mut inputs = ChassisInputs {
+            crane_force: nalgebra::Vector3::new(100.0, -50.0, -2000.0),
+            drive_torques: [5.0; 6],
+            ..ChassisInputs::driving(0.42)
+        };
+        let state = chassis
+            .equilibrium(&inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let outputs = chassis
+            .outputs(&state, &inputs)
+            .unwrap_or_else(|e| panic!("{e}"));
+        for (leg, (applied, held)) in inputs
+            .cylinder_forces
+            .iter_mut()
+            .zip(&outputs.legs)
+            .enumerate()
+        {
+            applied.lift = held.lift_force + 150.0 * leg as f64;
+            applied.drop = held.drop_force - 200.0 + 100.0 * leg as f64;
+        }
+        (name, chassis, inputs)
+    }
+
+    /// The force-driven legs' coordinates moved off the start (the neutral L1 is the lift
+    /// stroke's end, a switching surface of the end stop): θ1 a little into the stroke, φ and
+    /// the rates random; the third leg's lift cylinder on its stop, 0.2 to 0.5 mm past it.
+    fn move_force_legs(chassis: &Chassis, x: &mut OdeStates, random: &mut Random) {
+        let geometry = &chassis.parameters.leg_geometry;
+        let lift_at = |theta1: f64, phi: f64| chassis.leg_kinematics.pose_at_angles(theta1, phi).1;
+        for leg in 0..LEG_COUNT {
+            let base = BASE_PACKED + WHEEL_COUNT + LEG_STRIDE * leg;
+            let (theta1, phi) = (x[base], x[base + 1]);
+            // dL1/dθ1 by a difference (only its sign and size matter here).
+            let slope = (lift_at(theta1 + 1e-6, phi) - lift_at(theta1 - 1e-6, phi)) / 2e-6;
+            let overtravel = if leg == 2 {
+                random.between(0.2e-3, 0.5e-3)
+            } else {
+                -random.between(1e-3, 5e-3)
+            };
+            let target = geometry.lift_stroke.max + overtravel;
+            x[base] = theta1 + (target - lift_at(theta1, phi)) / slope;
+            x[base + 1] = phi + random.between(-0.01, 0.01);
+            x[base + 2] = random.between(-0.05, 0.05);
+            x[base + 3] = random.between(-0.05, 0.05);
+        }
+    }
+
     #[test]
     fn dual_state_derivatives_match_central_differences() {
         let mut random = Random(0x9E37_79B9_7F4A_7C15);
@@ -641,11 +696,19 @@ mod partials_tests {
             .unwrap_or_else(|e| panic!("{e}")),
             ChassisInputs::driving(0.42),
         ));
+        cases.push(force_legs_case("force-driven legs", Drive::SpeedControlled));
+        cases.push(force_legs_case(
+            "force-driven legs, torque drive",
+            Drive::Torque,
+        ));
         for (name, chassis, inputs) in &cases {
             let mut straddled = 0;
             let mut worst: f64 = 0.0;
             for sample in 0..3 {
                 let mut x = perturbed(chassis, inputs, &mut random);
+                if name.starts_with("force-driven") {
+                    move_force_legs(chassis, &mut x, &mut random);
+                }
                 if name.starts_with("terrain-following") {
                     // The distance clock (state 25) with the preview of the front wheel
                     // (samples 0, 2: the legs drop) or of the first middle leg's wheel (sample
@@ -660,7 +723,7 @@ mod partials_tests {
                 let entry_wise = !name.starts_with("rough");
                 worst = worst.max(check(chassis, &x, inputs, name, entry_wise, &mut straddled));
             }
-            // 3 × 71 columns: a switch within 1 µm is rare.
+            // 3 × 79 columns (49 states, 30 inputs): a switch within 1 µm is rare.
             assert!(
                 straddled <= 6,
                 "{name}: {straddled} columns straddle a switch"
@@ -678,9 +741,14 @@ mod partials_cost {
     use crate::model::scalar::seeded;
     use std::time::Instant;
 
-    /// A measurement, not a check: the median cost of one `ode_derivatives` and of one dual
-    /// evaluation (one directional derivative of dx/dt, and of the outputs) at P3's start, and
-    /// at the start with terrain-following legs (legs.mode = 4).
+    /// Calls per timed batch and batches per call kind (`measure`).
+    const BATCH: usize = 100;
+    const ROUNDS: usize = 151;
+
+    /// A measurement, not a check: the median (and the fastest) of `ROUNDS` interleaved batches
+    /// of `BATCH` calls of one `ode_derivatives` and of one dual evaluation (one directional
+    /// derivative of dx/dt, and of the outputs) at P3's start, and
+    /// at the start with terrain-following legs (legs.mode = 4) and force-driven legs (5).
     /// Run: `cargo test --release -p fmu --lib partials_cost -- --ignored --nocapture`.
     #[test]
     #[ignore = "a measurement: prints the cost of a directional derivative"]
@@ -690,6 +758,10 @@ mod partials_cost {
             (
                 "terrain-following legs",
                 crate::model::chassis::parameters::LegMode::TerrainFollowing,
+            ),
+            (
+                "force-driven legs",
+                crate::model::chassis::parameters::LegMode::Force,
             ),
         ] {
             let parameters = ChassisParameters {
@@ -726,39 +798,54 @@ mod partials_cost {
                 drop: Dual64::from(0.0),
             }; 4],
         };
-        let median = |f: &mut dyn FnMut()| {
-            let mut times: Vec<f64> = (0..15)
-                .map(|_| {
-                    let start = Instant::now();
-                    for _ in 0..1000 {
-                        f();
-                    }
-                    start.elapsed().as_secs_f64() / 1000.0 * 1e6
-                })
-                .collect();
-            times.sort_by(f64::total_cmp);
-            times[7]
-        };
         let mut dx = [0.0; ODE_STATES];
-        let f64_cost = median(&mut || {
+        let mut f64_call = || {
             let configuration = Configuration::from_ode_states(&x, 0.0);
             if let Some(configuration) = configuration {
                 let _ = chassis.ode_derivatives(&configuration, &inputs, &mut dx);
             }
             std::hint::black_box(&dx);
-        });
-        let derivative_cost = median(&mut || {
+        };
+        let mut derivative_call = || {
             let result = chassis.ode_directional_derivative(&dual_configuration, &dual_inputs);
             std::hint::black_box(&result);
-        });
-        let outputs_cost = median(&mut || {
+        };
+        let mut outputs_call = || {
             let result = chassis.dual_outputs(&dual_configuration, &dual_inputs);
             std::hint::black_box(&result);
+        };
+        // Wall time of short batches (≤ 1 ms), the three calls interleaved: on the shared
+        // machine a batch longer than the scheduler's slice is preempted and its wall time
+        // counts the other processes' turns. Batches of 1000 (2.6 ms of dual work at P3) gave
+        // 6.6 µs per directional derivative at load ≈ 10 and 2.7 µs at load ≈ 6, while the
+        // 1 ms f64 batches stayed at 0.93 µs; under callgrind the ratio is 2.9x.
+        let batch = |f: &mut dyn FnMut()| {
+            let start = Instant::now();
+            for _ in 0..BATCH {
+                f();
+            }
+            start.elapsed().as_secs_f64() / BATCH as f64 * 1e6
+        };
+        let mut samples: [Vec<f64>; 3] = Default::default();
+        for _ in 0..ROUNDS {
+            samples[0].push(batch(&mut f64_call));
+            samples[1].push(batch(&mut derivative_call));
+            samples[2].push(batch(&mut outputs_call));
+        }
+        let [f64_cost, derivative_cost, outputs_cost] = samples.map(|mut times| {
+            times.sort_by(f64::total_cmp);
+            (times[ROUNDS / 2], times[0])
         });
         println!(
-            "one fmi2GetDerivatives evaluation {f64_cost:.2} µs; one directional derivative of \
-             dx/dt {derivative_cost:.2} µs ({:.2}x), of the outputs {outputs_cost:.2} µs",
-            derivative_cost / f64_cost
+            "one fmi2GetDerivatives evaluation {:.2} µs (min {:.2}); one directional derivative \
+             of dx/dt {:.2} µs (min {:.2}; {:.2}x), of the outputs {:.2} µs (min {:.2})",
+            f64_cost.0,
+            f64_cost.1,
+            derivative_cost.0,
+            derivative_cost.1,
+            derivative_cost.0 / f64_cost.0,
+            outputs_cost.0,
+            outputs_cost.1
         );
     }
 }
