@@ -17,6 +17,9 @@ use super::{
 };
 use crate::model::scalar::{constant, Spatial};
 
+mod section_root;
+use section_root::End;
+
 /// The steepest base plane accepted (rad): 45°, where the tyres of any friction coefficient
 /// below 1 slide and the disk contact's small-slope assumptions are long gone.
 pub const MAX_SLOPE: f64 = std::f64::consts::FRAC_PI_4;
@@ -455,9 +458,19 @@ pub(crate) fn surface_normal_of<T: Spatial>(slope_x: T, slope_y: T) -> Vector3<T
 
 /// Samples of the wheel's section searched for the closest points of a curved ground: 16
 /// intervals over the disk's reach ±r (22 mm for the paper's tyre), each bracket of a local
-/// minimum refined by [`REFINEMENTS`] steps of regula falsi.
+/// minimum narrowed to [`SECTION_ROOT_TOLERANCE`] ([`section_root::bracketed_root`]).
 const SECTION_INTERVALS: usize = 16;
-const REFINEMENTS: usize = 8;
+/// How close (m) the dense search's closest section point is to the root of the distance's
+/// derivative: the bracket is narrowed to 2·10⁻¹² m and its end nearer the root (by value)
+/// taken, in at most 38 surface samples per bracket for the paper's tyre
+/// ([`section_root::evaluations_at_most`]), 3.8 on average on the obstacle grid. Eight fixed
+/// regula falsi steps left the section point up to 5 mm off there (the normal 0.11), where the
+/// ramps' edges curve at ≈ 300 1/m inside one 22 mm interval and regula falsi keeps one end of
+/// the bracket (test `on_the_obstacle_grid_the_section_search_converges`). Below 10⁻⁹ m the
+/// normal still moves by z″·Δs ≈ 2·10⁻⁷ there; at 10⁻¹² m by 2·10⁻¹⁰, so that the contact is a
+/// smooth function of the pose to well within what a central difference resolves (the exact
+/// partial derivatives are checked against them), for 0.3 samples per bracket more.
+pub(crate) const SECTION_ROOT_TOLERANCE: f64 = 1e-12;
 
 /// A disk (as in [`disk_on_plane`]) against the smooth ground plus a constant `extra` height;
 /// calls `visit` with each contact and its closest section point s (along `heading` from the
@@ -509,7 +522,35 @@ fn disk_on_ground_densely(
     heading: &nalgebra::Vector2<f64>,
     axle: &Vector3<f64>,
     radius: f64,
+    visit: impl FnMut(&Contact, f64),
+) -> f64 {
+    let converged = |low, high, f: &mut dyn FnMut(f64) -> (f64, SectionCarried)| {
+        section_root::bracketed_root(low, high, SECTION_ROOT_TOLERANCE, f)
+    };
+    disk_on_ground_densely_by(
+        ground, extra, centre, heading, axle, radius, visit, converged,
+    )
+}
+
+/// What a section sample carries to the contact: the section point and the surface sample there.
+type SectionCarried = (Vector3<f64>, SurfaceSample);
+
+/// [`disk_on_ground_densely`] with each bracket's closest point found by `refine` (from the
+/// bracket's ends and the section's function; the tests compare other refinements).
+#[allow(clippy::too_many_arguments)]
+fn disk_on_ground_densely_by(
+    ground: &Ground,
+    extra: f64,
+    centre: &Vector3<f64>,
+    heading: &nalgebra::Vector2<f64>,
+    axle: &Vector3<f64>,
+    radius: f64,
     mut visit: impl FnMut(&Contact, f64),
+    mut refine: impl FnMut(
+        End<SectionCarried>,
+        End<SectionCarried>,
+        &mut dyn FnMut(f64) -> (f64, SectionCarried),
+    ) -> End<SectionCarried>,
 ) -> f64 {
     // The section point at s and the derivative of the squared distance / 2 there.
     let at = |s: f64| {
@@ -534,47 +575,27 @@ fn disk_on_ground_densely(
         }
     };
     let step = 2.0 * radius / SECTION_INTERVALS as f64;
-    let mut previous = (-radius, at(-radius).2);
+    let end_at = |s: f64| {
+        let (point, sample, value) = at(s);
+        End {
+            at: s,
+            value,
+            carried: (point, sample),
+        }
+    };
+    let mut previous = end_at(-radius);
     for k in 1..=SECTION_INTERVALS {
-        let s = -radius + step * k as f64;
-        let current = (s, at(s).2);
-        let ((mut low, mut low_value), (mut high, mut high_value)) = (previous, current);
+        let current = end_at(-radius + step * k as f64);
+        let (low, high) = (previous, current);
         previous = current;
-        if !(low_value < 0.0 && high_value >= 0.0) {
+        if !(low.value < 0.0 && high.value >= 0.0) {
             continue;
         }
-        let mut root = high;
-        // The section point at the last root (no refinement runs when REFINEMENTS is 0).
-        let mut at_root = None;
-        for _ in 0..REFINEMENTS {
-            let span = high_value - low_value;
-            let next = if span > 0.0 {
-                low - low_value * (high - low) / span
-            } else {
-                0.5 * (low + high)
-            };
-            if at_root.is_some() && next.to_bits() == root.to_bits() {
-                // A fixed point: the same root gives the same value, which replaces the same
-                // end of the bracket with itself, so every further step gives this root again.
-                break;
-            }
-            root = next;
-            let (point, sample, value) = at(root);
-            at_root = Some((point, sample));
-            if value < 0.0 {
-                (low, low_value) = (root, value);
-            } else {
-                (high, high_value) = (root, value);
-            }
-        }
-        let section_point = match at_root {
-            Some(found) => found,
-            None => {
-                let (point, sample, _) = at(root);
-                (point, sample)
-            }
-        };
-        touch(section_point, root, &mut visit, &mut smallest_gap);
+        let root = refine(low, high, &mut |s| {
+            let end = end_at(s);
+            (end.value, end.carried)
+        });
+        touch(root.carried, root.at, &mut visit, &mut smallest_gap);
     }
     if smallest_gap == f64::INFINITY {
         // No closest point inside the reach (a wheel high above steep ground): the gap to the
@@ -835,6 +856,190 @@ mod tests {
             assert!(share >= expected_share, "{class:?}: {share}");
             assert!(touching >= fast / 4, "{class:?}: {touching}");
         }
+    }
+
+    /// The 8 fixed regula falsi steps the dense search took before (with their fixed-point
+    /// exit), for the comparison below.
+    fn eight_regula_falsi_steps(
+        mut low: End<SectionCarried>,
+        mut high: End<SectionCarried>,
+        f: &mut dyn FnMut(f64) -> (f64, SectionCarried),
+    ) -> End<SectionCarried> {
+        let mut root: Option<End<SectionCarried>> = None;
+        for _ in 0..8 {
+            let span = high.value - low.value;
+            let next = if span > 0.0 {
+                low.at - low.value * (high.at - low.at) / span
+            } else {
+                0.5 * (low.at + high.at)
+            };
+            if root.is_some_and(|root| root.at.to_bits() == next.to_bits()) {
+                break;
+            }
+            let (value, carried) = f(next);
+            let end = End {
+                at: next,
+                value,
+                carried,
+            };
+            root = Some(end);
+            if value < 0.0 {
+                low = end;
+            } else {
+                high = end;
+            }
+        }
+        root.unwrap_or(high)
+    }
+
+    /// Three errors in metres, as text.
+    fn figures(errors: &[f64; 3]) -> String {
+        format!(
+            "{:.2e} m, {:.2e} m, {:.2e}",
+            errors[0], errors[1], errors[2]
+        )
+    }
+
+    /// On the shipped obstacle grid (2 mm cells, the ramps' edges rounded over two cells), at
+    /// random wheel poses over the ramps and the plateau: every contact of the converged search
+    /// is the fully converged one's (section point within 2·10⁻⁹ m, depth and normal within
+    /// 10⁻⁹), in at most `evaluations_at_most` samples per bracket; the 8 fixed regula falsi
+    /// steps of before are printed for comparison.
+    #[test]
+    fn on_the_obstacle_grid_the_section_search_converges() {
+        let grid = MeasuredGrid::from_text(
+            &crate::model::terrain::paper_obstacle_grid(),
+            "obstacle.asc",
+            GridPlacement::default(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let ground = Ground::new(BasePlane::default()).with_built_layers(vec![Layer {
+            spec: LayerSpec::Rough {
+                class: RoughnessClass::None,
+                seed: 0,
+            },
+            fingerprint: 0,
+            field: Arc::new(grid),
+            unbuilt: None,
+        }]);
+        let mut generator = SplitMix64::new(11);
+        let mut uniform = || (generator.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let heading = nalgebra::Vector2::x();
+        let most = section_root::evaluations_at_most(2.0 * RADIUS / 16.0, SECTION_ROOT_TOLERANCE);
+        let (mut worst_before, mut worst_after) = ([0.0_f64; 3], [0.0_f64; 3]);
+        let (mut brackets, mut evaluations, mut largest) = (0, 0, 0);
+        let (mut grazing, mut skipped, mut before_miscounted) = (0, 0, 0);
+        for _ in 0..4000 {
+            let x = 1.45 + uniform() * 0.65;
+            let tilt = (uniform() - 0.5) * 0.1;
+            let axle = Vector3::new(0.0, tilt.cos(), tilt.sin());
+            let top = (0..=32)
+                .map(|k| ground.height(x - RADIUS + RADIUS * f64::from(k) / 16.0, 0.0))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let centre = Vector3::new(x, 0.0, top + RADIUS - uniform() * 0.03);
+            let search = |refine: &mut dyn FnMut(
+                End<SectionCarried>,
+                End<SectionCarried>,
+                &mut dyn FnMut(f64) -> (f64, SectionCarried),
+            ) -> End<SectionCarried>| {
+                let mut found = Vec::new();
+                let gap = disk_on_ground_densely_by(
+                    &ground,
+                    0.0,
+                    &centre,
+                    &heading,
+                    &axle,
+                    RADIUS,
+                    |c, s| found.push((*c, s)),
+                    refine,
+                );
+                (gap, found)
+            };
+            // The fully converged roots, where each bracket holds one (sign changes of the
+            // section's function at 256 points across it; several roots in one 22 mm
+            // interval, at the ramps' feet and tops, let each method converge to another).
+            let mut several_roots = false;
+            let reference = search(&mut |low, high, f| {
+                let changes = (0..=256)
+                    .map(|k| f(low.at + (high.at - low.at) * f64::from(k) / 256.0).0 < 0.0)
+                    .collect::<Vec<_>>()
+                    .windows(2)
+                    .filter(|pair| pair[0] != pair[1])
+                    .count();
+                several_roots |= changes > 1;
+                section_root::bracketed_root(low, high, 1e-15, f)
+            });
+            if several_roots {
+                skipped += 1;
+                continue;
+            }
+            let mut counted = |low, high, f: &mut dyn FnMut(f64) -> (f64, SectionCarried)| {
+                let mut count = 0;
+                let end = section_root::bracketed_root(low, high, SECTION_ROOT_TOLERANCE, |s| {
+                    count += 1;
+                    f(s)
+                });
+                brackets += 1;
+                evaluations += count;
+                largest = largest.max(count);
+                end
+            };
+            let (reference_gap, reference) = reference;
+            let (after_gap, after) = search(&mut counted);
+            let (_, before) = search(&mut eight_regula_falsi_steps);
+            assert!(
+                (after_gap - reference_gap).abs() <= 1e-9,
+                "{after_gap} {reference_gap}"
+            );
+            if after.len() != reference.len() {
+                // A grazing contact, penetrating by less than the roots' differences move it.
+                assert!(reference_gap.abs() <= 1e-9, "{reference_gap} at x {x}");
+                grazing += 1;
+                continue;
+            }
+            if before.len() != reference.len() {
+                // The unconverged root's tangent plane makes or misses a contact.
+                before_miscounted += 1;
+                continue;
+            }
+            for (((a, s_a), (b, s_b)), (r, s_r)) in after.iter().zip(&before).zip(&reference) {
+                let errors = |c: &Contact, s: f64| {
+                    [
+                        (s - s_r).abs(),
+                        (c.depth - r.depth).abs(),
+                        (c.normal - r.normal).norm(),
+                    ]
+                };
+                for (worst, error) in [
+                    (&mut worst_after, errors(a, *s_a)),
+                    (&mut worst_before, errors(b, *s_b)),
+                ] {
+                    for (w, e) in worst.iter_mut().zip(error) {
+                        *w = w.max(e);
+                    }
+                }
+            }
+        }
+        println!(
+            "obstacle grid, {brackets} brackets: section point, depth, normal off by at most \
+             {} with 8 regula falsi steps, {} converged; \
+             {:.2} samples per bracket, at most {largest} (bound {most}); {grazing} grazing, \
+             {skipped} poses with several roots in a bracket; the 8 steps made or missed a \
+             contact at {before_miscounted} poses",
+            figures(&worst_before),
+            figures(&worst_after),
+            evaluations as f64 / brackets as f64
+        );
+        assert!(largest <= most, "{largest}");
+        assert!(
+            worst_after[0] <= 2.0 * SECTION_ROOT_TOLERANCE,
+            "{worst_after:?}"
+        );
+        assert!(
+            worst_after[1] <= 1e-9 && worst_after[2] <= 1e-9,
+            "{worst_after:?}"
+        );
+        assert!(brackets >= 3000 && grazing <= 40, "{brackets} {grazing}");
     }
 
     #[test]
