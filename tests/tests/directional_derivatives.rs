@@ -497,7 +497,7 @@ struct Setup {
 /// slope), ISO 8608 class C rough ground, and terrain-following legs previewing the obstacle
 /// 0.3 m ahead (Model Exchange: the front wheel's preview anywhere from its ramp to its far
 /// edge's arc, 0 to 0.45 m past its start; Co-Simulation: the 20 samples' 1.5 s drive over it).
-const CHASSIS_SETUPS: [Setup; 6] = [
+const CHASSIS_SETUPS: [Setup; 7] = [
     Setup {
         name: "flat, scheduled legs",
         integers: &[],
@@ -543,7 +543,33 @@ const CHASSIS_SETUPS: [Setup; 6] = [
         strings: &[],
         distances: Some((0.3, 0.75)),
     },
+    Setup {
+        name: "grid obstacle",
+        integers: &[],
+        reals: &[("obstacle.height", 0.0), ("terrain.file.originX", 1.35)],
+        strings: &[("terrain.file", "obstacle.asc")],
+        distances: None,
+    },
 ];
+
+/// The shipped obstacle grid (`resources/obstacle.asc`, 2 mm cells) placed 0.25 m ahead
+/// (`terrain.file.originX` = 1.35 m, the built-in obstacle flattened): Model Exchange moves the
+/// chassis forward by 0.15 to 0.5 m, so that the front wheels stand anywhere from the ramp's
+/// foot to the plateau (the ramp's rounded edges curve at ≈ 300 1/m); Co-Simulation's 1.5 s
+/// drive takes them over it.
+fn grid_setup_offset(setup: &Setup, random: &mut Random) -> f64 {
+    if setup.name.starts_with("grid") {
+        random.between(0.15, 0.5)
+    } else {
+        0.0
+    }
+}
+
+/// Curved ground (rough, a grid): its closest points are converged to a tolerance, not to
+/// rounding, so the column-wise bound applies (`compare_chassis_columns`).
+fn on_curved_ground(setup: &Setup) -> bool {
+    setup.name.starts_with("rough") || setup.name.starts_with("grid")
+}
 
 fn configure(instance: &mut Instance, setup: &Setup) {
     for (name, value) in setup.integers {
@@ -785,6 +811,7 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
             if let Some((low, high)) = setup.distances {
                 x[25] = random.between(low, high);
             }
+            x[0] += grid_setup_offset(setup, &mut random);
             ok!(instance, instance.set_continuous_states(&x));
             let inputs: Vec<f64> = input_names
                 .iter()
@@ -813,7 +840,7 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
                 &knowns,
                 &x,
                 true,
-                !setup.name.starts_with("rough"),
+                !on_curved_ground(setup),
                 &context,
                 &mut found,
             );
@@ -863,7 +890,7 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
                 &knowns,
                 &[],
                 false,
-                !setup.name.starts_with("rough"),
+                !on_curved_ground(setup),
                 &context,
                 &mut found,
             );
@@ -875,14 +902,6 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
 #[test]
 fn the_chassis_refuses_what_it_does_not_differentiate_with_the_reason() {
     let fmu = Fmu::open(CHASSIS);
-    let mut instance = fmu.instantiate_model_exchange("refusals");
-    ok!(instance, instance.set("obstacle.height", 0.0));
-    let vr = instance.vr("terrain.file");
-    ok!(instance, instance.set_string(&[vr], &["obstacle.asc"]));
-    instance.initialize(None);
-    let (u, k) = (instance.vr("joint.pitch"), instance.vr("drive.speed"));
-    let (status, _) = instance.get_directional_derivative(&[u], &[k], &[1.0]);
-    instance.assert_error(status, &["fmi2GetDirectionalDerivative", "terrain.file"]);
     let mut instance = fmu.instantiate_model_exchange("refusals");
     let vr = instance.vr("legs.mode");
     ok!(instance, instance.set_integer(&[vr], &[5]));

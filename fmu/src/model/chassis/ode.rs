@@ -177,12 +177,6 @@ impl Chassis {
                  differentiated",
             );
         }
-        if !self.ground.provides_curvature() {
-            return Some(
-                "on a measured terrain grid (terrain.file): the grid gives no second \
-                 derivatives, which the contact normals' derivatives need",
-            );
-        }
         None
     }
 

@@ -6,7 +6,7 @@
 //! does not jump at cell edges (bilinear interpolation would make it jump at every cell line).
 //! The grid layers differ only in what lies beyond their nodes ([`Edges`]).
 
-use super::field::SurfaceSample;
+use super::field::{CurvedSample, SurfaceSample};
 
 /// How an axis continues beyond its nodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,12 +29,15 @@ pub(crate) struct GridView<'a, T> {
     pub edges: Edges,
 }
 
-/// One axis's interpolation stencil: the four node indices and the weights of the value and of
-/// its derivative (per grid unit).
+/// One axis's interpolation stencil: the four node indices and the weights of the value, of
+/// its derivative (per grid unit) and of its second derivative (per grid unit²), and how far
+/// (grid units) the point is from the nearest line where the second derivative jumps.
 struct Stencil {
     nodes: [usize; 4],
     value: [f64; 4],
     derivative: [f64; 4],
+    second: [f64; 4],
+    reach: f64,
 }
 
 impl Stencil {
@@ -45,6 +48,7 @@ impl Stencil {
         }
         // The trait promises finite answers: a non-finite coordinate reads the first node.
         let u = if u.is_finite() { u } else { 0.0 };
+        let raw = u;
         let last = (n - 1) as f64;
         let (u, clamped) = match edges {
             Edges::Periodic => {
@@ -88,10 +92,27 @@ impl Stencil {
                 0.5 * (-2.0 * t + 3.0 * t2),
             ]
         };
+        // At a node line the second derivative jumps: it is the cell's on the side of the
+        // larger coordinate (t = 0 of the cell starting there), and at the last node and
+        // beyond, the edge value's continuation's, 0 (also of a periodic axis' seam: none).
+        let beyond_last = matches!(edges, Edges::MirroredEdge) && u >= last;
+        let second = if clamped || beyond_last {
+            [0.0; 4]
+        } else {
+            [2.0 - 3.0 * t, -5.0 + 9.0 * t, 4.0 - 9.0 * t, -1.0 + 3.0 * t]
+        };
+        let reach = if clamped {
+            // Beyond the edge (u was moved onto it): the distance back to the edge line.
+            (raw - u).abs()
+        } else {
+            t.min(1.0 - t)
+        };
         Some(Stencil {
             nodes,
             value,
             derivative,
+            second,
+            reach,
         })
     }
 }
@@ -192,30 +213,13 @@ impl<T: Copy + Into<f64>> GridView<'_, T> {
             return SurfaceSample::default();
         };
         let mut sample = SurfaceSample::default();
-        // Away from a wrap or an edge the four columns are adjacent: one slice per row (one
-        // bounds check instead of four); the same nodes in the same order either way.
-        let [first_column, .., last_column] = along_x.nodes;
-        let adjacent = last_column == first_column + 3;
         for ((&row, &weight_y), &derivative_y) in along_y
             .nodes
             .iter()
             .zip(&along_y.value)
             .zip(&along_y.derivative)
         {
-            let row_start = row * self.columns;
-            let nodes: [f64; 4] = match self
-                .heights
-                .get(row_start + first_column..row_start + first_column + 4)
-                .filter(|_| adjacent)
-            {
-                Some(&[a, b, c, d]) => [a.into(), b.into(), c.into(), d.into()],
-                _ => along_x.nodes.map(|column| {
-                    self.heights
-                        .get(row_start + column)
-                        .copied()
-                        .map_or(0.0, Into::into)
-                }),
-            };
+            let nodes = self.row_nodes(row, &along_x);
             let mut row_value = 0.0;
             let mut row_slope = 0.0;
             for ((&node, &weight_x), &derivative_x) in
@@ -227,6 +231,70 @@ impl<T: Copy + Into<f64>> GridView<'_, T> {
             sample.height += weight_y * row_value;
             sample.slope_x += weight_y * row_slope;
             sample.slope_y += derivative_y * row_value;
+        }
+        sample
+    }
+
+    /// The four nodes of `row` under the stencil `along_x`. Away from a wrap or an edge the
+    /// four columns are adjacent: one slice (one bounds check instead of four); the same nodes
+    /// in the same order either way.
+    #[inline(always)]
+    fn row_nodes(&self, row: usize, along_x: &Stencil) -> [f64; 4] {
+        let row_start = row * self.columns;
+        let [first_column, .., last_column] = along_x.nodes;
+        let adjacent = last_column == first_column + 3;
+        match self
+            .heights
+            .get(row_start + first_column..row_start + first_column + 4)
+            .filter(|_| adjacent)
+        {
+            Some(&[a, b, c, d]) => [a.into(), b.into(), c.into(), d.into()],
+            _ => along_x.nodes.map(|column| {
+                self.heights
+                    .get(row_start + column)
+                    .copied()
+                    .map_or(0.0, Into::into)
+            }),
+        }
+    }
+
+    /// Height, slopes and second derivatives (per grid unit and unit²) at grid coordinates
+    /// (u, v), and the distance (grid units) to the nearest node line, where the second
+    /// derivatives jump (Catmull-Rom is C¹: on a node line they are the cell's on the side of
+    /// the larger coordinate, see `Stencil::new`); zero for an empty grid.
+    pub fn curved(&self, u: f64, v: f64) -> CurvedSample {
+        let (Some(along_x), Some(along_y)) = (
+            Stencil::new(u, self.columns, self.edges),
+            Stencil::new(v, self.rows, self.edges),
+        ) else {
+            return CurvedSample::default();
+        };
+        let mut sample = CurvedSample {
+            smooth_reach: along_x.reach.min(along_y.reach),
+            ..CurvedSample::default()
+        };
+        for (((&row, &weight), &derivative), &curvature) in along_y
+            .nodes
+            .iter()
+            .zip(&along_y.value)
+            .zip(&along_y.derivative)
+            .zip(&along_y.second)
+        {
+            let nodes = self.row_nodes(row, &along_x);
+            let along = |weights: &[f64; 4]| -> f64 {
+                weights.iter().zip(&nodes).map(|(w, z)| w * z).sum()
+            };
+            let (value, first, second) = (
+                along(&along_x.value),
+                along(&along_x.derivative),
+                along(&along_x.second),
+            );
+            sample.height += weight * value;
+            sample.slope_x += weight * first;
+            sample.slope_y += derivative * value;
+            sample.curvature_xx += weight * second;
+            sample.curvature_xy += derivative * first;
+            sample.curvature_yy += curvature * value;
         }
         sample
     }

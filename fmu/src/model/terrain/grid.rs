@@ -28,7 +28,7 @@ mod tests;
 mod write;
 
 use super::bicubic::{Edges, GridView};
-use super::field::{HeightField, SurfaceSample};
+use super::field::{CurvedSample, HeightField, SurfaceSample};
 use super::fingerprint::Fingerprint;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -289,19 +289,33 @@ fn check_placement(placement: &GridPlacement, source: &str) -> Result<(), GridEr
     }
 }
 
-impl HeightField for MeasuredGrid {
-    fn sample(&self, x: f64, y: f64) -> SurfaceSample {
-        // World to map: rotate by the heading, then shift by the origin (in cells).
-        let (c, s) = (self.heading_cos, self.heading_sin);
-        let u = self.origin_u + (x * c - y * s) / self.cell_size;
-        let v = self.origin_v + (x * s + y * c) / self.cell_size;
-        let grid = GridView {
+impl MeasuredGrid {
+    /// The grid's heights as a bicubic view.
+    fn view(&self) -> GridView<'_, f64> {
+        GridView {
             heights: &self.heights,
             columns: self.columns,
             rows: self.rows,
             edges: Edges::MirroredEdge,
         }
-        .sample(u, v);
+    }
+
+    /// Grid coordinates (cells from the south-west node) of world (x, y): rotated by the
+    /// heading, then shifted by the origin.
+    fn grid_coordinates(&self, x: f64, y: f64) -> (f64, f64) {
+        let (c, s) = (self.heading_cos, self.heading_sin);
+        (
+            self.origin_u + (x * c - y * s) / self.cell_size,
+            self.origin_v + (x * s + y * c) / self.cell_size,
+        )
+    }
+}
+
+impl HeightField for MeasuredGrid {
+    fn sample(&self, x: f64, y: f64) -> SurfaceSample {
+        let (c, s) = (self.heading_cos, self.heading_sin);
+        let (u, v) = self.grid_coordinates(x, y);
+        let grid = self.view().sample(u, v);
         // Map slopes per cell back to world slopes per metre: ∇_world = Rᵀ ∇_map.
         let (map_slope_x, map_slope_y) =
             (grid.slope_x / self.cell_size, grid.slope_y / self.cell_size);
@@ -314,5 +328,37 @@ impl HeightField for MeasuredGrid {
 
     fn memory_bytes(&self) -> usize {
         self.heights.capacity() * std::mem::size_of::<f64>() + self.source.capacity()
+    }
+
+    /// The Catmull-Rom patches' second derivatives, in the world frame: with (u, v) = R·(x, y)/h
+    /// + origin, R = [[c, −s], [s, c]], the gradient is Rᵀ∇_map/h and the Hessian RᵀH_map R/h².
+    /// On a cell line the cell on the side of the larger map coordinate gives them (they jump
+    /// there; the surface is C¹), beyond the grid's last node the flat continuation (0 across).
+    fn curved_sample(&self, x: f64, y: f64) -> Option<CurvedSample> {
+        let (c, s) = (self.heading_cos, self.heading_sin);
+        let (u, v) = self.grid_coordinates(x, y);
+        let grid = self.view().curved(u, v);
+        let per_metre = 1.0 / self.cell_size;
+        let per_square_metre = per_metre * per_metre;
+        let (gx, gy) = (grid.slope_x * per_metre, grid.slope_y * per_metre);
+        let (hxx, hxy, hyy) = (
+            grid.curvature_xx * per_square_metre,
+            grid.curvature_xy * per_square_metre,
+            grid.curvature_yy * per_square_metre,
+        );
+        // RᵀHR for R's columns (c, s) and (−s, c).
+        let hessian = |a: (f64, f64), b: (f64, f64)| {
+            a.0 * (hxx * b.0 + hxy * b.1) + a.1 * (hxy * b.0 + hyy * b.1)
+        };
+        let (first, second) = ((c, s), (-s, c));
+        Some(CurvedSample {
+            height: grid.height,
+            slope_x: gx * c + gy * s,
+            slope_y: -gx * s + gy * c,
+            curvature_xx: hessian(first, first),
+            curvature_xy: hessian(first, second),
+            curvature_yy: hessian(second, second),
+            smooth_reach: grid.smooth_reach * self.cell_size,
+        })
     }
 }

@@ -77,9 +77,10 @@ impl GroundScalar for f64 {
 
 impl GroundScalar for Dual64 {
     /// z(x + dx) = z + ∇z·dx and ∇z(x + dx) = ∇z + H·dx to first order in the derivative
-    /// parts dx. A ground with a layer that gives no second derivatives (a measured grid) is
-    /// refused before a dual evaluation starts ([`Ground::provides_curvature`],
-    /// `Chassis::partials_refusal`); here its Hessian would be taken as 0.
+    /// parts dx. Every layer gives its second derivatives (rough ground, measured grids:
+    /// [`Ground::provides_curvature`]); a layer that gave none would leave the slopes'
+    /// derivative parts NaN, failing the evaluation as non-finite rather than answering a
+    /// wrong derivative.
     fn ground_at(ground: &Ground, x: Dual64, y: Dual64) -> GroundPoint<Dual64> {
         let (dx, dy) = (x.eps, y.eps);
         match ground.curved_sample(x.re, y.re) {
@@ -98,8 +99,8 @@ impl GroundScalar for Dual64 {
                 let sample = ground.sample(x.re, y.re);
                 GroundPoint {
                     height: Dual64::new(sample.height, sample.slope_x * dx + sample.slope_y * dy),
-                    slope_x: Dual64::from(sample.slope_x),
-                    slope_y: Dual64::from(sample.slope_y),
+                    slope_x: Dual64::new(sample.slope_x, f64::NAN),
+                    slope_y: Dual64::new(sample.slope_y, f64::NAN),
                 }
             }
         }
@@ -112,7 +113,8 @@ impl GroundScalar for Dual64 {
     /// ground, the `f64` search finds the contacts; each one's closest section point s* (the
     /// root of f(s) = s − (c_z − z(s))·z′(s), the derivative of half the squared distance
     /// from the centre to the section point at s) is polished by Newton in `f64` from the
-    /// search's own root (the dense search's regula falsi stops after 8 steps), then ONE Newton step in dual numbers, s* − f(s*)/f′(s*) with f
+    /// search's own root (converged to 10⁻¹² m by the dense search, to ~10⁻⁸ m by the gently
+    /// curved ground's Newton), then ONE Newton step in dual numbers, s* − f(s*)/f′(s*) with f
     /// evaluated at the dual centre and heading, gives s and its exact first derivative (the
     /// implicit function theorem: ds = −(∂f/∂p·dp)/f′). The tangent plane there (the dual
     /// sample's height and slopes) gives the contact as [`disk_on_plane`] does.

@@ -461,16 +461,18 @@ pub(crate) fn surface_normal_of<T: Spatial>(slope_x: T, slope_y: T) -> Vector3<T
 /// minimum narrowed to [`SECTION_ROOT_TOLERANCE`] ([`section_root::bracketed_root`]).
 const SECTION_INTERVALS: usize = 16;
 /// How close (m) the dense search's closest section point is to the root of the distance's
-/// derivative: the bracket is narrowed to 2·10⁻¹² m and its end nearer the root (by value)
-/// taken, in at most 38 surface samples per bracket for the paper's tyre
-/// ([`section_root::evaluations_at_most`]), 3.8 on average on the obstacle grid. Eight fixed
-/// regula falsi steps left the section point up to 5 mm off there (the normal 0.11), where the
-/// ramps' edges curve at ≈ 300 1/m inside one 22 mm interval and regula falsi keeps one end of
-/// the bracket (test `on_the_obstacle_grid_the_section_search_converges`). Below 10⁻⁹ m the
-/// normal still moves by z″·Δs ≈ 2·10⁻⁷ there; at 10⁻¹² m by 2·10⁻¹⁰, so that the contact is a
-/// smooth function of the pose to well within what a central difference resolves (the exact
-/// partial derivatives are checked against them), for 0.3 samples per bracket more.
-pub(crate) const SECTION_ROOT_TOLERANCE: f64 = 1e-12;
+/// derivative: the bracket is narrowed to 2·10⁻¹⁵ m (rounding, for s of up to r) and its end
+/// nearer the root (by value) taken, in at most 48 surface samples per bracket for the paper's
+/// tyre ([`section_root::evaluations_at_most`]), 4.1 on average on the obstacle grid. Eight
+/// fixed regula falsi steps left the section point up to 5 mm off there (depth 1.2 mm, normal
+/// 0.11), where the ramps' edges curve at ≈ 300 1/m inside one 22 mm interval and regula falsi
+/// keeps one end of the bracket (test `on_the_obstacle_grid_the_section_search_converges`).
+/// Why rounding, not 10⁻⁹ m: there the normal still moves by z″·Δs ≈ 2·10⁻⁷ with the step
+/// count, and at 10⁻¹² m the central differences of the contact forces still departed from
+/// their exact derivatives by 4·10⁻⁵ in one column of 1559 (`directional_derivatives.rs`, the
+/// grid setup); at 10⁻¹⁵ m the worst is 0.07 of the bound, for 0.3 samples per bracket more
+/// than 10⁻¹².
+pub(crate) const SECTION_ROOT_TOLERANCE: f64 = 1e-15;
 
 /// A disk (as in [`disk_on_plane`]) against the smooth ground plus a constant `extra` height;
 /// calls `visit` with each contact and its closest section point s (along `heading` from the
@@ -902,9 +904,9 @@ mod tests {
 
     /// On the shipped obstacle grid (2 mm cells, the ramps' edges rounded over two cells), at
     /// random wheel poses over the ramps and the plateau: every contact of the converged search
-    /// is the fully converged one's (section point within 2·10⁻⁹ m, depth and normal within
-    /// 10⁻⁹), in at most `evaluations_at_most` samples per bracket; the 8 fixed regula falsi
-    /// steps of before are printed for comparison.
+    /// is bisection's to rounding (section point and depth within 10⁻¹⁴ m, normal 10⁻¹¹), in at
+    /// most `evaluations_at_most` samples per bracket; the 8 fixed regula falsi steps of before
+    /// are printed for comparison.
     #[test]
     fn on_the_obstacle_grid_the_section_search_converges() {
         let grid = MeasuredGrid::from_text(
@@ -967,7 +969,30 @@ mod tests {
                     .filter(|pair| pair[0] != pair[1])
                     .count();
                 several_roots |= changes > 1;
-                section_root::bracketed_root(low, high, 1e-15, f)
+                // Bisection to rounding: another method's root.
+                let (mut low, mut high) = (low, high);
+                for _ in 0..80 {
+                    let middle = 0.5 * (low.at + high.at);
+                    if middle <= low.at || middle >= high.at {
+                        break;
+                    }
+                    let (value, carried) = f(middle);
+                    let end = End {
+                        at: middle,
+                        value,
+                        carried,
+                    };
+                    if value < 0.0 {
+                        low = end;
+                    } else {
+                        high = end;
+                    }
+                }
+                if high.value.abs() <= low.value.abs() {
+                    high
+                } else {
+                    low
+                }
             });
             if several_roots {
                 skipped += 1;
@@ -1031,12 +1056,9 @@ mod tests {
             evaluations as f64 / brackets as f64
         );
         assert!(largest <= most, "{largest}");
+        assert!(worst_after[0] <= 1e-14, "{worst_after:?}");
         assert!(
-            worst_after[0] <= 2.0 * SECTION_ROOT_TOLERANCE,
-            "{worst_after:?}"
-        );
-        assert!(
-            worst_after[1] <= 1e-9 && worst_after[2] <= 1e-9,
+            worst_after[1] <= 1e-14 && worst_after[2] <= 1e-11,
             "{worst_after:?}"
         );
         assert!(brackets >= 3000 && grazing <= 40, "{brackets} {grazing}");

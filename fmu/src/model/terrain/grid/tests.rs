@@ -351,3 +351,81 @@ fn only_regular_files_of_bounded_size_are_read() {
     assert!(error.to_string().contains("bytes is more than"), "{error}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The grid's second derivatives (world frame, a rotated placement) are the central
+/// differences of its slopes inside the cells, its height and slopes are `sample`'s, and on a
+/// cell line they are the cell's on the side of the larger map coordinate; beyond the last
+/// node across the edge they are 0, and `smooth_reach` is the distance to the nearest cell line.
+#[test]
+fn second_derivatives_are_the_differences_of_the_slopes() {
+    // 7 × 6 nodes of 0.5 m, pseudo-random heights.
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut unit = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let values: Vec<String> = (0..42).map(|_| format!("{:.4}", unit() * 0.3)).collect();
+    let text = format!(
+        "ncols 7\nnrows 6\nxllcenter 0\nyllcenter 0\ncellsize 0.5\n{}\n",
+        values.join(" ")
+    );
+    let placement = GridPlacement {
+        origin_x: 1.4,
+        origin_y: 1.1,
+        heading: 0.7,
+        datum: 0.0,
+    };
+    let grid = MeasuredGrid::from_text(&text, "curved.asc", placement).unwrap();
+    let h = 1e-6;
+    let mut compared = 0;
+    for _ in 0..400 {
+        let (x, y) = (unit() * 3.0 - 1.5, unit() * 3.0 - 1.5);
+        let curved = grid.curved_sample(x, y).unwrap();
+        let plain = grid.sample(x, y);
+        assert!((curved.height - plain.height).abs() < 1e-14, "({x}, {y})");
+        assert!((curved.slope_x - plain.slope_x).abs() < 1e-13);
+        assert!((curved.slope_y - plain.slope_y).abs() < 1e-13);
+        if curved.smooth_reach < 2.0 * h {
+            continue;
+        }
+        let (ex, wx) = (grid.sample(x + h, y), grid.sample(x - h, y));
+        let (ny, sy) = (grid.sample(x, y + h), grid.sample(x, y - h));
+        let xx = (ex.slope_x - wx.slope_x) / (2.0 * h);
+        let yx = (ex.slope_y - wx.slope_y) / (2.0 * h);
+        let xy = (ny.slope_x - sy.slope_x) / (2.0 * h);
+        let yy = (ny.slope_y - sy.slope_y) / (2.0 * h);
+        let tolerance = 1e-6 * (1.0 + curved.curvature_xx.abs().max(curved.curvature_yy.abs()));
+        assert!(
+            (curved.curvature_xx - xx).abs() < tolerance,
+            "xx ({x}, {y})"
+        );
+        assert!(
+            (curved.curvature_yy - yy).abs() < tolerance,
+            "yy ({x}, {y})"
+        );
+        assert!(
+            (curved.curvature_xy - xy).abs() < tolerance,
+            "xy ({x}, {y})"
+        );
+        assert!(
+            (curved.curvature_xy - yx).abs() < tolerance,
+            "yx ({x}, {y})"
+        );
+        compared += usize::from(curved.curvature_xx.abs() > 1e-3);
+    }
+    assert!(compared > 100, "{compared}");
+    // Unrotated: on the cell line u = 2 (map x = 1) the right cell's second derivative; past
+    // the last column's node (map x = 3) across the edge 0, and the reach to the line.
+    let unrotated = MeasuredGrid::from_text(&text, "curved.asc", GridPlacement::default()).unwrap();
+    let on_line = unrotated.curved_sample(1.0, 1.2).unwrap();
+    let right = unrotated.curved_sample(1.0 + 1e-9, 1.2).unwrap();
+    assert!((on_line.curvature_xx - right.curvature_xx).abs() < 1e-5);
+    assert_eq!(on_line.smooth_reach, 0.0);
+    let beyond = unrotated.curved_sample(3.2, 1.2).unwrap();
+    assert_eq!(beyond.curvature_xx, 0.0);
+    assert_eq!(beyond.curvature_xy, 0.0);
+    assert!((beyond.smooth_reach - 0.2).abs() < 1e-12);
+    assert_eq!(unrotated.curved_sample(3.0, 1.2).unwrap().curvature_xx, 0.0);
+}

@@ -151,6 +151,7 @@ mod tests {
         let width = 2.0 * 0.1785 / 16.0;
         assert_eq!(evaluations_at_most(width, 1e-9), 28);
         assert_eq!(evaluations_at_most(width, 1e-12), 38);
+        assert_eq!(evaluations_at_most(width, 1e-15), 48);
         assert_eq!(evaluations_at_most(1e-9, 1e-9), 0);
         let root = 0.004_321_987_654;
         // Nearly flat below the root, a cliff above: regula falsi alone would creep.
