@@ -330,10 +330,11 @@ impl HeightField for MeasuredGrid {
         self.heights.capacity() * std::mem::size_of::<f64>() + self.source.capacity()
     }
 
-    /// The Catmull-Rom patches' second derivatives, in the world frame: with (u, v) = R·(x, y)/h
-    /// + origin, R = [[c, −s], [s, c]], the gradient is Rᵀ∇_map/h and the Hessian RᵀH_map R/h².
-    /// On a cell line the cell on the side of the larger map coordinate gives them (they jump
-    /// there; the surface is C¹), beyond the grid's last node the flat continuation (0 across).
+    /// The Catmull-Rom patches' second derivatives, in the world frame: with
+    /// (u, v) = origin + R·(x, y)/h, R = [[c, −s], [s, c]], the gradient is Rᵀ∇_map/h and the
+    /// Hessian RᵀH_map R/h². On a cell line the cell on the side of the larger map coordinate
+    /// gives them (they jump there; the surface is C¹), beyond the grid's last node the flat
+    /// continuation (0 across).
     fn curved_sample(&self, x: f64, y: f64) -> Option<CurvedSample> {
         let (c, s) = (self.heading_cos, self.heading_sin);
         let (u, v) = self.grid_coordinates(x, y);

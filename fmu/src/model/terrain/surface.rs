@@ -860,6 +860,14 @@ mod tests {
         }
     }
 
+    /// A refinement of one bracket (`disk_on_ground_densely_by`'s `refine`).
+    type Refinement<'a> = dyn FnMut(
+            End<SectionCarried>,
+            End<SectionCarried>,
+            &mut dyn FnMut(f64) -> (f64, SectionCarried),
+        ) -> End<SectionCarried>
+        + 'a;
+
     /// The 8 fixed regula falsi steps the dense search took before (with their fixed-point
     /// exit), for the comparison below.
     fn eight_regula_falsi_steps(
@@ -939,11 +947,7 @@ mod tests {
                 .map(|k| ground.height(x - RADIUS + RADIUS * f64::from(k) / 16.0, 0.0))
                 .fold(f64::NEG_INFINITY, f64::max);
             let centre = Vector3::new(x, 0.0, top + RADIUS - uniform() * 0.03);
-            let search = |refine: &mut dyn FnMut(
-                End<SectionCarried>,
-                End<SectionCarried>,
-                &mut dyn FnMut(f64) -> (f64, SectionCarried),
-            ) -> End<SectionCarried>| {
+            let search = |refine: &mut Refinement| {
                 let mut found = Vec::new();
                 let gap = disk_on_ground_densely_by(
                     &ground,

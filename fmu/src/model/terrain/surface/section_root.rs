@@ -41,7 +41,8 @@ const ILLINOIS_SCALE: f64 = 0.5;
 /// The most evaluations [`bracketed_root`] takes for a bracket of `width` and `tolerance`:
 /// ⌈log₂(width / 2·tolerance)⌉ + [`SLACK_STEPS`] (0 for a bracket already within 2·tolerance).
 pub(crate) fn evaluations_at_most(width: f64, tolerance: f64) -> usize {
-    if !(width > 2.0 * tolerance) {
+    // Also 0 for a NaN width.
+    if width.partial_cmp(&(2.0 * tolerance)) != Some(std::cmp::Ordering::Greater) {
         return 0;
     }
     let halvings = (width / (2.0 * tolerance)).log2().ceil();
@@ -90,7 +91,8 @@ pub(crate) fn bracketed_root<P: Copy>(
             value,
             carried,
         };
-        let replaces_high = !(value < 0.0);
+        // A NaN value counts as ≥ 0.
+        let replaces_high = value.partial_cmp(&0.0) != Some(std::cmp::Ordering::Less);
         let replaced = if replaces_high { high } else { low };
         if last_replaced_high == Some(replaces_high) {
             // The other end is kept a second time: scale its value (Anderson–Björck).
