@@ -1,16 +1,17 @@
 //! One paper scenario at model level, for profilers (`valgrind --tool=callgrind`, `perf`):
-//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1|D1|D2|D3] [max_step_s] [runs]
+//! `cargo run --release -p fmu --example chassis_p3 -- [P1|P3|P4|V1|D1|D2|D3|G1] [max_step_s] [runs]
 //! [communication_step_s]`.
 //! Every run: equilibrium, 15 s in steps of the communication step (7.5 ms by default) with all
 //! outputs read after each (issue 6's P3 when the scenario is P3); prints the peak joint pitch
 //! read on the 7.5 ms points, the sub-step counts and the wall time. `D1`…`D3` are issue 13's
 //! cost figure instead: 30 s at 1 m/s on ISO 8608 class D ground of seed 1…3, legs locked, no
-//! obstacle.
+//! obstacle. `G1` is P1 on the shipped obstacle grid (`resources/obstacle.asc`, the built-in
+//! obstacle flattened): the dense section search's cost.
 
 use fmu::model::chassis::{
     Chassis, ChassisInputs, ChassisParameters, LegClock, LegMode, DEFAULT_MAX_STEP,
 };
-use fmu::model::terrain::{LayerSpec, Obstacle, RoughnessClass};
+use fmu::model::terrain::{GridPlacement, LayerSpec, Obstacle, RoughnessClass};
 
 const OUTPUT_INTERVAL: f64 = 0.0075;
 
@@ -27,8 +28,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let steps = (duration / communication_step).round() as usize;
     // Every how many steps a 7.5 ms point is reached (1 when the step does not divide 7.5 ms).
     let per_point = ((OUTPUT_INTERVAL / communication_step).round() as usize).max(1);
+    let on_grid = name == "G1";
     let (speed, mode) = match name.as_str() {
-        "P1" => (0.42, LegMode::Locked),
+        "P1" | "G1" => (0.42, LegMode::Locked),
         "P4" => (0.42, LegMode::TerrainFollowing),
         "V1" => (2.0, LegMode::Locked),
         _ if rough_seed.is_some() => (1.0, LegMode::Locked),
@@ -55,7 +57,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         None => parameters,
     };
+    let parameters = if on_grid {
+        ChassisParameters {
+            obstacle: Obstacle {
+                height: 0.0,
+                ..parameters.obstacle
+            },
+            ..parameters
+        }
+    } else {
+        parameters
+    };
     let mut chassis = Chassis::new(&parameters)?;
+    if on_grid {
+        chassis = chassis.with_layers(&[LayerSpec::Grid {
+            path: std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("forestry-chassis/resources/obstacle.asc"),
+            placement: GridPlacement::default(),
+        }])?;
+    }
     if let Some(seed) = rough_seed {
         chassis = chassis.with_layers(&[LayerSpec::Rough {
             class: RoughnessClass::D,

@@ -484,7 +484,8 @@ pub(crate) const SECTION_ROOT_TOLERANCE: f64 = 1e-15;
 /// With curved layers, the contacts are the local minima of the distance from the centre to the
 /// ground's section in the vertical plane along `heading` (s ∈ [−r, r]), as the polyline
 /// contact takes the closest point of each segment: d/ds of |C − Q(s)|²/2 = s − (c_z − z(s))·z'(s)
-/// changes sign from − to + between two samples, and regula falsi on it finds the point. Each
+/// changes sign from − to + between two samples, and a bracketing search converged to rounding
+/// finds the point ([`SECTION_ROOT_TOLERANCE`]). Each
 /// such point's tangent plane (the ground's 3-D normal there) gives the tilted disk's depth
 /// ([`disk_on_plane`]). So a disk rolling onto a ramp touches it before its centre is above
 /// it, and the ground and a ramp at a concave foot both push (each penetration once, as the
