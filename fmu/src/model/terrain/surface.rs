@@ -869,6 +869,23 @@ mod tests {
         ) -> End<SectionCarried>
         + 'a;
 
+    /// `f` at `at`, which replaces the bracket's end of its sign (a value < 0 the low end).
+    fn narrow(
+        low: &mut End<SectionCarried>,
+        high: &mut End<SectionCarried>,
+        at: f64,
+        f: &mut dyn FnMut(f64) -> (f64, SectionCarried),
+    ) -> End<SectionCarried> {
+        let (value, carried) = f(at);
+        let end = End { at, value, carried };
+        if value < 0.0 {
+            *low = end;
+        } else {
+            *high = end;
+        }
+        end
+    }
+
     /// The 8 fixed regula falsi steps the dense search took before (with their fixed-point
     /// exit), for the comparison below.
     fn eight_regula_falsi_steps(
@@ -887,18 +904,7 @@ mod tests {
             if root.is_some_and(|root| root.at.to_bits() == next.to_bits()) {
                 break;
             }
-            let (value, carried) = f(next);
-            let end = End {
-                at: next,
-                value,
-                carried,
-            };
-            root = Some(end);
-            if value < 0.0 {
-                low = end;
-            } else {
-                high = end;
-            }
+            root = Some(narrow(&mut low, &mut high, next, f));
         }
         root.unwrap_or(high)
     }
@@ -981,17 +987,7 @@ mod tests {
                     if middle <= low.at || middle >= high.at {
                         break;
                     }
-                    let (value, carried) = f(middle);
-                    let end = End {
-                        at: middle,
-                        value,
-                        carried,
-                    };
-                    if value < 0.0 {
-                        low = end;
-                    } else {
-                        high = end;
-                    }
+                    narrow(&mut low, &mut high, middle, f);
                 }
                 if high.value.abs() <= low.value.abs() {
                     high
