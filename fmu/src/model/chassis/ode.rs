@@ -171,10 +171,13 @@ impl Chassis {
     /// provided for this chassis, if they are not: the blocks the dual evaluation does not
     /// differentiate.
     pub fn partials_refusal(&self) -> Option<&'static str> {
+        // Every layer the chassis builds today (rough ground, measured grids) gives its second
+        // derivatives; the check keeps a layer added later without them from answering a
+        // derivative whose contact normals are not differentiated.
         if !self.ground.provides_curvature() {
             return Some(
-                "on a measured terrain grid (terrain.file): the grid gives no second \
-                 derivatives, which the contact normals' derivatives need",
+                "on a terrain layer that gives no second derivatives, which the contact \
+                 normals' derivatives need",
             );
         }
         None
