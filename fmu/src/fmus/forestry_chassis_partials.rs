@@ -170,6 +170,13 @@ impl ForestryChassis {
                     "no partial derivatives of {unknown:?} in this model"
                 )));
             };
+            // A derivative that is not finite is no answer (a NaN from the evaluation).
+            if !value.eps.is_finite() {
+                return Err(ModelError::Invalid(format!(
+                    "the partial derivative of {unknown:?} is {} there",
+                    value.eps
+                )));
+            }
             *slot = value.eps;
         }
         Ok(())

@@ -20,7 +20,7 @@
 //! from the exact root's derivative is of the order of that residual times F's curvature, far
 //! below the directional derivatives' test bound.
 
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
 
 use super::{Start, Unknowns};
 use crate::model::chassis::dynamics::Evaluation;
@@ -98,26 +98,72 @@ fn implicit_system<const N: usize>(
     Ok((jacobian, forcing))
 }
 
-/// The root moved along the inputs' direction: x + ε·dx, where `change` is
-/// dx = −F_x⁻¹·F_u·du (`None`: F_x is singular).
-fn moved_root<const N: usize>(
-    root: &SVector<f64, N>,
-    change: Option<SVector<f64, N>>,
-) -> Result<SVector<D, N>, ChassisError> {
-    match change {
-        Some(change) if change.iter().all(|c| c.is_finite()) => Ok(root.zip_map(&change, seeded)),
-        _ => Err(ChassisError::Equilibrium(
-            "the start's residual Jacobian F_x is singular there (a pose that no load fixes): \
-             its derivative in the inputs is not defined"
-                .to_owned(),
-        )),
+/// The largest condition number of F_x (its rows and then its columns scaled to a largest
+/// entry of 1, so that the residuals' and the unknowns' units do not count) at which dx is
+/// taken: the solve's relative error is about that times 2⁻⁵², here 10⁻⁶, the directional
+/// derivatives' test bound. Beyond it the start is (numerically) not fixed by the equations.
+const MAX_CONDITION: f64 = 1e10;
+
+/// The condition number of `jacobian` scaled as [`MAX_CONDITION`] says (infinite where a row
+/// or a column is 0).
+fn scaled_condition(jacobian: &DMatrix<f64>) -> f64 {
+    let mut scaled = jacobian.clone();
+    for mut row in scaled.row_iter_mut() {
+        let largest = row.amax();
+        if largest > 0.0 {
+            row /= largest;
+        }
     }
+    for mut column in scaled.column_iter_mut() {
+        let largest = column.amax();
+        if largest > 0.0 {
+            column /= largest;
+        }
+    }
+    let singular = scaled.singular_values();
+    singular.max() / singular.min()
 }
 
-/// x + ε·dx for the five pose unknowns.
-fn pose_tangent(root: &Unknowns, system: ImplicitSystem<5>) -> Result<SVector<D, 5>, ChassisError> {
+/// The root moved along the inputs' direction: x + ε·dx with dx = −F_x⁻¹·F_u·du, or an error
+/// naming why there is none (F_x not finite, singular or too ill-conditioned for dx to hold
+/// the digits the derivative is asked for).
+fn moved_root<const N: usize>(
+    root: &SVector<f64, N>,
+    system: ImplicitSystem<N>,
+) -> Result<SVector<D, N>, ChassisError> {
     let (jacobian, forcing) = system;
-    moved_root(root, jacobian.lu().solve(&-forcing))
+    let refusal = |why: String| {
+        ChassisError::Equilibrium(format!(
+            "the start's derivative in the inputs is not defined there: {why} (the implicit \
+             function theorem's dx = -F_x^-1 F_u du, docs/chassis-model.md, \"Partial \
+             derivatives\")"
+        ))
+    };
+    // Checked before the singular values: nalgebra's SVD need not end on a NaN.
+    if !(jacobian.iter().chain(forcing.iter()).all(|v| v.is_finite())) {
+        return Err(refusal(
+            "the start's residual or its Jacobian F_x is not finite".to_owned(),
+        ));
+    }
+    let jacobian = DMatrix::from_column_slice(N, N, jacobian.as_slice());
+    let condition = scaled_condition(&jacobian);
+    // NaN: F_x is 0.
+    if condition.is_nan() || condition > MAX_CONDITION {
+        return Err(refusal(format!(
+            "the residual Jacobian F_x is singular or nearly so (scaled condition number \
+             {condition:.1e}, above {MAX_CONDITION:.0e}: a pose that no load fixes)"
+        )));
+    }
+    let change = jacobian
+        .lu()
+        .solve(&DVector::from_iterator(N, forcing.iter().map(|f| -f)))
+        .filter(|change| change.iter().all(|c| c.is_finite()))
+        .ok_or_else(|| refusal("the residual Jacobian F_x is singular".to_owned()))?;
+    Ok(SVector::<D, N>::from_iterator(
+        root.iter()
+            .zip(change.iter())
+            .map(|(x, dx)| seeded(*x, *dx)),
+    ))
 }
 
 impl Chassis {
@@ -134,23 +180,23 @@ impl Chassis {
         let configuration = &state.configuration;
         let flat_balance = |root: &Unknowns| {
             let system = implicit_system(root, &values, inputs, |u, x| self.residual_of(u, x))?;
-            Ok(self.pose_configuration(inputs, &pose_tangent(root, system)?))
+            Ok(self.pose_configuration(inputs, &moved_root(root, system)?))
         };
         match start {
             Start::Balanced if self.ground.is_flat() => flat_balance(&pose_unknowns(configuration)),
             Start::LevelGroundPose => flat_balance(&pose_unknowns(configuration)),
             Start::Balanced | Start::RestPoseThenCreep => {
                 let root = creep_unknowns(configuration, inputs.drive_speed.re);
-                let (jacobian, forcing) =
+                let system =
                     implicit_system(&root, &values, inputs, |u, x| self.creep_residual_of(u, x))?;
-                let creep = moved_root(&root, jacobian.lu().solve(&-forcing))?;
+                let creep = moved_root(&root, system)?;
                 Ok(self.creep_configuration(inputs, &creep))
             }
             Start::RestPose => {
                 let root = pose_unknowns(configuration);
                 let system =
                     implicit_system(&root, &values, inputs, |u, x| self.rest_residual_of(u, x))?;
-                let pose = pose_tangent(&root, system)?;
+                let pose = moved_root(&root, system)?;
                 // Moving at the drive speed along the ground at J, no creep velocity
                 // (`Chassis::rest_start`).
                 let creep = SVector::<D, 7>::from_iterator(
@@ -215,9 +261,10 @@ mod tests {
         moved
     }
 
-    /// The inputs in dual numbers, seeded along input `input` (as [`moved`] numbers them).
-    fn seeded_along(inputs: &ChassisInputs, input: usize) -> ChassisInputs<D> {
-        let seed = |on: bool, value: f64| seeded(value, if on { 1.0 } else { 0.0 });
+    /// The inputs in dual numbers, seeded by `unit` along input `input` (as [`moved`] numbers
+    /// them).
+    fn seeded_along(inputs: &ChassisInputs, input: usize, unit: f64) -> ChassisInputs<D> {
+        let seed = |on: bool, value: f64| seeded(value, if on { unit } else { 0.0 });
         let constant = |value: f64| D::from(value);
         let cylinders = |c: &Cylinders| Cylinders {
             lift: constant(c.lift),
@@ -236,6 +283,51 @@ mod tests {
             drive_torques: inputs.drive_torques.map(constant),
             cylinder_forces: inputs.cylinder_forces.map(|c| cylinders(&c)),
         }
+    }
+
+    /// A singular, an ill-conditioned (a pose unknown no equation fixes, up to rounding) and a
+    /// not finite F_x are refused with the reason, never answered; a well-conditioned one of
+    /// badly mixed units (N/m against N·m/rad) is solved.
+    #[test]
+    fn the_root_moves_only_where_the_jacobian_fixes_it() {
+        let root = SVector::<f64, 2>::new(0.5, -0.1);
+        let forcing = SVector::<f64, 2>::new(3.0, -2.0);
+        let refused =
+            |jacobian: SMatrix<f64, 2, 2>, forcing: SVector<f64, 2>, why: &str| match moved_root(
+                &root,
+                (jacobian, forcing),
+            ) {
+                Err(ChassisError::Equilibrium(message)) => {
+                    assert!(message.contains(why), "{message}")
+                }
+                other => panic!("{jacobian}: {other:?}"),
+            };
+        refused(
+            SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 4.0),
+            forcing,
+            "singular",
+        );
+        refused(
+            SMatrix::<f64, 2, 2>::new(1.0, 1.0, 1.0, 1.0 + 1e-13),
+            forcing,
+            "condition number",
+        );
+        refused(SMatrix::<f64, 2, 2>::zeros(), forcing, "singular");
+        refused(
+            SMatrix::<f64, 2, 2>::new(f64::NAN, 0.0, 0.0, 1.0),
+            forcing,
+            "not finite",
+        );
+        refused(
+            SMatrix::<f64, 2, 2>::identity(),
+            SVector::<f64, 2>::new(f64::INFINITY, 0.0),
+            "not finite",
+        );
+        let jacobian = SMatrix::<f64, 2, 2>::new(2e6, 1e3, 5e2, 3e4);
+        let moved = moved_root(&root, (jacobian, forcing)).unwrap_or_else(|e| panic!("{e}"));
+        let change = moved.map(|d| d.eps);
+        assert!((jacobian * change + forcing).amax() < 1e-12);
+        assert_eq!(moved.map(|d| d.re), root);
     }
 
     /// The start's ODE states at `inputs`, and which start it took.
@@ -280,21 +372,25 @@ mod tests {
         let mut inputs = ChassisInputs::driving(1.0);
         inputs.crane_force = Vector3::new(0.0, 0.0, -2000.0);
         inputs.steering_angle = 0.02;
-        let steps = [1e-3, 1.0, 1e-3];
-        let (mut compared, mut straddling) = (0, 0);
+        // The inputs' directions in units of their working size (m/s, kN, rad), so that the
+        // crane force's column (about 10⁻⁷ m/N) is not below the bound's floor (a sign error in
+        // dx there would stay within 10⁻⁶); the difference step is 10⁻³ of that unit.
+        let units = [1.0, 1000.0, 1.0];
+        let step = 1e-3;
+        let (mut compared, mut straddling, mut worst) = (0, 0, 0.0f64);
         for (name, chassis) in &cases {
             let (state, start) = chassis
                 .start(&inputs)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
-            for (input, step) in steps.iter().enumerate() {
+            for (input, unit) in units.into_iter().enumerate() {
                 let tangent = chassis
-                    .start_tangent(&state, start, &seeded_along(&inputs, input))
+                    .start_tangent(&state, start, &seeded_along(&inputs, input, unit))
                     .unwrap_or_else(|e| panic!("{name}: {e}"))
                     .dual_ode_states();
                 let difference = |h: f64| -> Vec<f64> {
                     let [a, b, c, d] = [2.0, 1.0, -1.0, -2.0].map(|k| {
                         let (states, moved_start) =
-                            start_states(chassis, &moved(&inputs, input, k * h));
+                            start_states(chassis, &moved(&inputs, input, k * h * unit));
                         assert_eq!(moved_start, start, "{name}: input {input} ± {h}");
                         states
                     });
@@ -302,7 +398,7 @@ mod tests {
                         .map(|i| (-a[i] + 8.0 * b[i] - 8.0 * c[i] + d[i]) / (12.0 * h))
                         .collect()
                 };
-                let (coarse, fine) = (difference(*step), difference(step / 2.0));
+                let (coarse, fine) = (difference(step), difference(step / 2.0));
                 let norm = coarse.iter().map(|d| d.abs()).fold(0.0, f64::max);
                 let bound = 1e-6 * norm.max(1.0);
                 for (index, ((exact, d), finer)) in
@@ -318,12 +414,15 @@ mod tests {
                          difference {d:e} (bound {bound:e})",
                         exact.eps
                     );
+                    worst = worst.max((exact.eps - d).abs() / bound);
                     compared += 1;
                 }
             }
             println!("{name}: {start:?}");
         }
-        println!("{compared} entries compared, {straddling} straddling");
+        println!(
+            "{compared} entries compared (worst {worst:.3} of the bound), {straddling} straddling"
+        );
         assert!(
             straddling * 10 <= compared,
             "{straddling} of {compared} straddle"
