@@ -1148,3 +1148,81 @@ fn chassis_initial_unknowns_have_the_derivatives_of_the_start_in_the_inputs_in_m
 fn chassis_initial_outputs_have_the_derivatives_of_the_start_in_the_inputs_in_co_simulation() {
     check_chassis_initial_unknowns(false, 0x9E37_79B9_7F4A_7C15);
 }
+
+/// In Initialization Mode the derivative is that of the start at the inputs as they are at the
+/// call (FMI 2.0 section 2.1.9: the provisionally initialized model): an input set after a
+/// first call, which computed the start, moves the start, and the next call answers at the new
+/// one, bit for bit what an instance with that input set before fmi2EnterInitializationMode
+/// answers (graded ground: the steady creep's Newton; both interfaces).
+#[test]
+fn chassis_initial_derivatives_follow_an_input_set_in_initialization_mode() {
+    let fmu = Fmu::open(CHASSIS);
+    let setup = &CHASSIS_SETUPS[3];
+    for model_exchange in [true, false] {
+        let names = chassis_initial_unknowns(&fmu, model_exchange);
+        let derivatives = |speed_before: f64, speed_after: Option<f64>| {
+            let mut instance = if model_exchange {
+                fmu.instantiate_model_exchange("input set in initialization")
+            } else {
+                fmu.instantiate("input set in initialization")
+            };
+            configure(&mut instance, setup);
+            ok!(instance, instance.set("drive.speed", speed_before));
+            ok!(instance, instance.setup_experiment(None, 0.0, None));
+            ok!(instance, instance.enter_initialization_mode());
+            let unknowns: Vec<u32> = names.iter().map(|n| instance.vr(n)).collect();
+            let knowns = [instance.vr("drive.speed"), instance.vr("steering.angle")];
+            let (status, first) =
+                instance.get_directional_derivative(&unknowns, &knowns, &[1.0, 0.5]);
+            ok!(instance, status);
+            let Some(speed) = speed_after else {
+                return (first.clone(), first);
+            };
+            ok!(instance, instance.set("drive.speed", speed));
+            let (status, second) =
+                instance.get_directional_derivative(&unknowns, &knowns, &[1.0, 0.5]);
+            ok!(instance, status);
+            (first, second)
+        };
+        let (at_first, after_setting) = derivatives(0.3, Some(0.5));
+        let (_, fresh) = derivatives(0.5, None);
+        assert!(
+            at_first.iter().zip(&after_setting).any(|(a, b)| a != b),
+            "the derivative does not depend on the drive speed (the test could not fail)"
+        );
+        for ((name, after), fresh) in names.iter().zip(&after_setting).zip(&fresh) {
+            assert_eq!(
+                after.to_bits(),
+                fresh.to_bits(),
+                "{name}: {after:e} after drive.speed was set in Initialization Mode, {fresh:e} \
+                 with it set before (model exchange: {model_exchange})"
+            );
+        }
+    }
+}
+
+/// LuffingWheelLeg's continuous states are initial unknowns in Model Exchange (initial
+/// "calculated", section 2.2.8) whose declared initial dependencies are parameters only (the
+/// start lengths, at rest): their derivatives in the inputs are answered, and are 0.
+#[test]
+fn the_leg_states_are_initial_unknowns_independent_of_the_inputs() {
+    let fmu = Fmu::open(LUFFING_WHEEL_LEG);
+    let mut instance = fmu.instantiate_model_exchange("initial states");
+    ok!(instance, instance.setup_experiment(None, 0.0, None));
+    ok!(instance, instance.enter_initialization_mode());
+    let states = [
+        "liftCylinder.length",
+        "dropCylinder.length",
+        "liftCylinder.rate",
+        "dropCylinder.rate",
+    ]
+    .map(|name| instance.vr(name));
+    let load = instance.vr("wheel.force.y");
+    let (status, exact) = instance.get_directional_derivative(&states, &[load], &[1.0]);
+    ok!(instance, status);
+    assert_eq!(exact, vec![0.0; 4]);
+    // After initialization a state (that is no output) is a known, not an unknown.
+    ok!(instance, instance.exit_initialization_mode());
+    let (status, _) = instance.get_directional_derivative(&states[2..3], &[load], &[1.0]);
+    instance.assert_error(status, &["fmi2GetDirectionalDerivative", "not an unknown"]);
+}

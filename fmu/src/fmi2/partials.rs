@@ -23,7 +23,7 @@
 //!
 //! [`OdeModel::directional_derivative`]: super::ode::OdeModel::directional_derivative
 
-use modeldescription::{Causality, ScalarType, Variability};
+use modeldescription::{Causality, Initial, ScalarType, Variability};
 
 use super::ffi::fmi2Status;
 use super::instance::Instance;
@@ -150,10 +150,13 @@ impl<M: FmuModel> Instance<M> {
                 .iter()
                 .position(|s| derivative_name(s.name) == name)
                 .filter(|_| interface == Interface::ModelExchange);
+            // A state is an initial unknown where its start is computed (initial="approx" or
+            // "calculated", section 2.2.8); one with initial="exact" is an initial known.
             let state_index = states
                 .iter()
                 .position(|s| s.name == name)
-                .filter(|_| interface == Interface::ModelExchange && initializing);
+                .filter(|_| interface == Interface::ModelExchange && initializing)
+                .filter(|_| variable.decl.initial != Some(Initial::Exact));
             let unknown = match (derivative, variable.decl.causality, state_index) {
                 (Some(index), _, _) => Unknown::Derivative(index),
                 (None, Causality::Output, _) => Unknown::Output(name),
