@@ -19,7 +19,8 @@
 //! Any other variable, a non-Real one, an unknown value reference, a NULL array or a seed that is
 //! not finite is refused with fmi2Error and a message naming it. The model then answers for the
 //! checked lists ([`Seed`], [`Unknown`]); its answer is exact (dual numbers or hand-derived
-//! Jacobians), never a finite difference.
+//! Jacobians), never a finite difference; an answer that is not finite (NaN, ±∞) is refused with
+//! fmi2Error naming the unknown, whichever model gave it.
 //!
 //! [`OdeModel::directional_derivative`]: super::ode::OdeModel::directional_derivative
 
@@ -27,7 +28,7 @@ use modeldescription::{Causality, Initial, ScalarType, Variability};
 
 use super::ffi::fmi2Status;
 use super::instance::Instance;
-use super::model::FmuModel;
+use super::model::{FmuModel, ModelError};
 use super::ode::derivative_name;
 use super::state::{Call, Interface, State};
 use super::variables::Variable;
@@ -111,6 +112,24 @@ fn describe<M>(variable: &Variable<M>) -> String {
         "`{}` (value reference {})",
         variable.decl.name, variable.decl.value_reference
     )
+}
+
+/// A model's answer is only one if every value is finite: a NaN or an infinity (an evaluation
+/// that broke down) is refused, naming the first such unknown, for every model alike.
+fn finite_answer<M: FmuModel>(unknown_refs: &[u32], dv_unknown: &[f64]) -> Result<(), ModelError> {
+    let Some((vr, value)) = unknown_refs
+        .iter()
+        .zip(dv_unknown)
+        .find(|(_, value)| !value.is_finite())
+    else {
+        return Ok(());
+    };
+    let unknown = M::variables()
+        .get(*vr)
+        .map_or_else(|| format!("value reference {vr}"), describe);
+    Err(ModelError::Invalid(format!(
+        "the partial derivative of {unknown} is {value} there: no finite answer"
+    )))
 }
 
 impl<M: FmuModel> Instance<M> {
@@ -211,7 +230,8 @@ impl<M: FmuModel> Instance<M> {
             &Seed::new(seeds).in_initialization_mode(initializing),
             &unknowns,
             dv_unknown,
-        );
+        )
+        .and_then(|()| finite_answer::<M>(unknown_refs, dv_unknown));
         self.model_answer(call, answer)
     }
 }

@@ -170,13 +170,7 @@ impl ForestryChassis {
                     "no partial derivatives of {unknown:?} in this model"
                 )));
             };
-            // A derivative that is not finite is no answer (a NaN from the evaluation).
-            if !value.eps.is_finite() {
-                return Err(ModelError::Invalid(format!(
-                    "the partial derivative of {unknown:?} is {} there",
-                    value.eps
-                )));
-            }
+            // A derivative that is not finite is refused by the shell (`fmi2::partials`).
             *slot = value.eps;
         }
         Ok(())
