@@ -664,6 +664,14 @@ fn configure(instance: &mut Instance, setup: &Setup) {
     }
 }
 
+/// The value references of the six wheels' `wheel[i].contact` flags: a difference stencil that
+/// changes one of them crosses a switch (`chassis_values`).
+fn wheel_contact_refs(instance: &Instance) -> Vec<u32> {
+    (1..=6)
+        .map(|i| instance.vr(&format!("wheel[{i}].contact")))
+        .collect()
+}
+
 /// The chassis' Real inputs (names) and every Real output (refs, names), from the model
 /// description.
 fn chassis_variables(fmu: &Fmu) -> (Vec<String>, Vec<u32>, Vec<String>) {
@@ -866,9 +874,7 @@ fn chassis_model_exchange_derivatives_match_central_differences() {
             state_names.iter().map(|s| format!("der({s})")).collect();
         unknown_names.extend(output_names.iter().cloned());
         let unknown_refs: Vec<u32> = unknown_names.iter().map(|n| instance.vr(n)).collect();
-        let contact_refs: Vec<u32> = (1..=6)
-            .map(|i| instance.vr(&format!("wheel[{i}].contact")))
-            .collect();
+        let contact_refs = wheel_contact_refs(&instance);
         let mut found = Columns::default();
         for sample in 0..CHASSIS_SAMPLES {
             // Off the start: the pose a little moved, the velocities of a driving chassis.
@@ -937,9 +943,7 @@ fn chassis_co_simulation_outputs_match_central_differences_in_the_inputs() {
         configure(&mut instance, setup);
         instance.initialize(None);
         let input_refs: Vec<u32> = input_names.iter().map(|n| instance.vr(n)).collect();
-        let contact_refs: Vec<u32> = (1..=6)
-            .map(|i| instance.vr(&format!("wheel[{i}].contact")))
-            .collect();
+        let contact_refs = wheel_contact_refs(&instance);
         let mut found = Columns::default();
         let mut time = 0.0;
         for sample in 0..CHASSIS_SAMPLES {
